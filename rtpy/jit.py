@@ -1,0 +1,13 @@
+"""The two numba decorators every kernel in rtpy uses.
+
+`scalar` compiles a small pure helper (one ray, one primitive); `kernel` compiles a
+stage that loops over a batch with `prange`. Both cache to disk so a warm start
+skips compilation, and both use numpy's error model so x/0 gives inf, not an
+exception (numba #1256). fastmath stays off: it deletes NaN/inf checks that the
+geometry relies on (NUMERICS.md §8). With NUMBA_DISABLE_JIT=1 everything runs as
+plain Python, so a reader can step through a kernel in a debugger.
+"""
+import numba
+
+scalar = numba.njit(cache=True, error_model="numpy", nogil=True)
+kernel = numba.njit(cache=True, error_model="numpy", parallel=True, nogil=True)
