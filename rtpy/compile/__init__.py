@@ -1,0 +1,1 @@
+"""Scene graph → World: flattening, packing, features."""

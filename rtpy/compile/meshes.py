@@ -1,0 +1,61 @@
+"""Packing every mesh of a scene into one set of arrays, shared by its instances.
+
+Triangles of mesh k are rows tri_offset[k]:tri_offset[k+1] of `triangles`, whose
+entries index the concatenated `vertices`. `corner_normals` (T, 3, 3) holds the
+shading normal at each triangle corner for -p: the OBJ file's `vn` where it has
+them, else the area-weighted average of the faces around the vertex.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..scene.nodes import MeshData
+
+
+@dataclass(frozen=True)
+class MeshTable:
+    """vertices (V, 3) float64, triangles (T, 3) int32, tri_offset (M+1,) int32,
+    corner_normals (T, 3, 3) float64."""
+    vertices: np.ndarray
+    triangles: np.ndarray
+    tri_offset: np.ndarray
+    corner_normals: np.ndarray
+
+    @property
+    def arrays(self) -> tuple:
+        return self.vertices, self.triangles, self.tri_offset
+
+    @property
+    def n_triangles(self) -> int:
+        return len(self.triangles)
+
+
+def pack_meshes(meshes: list[MeshData]) -> MeshTable:
+    vertices, triangles, normals, offsets = [], [], [], [0]
+    base = 0
+    for mesh in meshes:
+        vertices.append(mesh.vertices)
+        triangles.append(mesh.triangles + base)
+        normals.append(corner_normals(mesh))
+        base += len(mesh.vertices)
+        offsets.append(offsets[-1] + len(mesh.triangles))
+    if not meshes:
+        return MeshTable(np.zeros((1, 3)), np.zeros((0, 3), np.int32),
+                         np.zeros(1, np.int32), np.zeros((0, 3, 3)))
+    return MeshTable(np.concatenate(vertices).astype(np.float64),
+                     np.concatenate(triangles).astype(np.int32),
+                     np.array(offsets, np.int32), np.concatenate(normals))
+
+
+def corner_normals(mesh: MeshData) -> np.ndarray:
+    v, tri = mesh.vertices, mesh.triangles
+    if len(mesh.normals):
+        n = mesh.normals[mesh.normal_index]
+    else:
+        face = np.cross(v[tri[:, 1]] - v[tri[:, 0]], v[tri[:, 2]] - v[tri[:, 0]])  # 2·area·n
+        per_vertex = np.zeros_like(v)
+        for k in range(3):
+            np.add.at(per_vertex, tri[:, k], face)
+        n = per_vertex[tri]
+    length = np.linalg.norm(n, axis=-1, keepdims=True)
+    return np.where(length > 0, n / np.where(length > 0, length, 1.0), 0.0)

@@ -1,0 +1,130 @@
+"""The World: the frozen record of NumPy arrays that kernels see, and its features.
+
+Built from a RenderJob's instances. Every array is float64 or int32 with the
+shape given below; `geometry` and `lights` give the tuples that kernels take
+(numba cannot take a dataclass), in the order the kernels unpack them.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..scene.job import RenderJob
+from ..scene.nodes import BOX, MESH, SPHERE
+from .meshes import MeshTable, pack_meshes
+
+# object-space bounds of the canonical primitives
+CANONICAL_BOUNDS = {SPHERE: ((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)),
+                    BOX: ((0.0, 0.0, 0.0), (1.0, 1.0, 1.0))}
+
+
+@dataclass(frozen=True)
+class Features:
+    """Which effects the scene calls for; the render builds its stages from these."""
+    has_meshes: bool
+    has_smooth_normals: bool
+    n_point_lights: int
+
+
+@dataclass(frozen=True)
+class World:
+    """Arrays of a compiled scene (n instances, m materials, L lights).
+
+    inst_type (n,) int32            SPHERE, BOX or MESH
+    inst_mesh (n,) int32            mesh id for MESH instances, else -1
+    inst_material (n,) int32
+    object_from_world (n, 3, 4)     affine inverse of the instance matrix
+    normal_from_object (n, 3, 3)    inverse transpose of its linear part
+    inst_lo, inst_hi (n, 3)         world-space bounds
+    mat_kd, mat_ks (m, 3), mat_shininess (m,)
+    light_position, light_colour, light_falloff (L, 3)
+    ambient (3,)
+    meshes                          MeshTable (packed triangles, see meshes.py)
+    """
+    inst_type: np.ndarray
+    inst_mesh: np.ndarray
+    inst_material: np.ndarray
+    object_from_world: np.ndarray
+    normal_from_object: np.ndarray
+    inst_lo: np.ndarray
+    inst_hi: np.ndarray
+    mat_kd: np.ndarray
+    mat_ks: np.ndarray
+    mat_shininess: np.ndarray
+    light_position: np.ndarray
+    light_colour: np.ndarray
+    light_falloff: np.ndarray
+    ambient: np.ndarray
+    meshes: MeshTable
+    features: Features
+    names: tuple
+
+    @property
+    def geometry(self) -> tuple:
+        """What intersection kernels take: instances, then the mesh table."""
+        return (self.inst_type, self.inst_mesh, self.object_from_world,
+                self.inst_lo, self.inst_hi) + self.meshes.arrays
+
+    @property
+    def lights(self) -> tuple:
+        return self.light_position, self.light_colour, self.light_falloff
+
+
+def build_world(job: RenderJob) -> World:
+    instances = job.instances
+    n = len(instances)
+    meshes, mesh_ids = [], {}
+    materials, material_ids = [], {}
+    inst_type = np.zeros(n, np.int32)
+    inst_mesh = np.full(n, -1, np.int32)
+    inst_material = np.zeros(n, np.int32)
+    object_from_world = np.zeros((n, 3, 4))
+    normal_from_object = np.zeros((n, 3, 3))
+    inst_lo, inst_hi = np.zeros((n, 3)), np.zeros((n, 3))
+    for i, inst in enumerate(instances):
+        inst_type[i] = inst.primitive
+        if inst.material not in material_ids:  # materials are shared by identity
+            material_ids[inst.material] = len(materials)
+            materials.append(inst.material)
+        inst_material[i] = material_ids[inst.material]
+        m = inst.world_from_object
+        inverse = np.linalg.inv(m)
+        object_from_world[i] = inverse[:3, :]
+        normal_from_object[i] = inverse[:3, :3].T
+        if inst.primitive == MESH:
+            if inst.mesh not in mesh_ids:  # one packed copy per mesh, shared by instances
+                mesh_ids[inst.mesh] = len(meshes)
+                meshes.append(inst.mesh)
+            inst_mesh[i] = mesh_ids[inst.mesh]
+            lo = inst.mesh.vertices.min(axis=0)
+            hi = inst.mesh.vertices.max(axis=0)
+        else:
+            lo, hi = map(np.array, CANONICAL_BOUNDS[inst.primitive])
+        inst_lo[i], inst_hi[i] = transform_bounds(m, lo, hi)
+    lights = job.lights
+    return World(
+        inst_type, inst_mesh, inst_material, object_from_world, normal_from_object,
+        inst_lo, inst_hi,
+        np.array([mt.kd for mt in materials], float).reshape(-1, 3),
+        np.array([mt.ks for mt in materials], float).reshape(-1, 3),
+        np.array([mt.shininess for mt in materials], float),
+        np.array([lt.position for lt in lights], float).reshape(-1, 3),
+        np.array([lt.colour for lt in lights], float).reshape(-1, 3),
+        np.array([lt.falloff for lt in lights], float).reshape(-1, 3),
+        np.array(job.ambient, float),
+        pack_meshes(meshes),
+        Features(has_meshes=bool(meshes),
+                 has_smooth_normals=any(len(m.normals) for m in meshes),
+                 n_point_lights=len(lights)),
+        tuple(inst.name for inst in instances),
+    )
+
+
+def transform_bounds(m: np.ndarray, lo, hi) -> tuple[np.ndarray, np.ndarray]:
+    """World bounds of an object-space box: the extent of its 8 transformed corners,
+    widened by a few ulps so rounding in the transform never clips the object."""
+    corners = np.array([[x, y, z, 1.0] for x in (lo[0], hi[0])
+                        for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    world = corners @ m[:3, :].T
+    w_lo, w_hi = world.min(axis=0), world.max(axis=0)
+    pad = 1e-12 * np.maximum(np.abs(w_lo), np.abs(w_hi)).max()
+    return w_lo - pad, w_hi + pad

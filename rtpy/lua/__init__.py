@@ -1,0 +1,1 @@
+"""The sandboxed Lua runtime that runs scene scripts and builds the scene graph."""

@@ -1,0 +1,190 @@
+"""The gr table: every function and method a scene can call, with its checks.
+
+Each function takes the raw Lua arguments, checks them (args.py) and returns
+(kind, object) where kind says how Lua wraps the result ('node', 'material',
+'light' or None). Reference: docs/lua-api.md.
+"""
+import numpy as np
+
+from ..compile.flatten import flatten
+from ..scene import transforms
+from ..scene.camera import Camera
+from ..scene.job import RenderJob
+from ..scene.nodes import BOX, MESH, SPHERE, Material, MeshData, Node, PointLight
+from ..scene.obj import ObjError, read_obj, triangulate
+from . import args as a
+from .args import ArgError
+from .sandbox import Sandbox
+
+
+class GrApi:
+    """The Python side of gr for one scene run; collects render jobs."""
+
+    def __init__(self, sandbox: Sandbox, era_detector, forced_era: str | None):
+        self.sandbox = sandbox
+        self.era = era_detector
+        self.forced_era = forced_era
+        self.jobs: list[RenderJob] = []
+
+    FUNCTIONS = ("node", "joint", "sphere", "cube", "nh_sphere", "nh_box", "mesh",
+                 "material", "light", "render")
+    METHODS = {
+        "node": ("add_child", "set_material", "translate", "scale", "rotate", "render"),
+        "material": (),
+        "light": (),
+    }
+
+    # -- nodes ---------------------------------------------------------------
+    def node(self, where, *args):
+        a.count(args, ["name"], "gr.node")
+        return "node", Node(a.string(args[0], a.label(1, "name")))
+
+    def joint(self, where, *args):
+        a.count(args, ["name", "x_range", "y_range"], "gr.joint")
+        name = a.string(args[0], a.label(1, "name"))
+        for i, what in ((1, "x_range"), (2, "y_range")):
+            a.vec3(args[i], a.label(i + 1, what + " {min, init, max}"))
+        return "node", Node(name)
+
+    def sphere(self, where, *args):
+        a.count(args, ["name"], "gr.sphere")
+        return "node", Node(a.string(args[0], a.label(1, "name")), primitive=SPHERE)
+
+    def cube(self, where, *args):
+        a.count(args, ["name"], "gr.cube")
+        return "node", Node(a.string(args[0], a.label(1, "name")), primitive=BOX)
+
+    def nh_sphere(self, where, *args):
+        a.count(args, ["name", "centre", "radius"], "gr.nh_sphere")
+        name = a.string(args[0], a.label(1, "name"))
+        centre = a.vec3(args[1], a.label(2, "centre"))
+        radius = a.positive(args[2], a.label(3, "radius"))
+        m = transforms.translation(*centre) @ transforms.scaling(radius, radius, radius)
+        return "node", Node(name, primitive=SPHERE, primitive_matrix=m)
+
+    def nh_box(self, where, *args):
+        a.count(args, ["name", "corner", "size"], "gr.nh_box")
+        name = a.string(args[0], a.label(1, "name"))
+        corner = a.vec3(args[1], a.label(2, "corner"))
+        size = a.positive(args[2], a.label(3, "size"))
+        m = transforms.translation(*corner) @ transforms.scaling(size, size, size)
+        return "node", Node(name, primitive=BOX, primitive_matrix=m)
+
+    def mesh(self, where, *args):
+        if len(args) == 2:
+            name = a.string(args[0], a.label(1, "name"))
+            filename = a.string(args[1], a.label(2, "OBJ file name"))
+            path = self.sandbox.resolve(filename)
+            if not path.is_file():
+                raise ArgError(f"argument 2: OBJ file not found (tried {path})")
+            try:
+                data = read_obj(path)
+            except ObjError as e:
+                raise ArgError(str(e)) from None
+            self.era.add("2015", "gr.mesh with an OBJ file name", where)
+        elif len(args) == 3:
+            name = a.string(args[0], a.label(1, "name"))
+            data = self._table_mesh(args[1], args[2])
+            self.era.add("2005", "gr.mesh with Lua tables of vertices and faces", where)
+        else:
+            raise ArgError("expects (name, 'file.obj') or (name, vertices, faces), "
+                           f"got {len(args)} arguments")
+        return "node", Node(name, primitive=MESH, mesh=data)
+
+    @staticmethod
+    def _table_mesh(lua_verts, lua_faces) -> MeshData:
+        label_v, label_f = a.label(2, "vertices"), a.label(3, "faces")
+        verts = [a.vec3(v, f"{label_v}[{i}]") for i, v in enumerate(a.sequence(lua_verts, label_v), 1)]
+        faces = []
+        for i, face in enumerate(a.sequence(lua_faces, label_f), 1):
+            here = f"{label_f}[{i}]"
+            idx = [a.integer(x, f"{here}[{j}]", 0, len(verts) - 1)
+                   for j, x in enumerate(a.sequence(face, here), 1)]
+            if len(idx) < 3:
+                raise ArgError(f"{here} must have at least 3 vertex indices, got {len(idx)}")
+            faces.append(idx)
+        if not faces:
+            raise ArgError(f"{label_f} is empty")
+        return MeshData(np.array(verts, dtype=np.float64).reshape(-1, 3), triangulate(faces))
+
+    # -- materials and lights ------------------------------------------------
+    def material(self, where, *args):
+        a.count(args, ["kd", "ks", "shininess"], "gr.material")
+        kd = a.vec3(args[0], a.label(1, "kd"))
+        ks = a.vec3(args[1], a.label(2, "ks"))
+        shininess = a.non_negative(args[2], a.label(3, "shininess"))
+        return "material", Material(kd, ks, shininess)
+
+    def light(self, where, *args):
+        a.count(args, ["position", "colour", "falloff"], "gr.light")
+        position = a.vec3(args[0], a.label(1, "position"))
+        colour = a.vec3(args[1], a.label(2, "colour"))
+        falloff = a.vec3(args[2], a.label(3, "falloff {c0, c1, c2}"))
+        if min(falloff) < 0 or max(falloff) <= 0:
+            raise ArgError("argument 3 (falloff) must be non-negative and not all zero")
+        return "light", PointLight(position, colour, falloff)
+
+    # -- render --------------------------------------------------------------
+    RENDER_ARGS = ["root", "file", "width", "height", "eye", "view", "up", "fov",
+                   "ambient", "lights"]
+
+    def render(self, where, *args):
+        a.count(args, self.RENDER_ARGS, "gr.render")
+        root = a.instance_of(args[0], Node, a.label(1, "root"), "a node")
+        return self._render(root, args[1:], first=2)
+
+    def _render(self, root: Node, args: tuple, first: int):
+        """gr.render(root, ...) and root:render(...): args start at `file`."""
+        def label(i):  # i indexes RENDER_ARGS[1:]
+            return a.label(first + i, self.RENDER_ARGS[1 + i])
+        output = a.string(args[0], label(0))
+        width = a.integer(args[1], label(1), 1, 16384)
+        height = a.integer(args[2], label(2), 1, 16384)
+        eye, view, up = (a.vec3(args[i], label(i)) for i in (3, 4, 5))
+        fov = a.number(args[6], label(6))
+        if not 0 < fov < 180:
+            raise ArgError(f"{label(6)} must be between 0 and 180 degrees, got {fov:g}")
+        ambient = a.vec3(args[7], label(7))
+        lights = tuple(a.instance_of(x, PointLight, f"{label(8)}[{i}]", "a light")
+                       for i, x in enumerate(a.sequence(args[8], label(8)), 1))
+        try:
+            camera = Camera.look(eye, view, up, fov)
+        except ValueError as e:
+            raise ArgError(str(e)) from None
+        era, reason = (self.forced_era, "forced by --era") if self.forced_era else self.era.decide()
+        self.jobs.append(RenderJob(output, width, height, camera, ambient, lights,
+                                   tuple(flatten(root, era)), era, reason,
+                                   str(self.sandbox.scene_path)))
+        return None, None
+
+    # -- methods -------------------------------------------------------------
+    def node_add_child(self, node, *args):
+        a.count(args, ["child"], "add_child")
+        node.children.append(a.instance_of(args[0], Node, a.label(1, "child"), "a node"))
+
+    def node_set_material(self, node, *args):
+        a.count(args, ["material"], "set_material")
+        node.material = a.instance_of(args[0], Material, a.label(1, "material"), "a material")
+
+    def node_translate(self, node, *args):
+        a.count(args, ["x", "y", "z"], "translate")
+        node.ops.append(transforms.translation(
+            *(a.number(v, a.label(i, n)) for i, (v, n) in enumerate(zip(args, "xyz"), 1))))
+
+    def node_scale(self, node, *args):
+        a.count(args, ["x", "y", "z"], "scale")
+        factors = [a.number(v, a.label(i, n)) for i, (v, n) in enumerate(zip(args, "xyz"), 1)]
+        if 0.0 in factors:
+            raise ArgError("a scale factor of 0 flattens the node to nothing")
+        node.ops.append(transforms.scaling(*factors))
+
+    def node_rotate(self, node, *args):
+        a.count(args, ["axis", "degrees"], "rotate")
+        axis = a.string(args[0], a.label(1, "axis"))
+        if axis.lower() not in ("x", "y", "z"):
+            raise ArgError(f"argument 1 (axis) must be 'x', 'y' or 'z', got {axis!r}")
+        node.ops.append(transforms.rotation(axis, a.number(args[1], a.label(2, "degrees"))))
+
+    def node_render(self, node, *args):
+        a.count(args, self.RENDER_ARGS[1:], "render")
+        return self._render(node, args, first=1)

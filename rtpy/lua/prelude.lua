@@ -1,0 +1,166 @@
+-- The Lua side of rtpy's sandbox. Run once per scene with `host`, a table of
+-- Python callbacks. Returns the environment the scene runs in: only what a scene
+-- needs (gr, safe standard libraries, old-Lua names, require and io.open of files
+-- beside the scene). The real os, io, debug, package and load stay out of reach.
+local host = ...
+local real_load, getinfo = load, debug.getinfo
+local select, error, setmetatable, type = select, error, setmetatable, type
+
+-- Where the scene called us from, for era evidence ("hier.lua:12").
+local function caller(level)
+  local info = getinfo(level + 1, "Sl")
+  return info and (info.short_src .. ":" .. info.currentline) or "?"
+end
+
+local function copy(t)
+  local c = {}
+  for k, v in pairs(t) do c[k] = v end
+  return c
+end
+
+-- Python objects reach Lua wrapped in a table, so that methods and errors go
+-- through the wrappers below (Lua never touches a Python attribute).
+local metatables = {}
+local function wrap(kind, obj)
+  if kind == nil then return obj end
+  return setmetatable({_py = obj}, metatables[kind])
+end
+
+local function checked(ok, kind, obj, ...)
+  -- level 3: the scene's line that called the gr function or method
+  if not ok then error(kind, 3) end
+  return wrap(kind, obj)
+end
+
+local gr = {}
+for _, name in ipairs(host.gr_names) do
+  gr[name] = function(...)
+    local result = checked(host.call_gr(name, caller(2), ...))
+    return result
+  end
+end
+setmetatable(gr, {__index = function(_, name)
+  error("gr." .. tostring(name) .. " is not a function rtpy knows (see docs/lua-api.md)", 2)
+end})
+
+for kind, names in pairs(host.method_names) do
+  local methods = {}
+  for _, name in ipairs(names) do
+    methods[name] = function(self, ...)
+      if type(self) ~= "table" or self._py == nil then
+        error(kind .. ":" .. name .. " must be called with ':' (obj:" .. name .. "(...))", 2)
+      end
+      local result = checked(host.call_method(kind, name, self._py, ...))
+      return result
+    end
+  end
+  metatables[kind] = {
+    __index = function(_, key)
+      local m = methods[key]
+      if m == nil then error(kind .. " has no method '" .. tostring(key) .. "'", 2) end
+      return m
+    end,
+    __tostring = function(self) return kind end,
+  }
+end
+
+-- A read-only file over the lines of a file beside the scene (readobj.lua).
+local function open_lines(lines)
+  local i = 0
+  local f = {}
+  function f:lines()
+    return function() i = i + 1; return lines[i] end
+  end
+  function f:read(fmt)
+    fmt = fmt or "l"
+    if type(fmt) == "string" then fmt = fmt:gsub("^%*", "") end
+    if fmt == "a" then
+      local rest = {}
+      for j = i + 1, #lines do rest[#rest + 1] = lines[j] end
+      i = #lines
+      return table.concat(rest, "\n")
+    elseif fmt == "l" or fmt == "L" then
+      i = i + 1
+      return lines[i]
+    elseif fmt == "n" then
+      i = i + 1
+      return lines[i] and tonumber(lines[i])
+    end
+    error("file:read: format " .. tostring(fmt) .. " is not supported", 2)
+  end
+  function f:close() return true end
+  return f
+end
+
+local io_sandbox = {
+  open = function(name, mode)
+    local lines, message = host.read_lines(name, mode, caller(2))
+    if lines == nil then return nil, message end
+    return open_lines(lines)
+  end,
+  write = function(...) host.print(...) end,
+}
+io_sandbox.lines = function(name)
+  local f, message = io_sandbox.open(name)
+  if f == nil then error(message, 2) end
+  return f:lines()
+end
+
+local env = {
+  assert = assert, error = error, ipairs = ipairs, next = next, pairs = pairs,
+  pcall = pcall, select = select, tonumber = tonumber, tostring = tostring,
+  type = type, xpcall = xpcall, setmetatable = setmetatable,
+  getmetatable = getmetatable, rawget = rawget, rawset = rawset,
+  rawequal = rawequal, rawlen = rawlen, _VERSION = _VERSION,
+  string = copy(string), table = copy(table), math = copy(math),
+  coroutine = copy(coroutine), utf8 = copy(utf8),
+  os = {time = os.time, clock = os.clock, date = os.date},
+  io = io_sandbox,
+  print = function(...) host.print(...) end,
+  gr = gr,
+}
+env._G = env
+
+-- Old Lua (5.0/5.1) names that 2005-era scenes use; each is evidence of the era.
+local real_unpack, real_gmatch = table.unpack, string.gmatch
+env.unpack = function(...)
+  host.evidence("2005", "unpack()", caller(2))
+  return real_unpack(...)
+end
+env.table.unpack = function(...)
+  host.evidence("2015", "table.unpack()", caller(2))
+  return real_unpack(...)
+end
+env.string.gfind = function(...)
+  host.evidence("2005", "string.gfind()", caller(2))
+  return real_gmatch(...)
+end
+env.table.getn = function(t) return #t end
+env.math.mod = math.fmod
+env.math.pow = function(x, y) return x ^ y end
+env.loadstring = function(chunk, name) return real_load(chunk, name, "t", env) end
+env.load = function(chunk, name, mode, e) return real_load(chunk, name, "t", e or env) end
+
+-- require('name') runs name.lua from the scene's folder, once.
+local loaded = {}
+env.require = function(name)
+  if type(name) ~= "string" then error("require: the module name must be a string", 2) end
+  if loaded[name] ~= nil then return loaded[name] end
+  local source, chunkname = host.read_module(name)
+  if source == nil then error(chunkname, 2) end
+  local chunk, message = real_load(source, chunkname, "t", env)
+  if chunk == nil then error(message, 0) end
+  local result = chunk(name)
+  if result == nil then result = true end
+  loaded[name] = result
+  return result
+end
+
+-- Run the scene itself: syntax errors come back as (nil, message).
+local function run(source, chunkname)
+  local chunk, message = real_load(source, chunkname, "t", env)
+  if chunk == nil then error(message, 0) end
+  return chunk()
+end
+
+return run

@@ -1,0 +1,119 @@
+"""Run a scene script in a sandboxed Lua 5.4 (lupa) and collect its render jobs.
+
+The script sees only the environment prelude.lua builds. Every gr call goes
+through a Lua wrapper that turns a failed check into `error(message, level)` so
+that Lua itself prefixes the script's file and line.
+"""
+from importlib import resources
+from pathlib import Path
+
+import lupa.lua54 as lupa
+
+from ..scene.job import RenderJob
+from .api import GrApi
+from .args import ArgError
+from .era import EraDetector
+from .sandbox import Sandbox
+
+
+class SceneError(Exception):
+    """A scene that cannot be run; the message is one line naming file and line."""
+
+
+def _deny_attributes(obj, name, is_setting):
+    raise AttributeError("Python attributes are not visible to scenes")
+
+
+def load_scene(path: str | Path, era: str | None = None, echo=print) -> list[RenderJob]:
+    """Run the scene file and return one RenderJob per gr.render call."""
+    path = Path(path)
+    if not path.is_file():
+        raise SceneError(f"{path}: scene file not found")
+    sandbox = Sandbox(path)
+    api = GrApi(sandbox, EraDetector(), era)
+    lua = lupa.LuaRuntime(unpack_returned_tuples=True, register_eval=False,
+                          register_builtins=False, attribute_filter=_deny_attributes)
+    host = _host(lua, api, sandbox, echo)
+    prelude = resources.files("rtpy.lua").joinpath("prelude.lua").read_text()
+    run = lua.execute(prelude, host)
+    try:
+        run(_source(path), "@" + str(path))
+    except lupa.LuaError as e:
+        raise SceneError(_first_line(e)) from None
+    if not api.jobs:
+        raise SceneError(f"{path}: the scene never calls gr.render, so there is nothing to render")
+    return api.jobs
+
+
+def _host(lua, api: GrApi, sandbox: Sandbox, echo):
+    """The table of Python callbacks the prelude may use, and nothing else."""
+    def call_gr(name, where, *args):
+        try:
+            kind, obj = getattr(api, name)(where, *args)
+        except (ArgError, PermissionError) as e:
+            return False, f"gr.{name}: {e}", None
+        return True, kind, obj
+
+    def call_method(kind, name, obj, *args):
+        try:
+            result = getattr(api, f"{kind}_{name}")(obj, *args)
+        except (ArgError, PermissionError) as e:
+            return False, f"{kind} '{obj.name}':{name}: {e}", None
+        return (True,) + (result or (None, None))
+
+    def read_lines(name, mode, where):
+        if not isinstance(name, str):
+            return None, "io.open: the file name must be a string"
+        if mode not in (None, "r", "rb"):
+            return None, f"io.open: scenes may only read files, not open them with mode {mode!r}"
+        try:
+            path = sandbox.resolve(name)
+            text = path.read_text(encoding="utf-8", errors="replace")
+        except PermissionError as e:
+            return None, str(e)
+        except OSError:
+            return None, f"{name}: no such file beside the scene (tried {sandbox.resolve(name)})"
+        return lua.table_from(text.splitlines()), None
+
+    def read_module(name):
+        filename = name.replace(".", "/") + ".lua"
+        try:
+            path = sandbox.resolve(filename)
+        except PermissionError as e:
+            return None, f"require('{name}'): {e}"
+        if not path.is_file():
+            return None, f"require('{name}'): module not found (tried {path})"
+        return _source(path), "@" + sandbox.display(path)
+
+    def echo_lua(*values):
+        echo("\t".join(_lua_str(v) for v in values))
+
+    return lua.table_from({
+        "gr_names": lua.table_from(GrApi.FUNCTIONS),
+        "method_names": lua.table_from({k: lua.table_from(v) for k, v in GrApi.METHODS.items()}),
+        "call_gr": call_gr, "call_method": call_method, "read_lines": read_lines,
+        "read_module": read_module, "evidence": api.era.add, "print": echo_lua,
+    })
+
+
+def _source(path: Path) -> str:
+    """The script's text; a leading '#' line is blanked as Lua's own loader does."""
+    text = path.read_text(encoding="utf-8", errors="replace")
+    if text.startswith("#"):
+        text = "--" + text  # keeps the line numbers
+    return text
+
+
+def _first_line(error: Exception) -> str:
+    message = str(error).split("\nstack traceback:")[0].strip()
+    return message.splitlines()[0] if message else "unknown Lua error"
+
+
+def _lua_str(value) -> str:
+    if value is None:
+        return "nil"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float) and value.is_integer():
+        return f"{value:.1f}"
+    return str(value)

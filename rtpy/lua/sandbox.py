@@ -1,0 +1,22 @@
+"""What a scene may touch on disk: files inside its own folder, read only."""
+from pathlib import Path
+
+
+class Sandbox:
+    def __init__(self, scene_path: Path):
+        self.scene_path = Path(scene_path)
+        self.folder = self.scene_path.resolve().parent
+
+    def resolve(self, name: str) -> Path:
+        """A path beside the scene; ValueError if it leaves the scene's folder."""
+        path = (self.folder / name).resolve()
+        if path != self.folder and self.folder not in path.parents:
+            raise PermissionError(f"{name!r} is outside the scene's folder {self.folder}")
+        return path
+
+    def display(self, path: Path) -> str:
+        """A path as the user named the scene: relative when the scene was."""
+        try:
+            return str(self.scene_path.parent / path.relative_to(self.folder))
+        except ValueError:
+            return str(path)

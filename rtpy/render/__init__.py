@@ -1,0 +1,1 @@
+"""The wavefront renderer: ray records, stages, the loop, film, statistics."""

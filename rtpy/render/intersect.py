@@ -1,0 +1,139 @@
+"""Intersection stages: the closest hit of each ray, and any hit for shadow rays.
+
+Each ray visits every instance whose world bounds it crosses (all of them with
+-n), moves into the instance's object space, and meets its canonical primitive
+there. t is the same in both spaces because the direction is transformed
+without normalising. Counters per ray feed the statistics.
+"""
+import math
+
+import numpy as np
+from numba import prange
+
+from ..jit import kernel, scalar
+from ..scene.nodes import BOX, MESH, SPHERE
+from ..shapes.box import hit_bounds, intersect_box
+from ..shapes.sphere import intersect_sphere
+from ..shapes.triangle import intersect_triangle
+from .records import HitBatch, RayBatch
+
+INF = math.inf
+
+
+@scalar
+def intersect_mesh(vertices, triangles, tri_offset, mesh, ox, oy, oz, dx, dy, dz, t_max):
+    """Nearest triangle of one mesh: (t, triangle, b1, b2, tests)."""
+    best_t, best_tri, best_b1, best_b2 = t_max, -1, 0.0, 0.0
+    first, last = tri_offset[mesh], tri_offset[mesh + 1]
+    for k in range(first, last):
+        a, b, c = triangles[k, 0], triangles[k, 1], triangles[k, 2]
+        t, b1, b2 = intersect_triangle(
+            ox, oy, oz, dx, dy, dz, best_t,
+            vertices[a, 0], vertices[a, 1], vertices[a, 2],
+            vertices[b, 0], vertices[b, 1], vertices[b, 2],
+            vertices[c, 0], vertices[c, 1], vertices[c, 2])
+        if t < best_t:
+            best_t, best_tri, best_b1, best_b2 = t, k - first, b1, b2
+    if best_tri < 0:
+        best_t = INF
+    return best_t, best_tri, best_b1, best_b2, last - first
+
+
+@scalar
+def intersect_instance(geometry, i, ox, oy, oz, dx, dy, dz, t_max):
+    """Nearest hit of instance i in (0, t_max): (t, prim, b1, b2, primitive tests)."""
+    inst_type, inst_mesh, ofw, lo, hi, vertices, triangles, tri_offset = geometry
+    m = ofw[i]
+    px = m[0, 0] * ox + m[0, 1] * oy + m[0, 2] * oz + m[0, 3]
+    py = m[1, 0] * ox + m[1, 1] * oy + m[1, 2] * oz + m[1, 3]
+    pz = m[2, 0] * ox + m[2, 1] * oy + m[2, 2] * oz + m[2, 3]
+    qx = m[0, 0] * dx + m[0, 1] * dy + m[0, 2] * dz
+    qy = m[1, 0] * dx + m[1, 1] * dy + m[1, 2] * dz
+    qz = m[2, 0] * dx + m[2, 1] * dy + m[2, 2] * dz
+    kind = inst_type[i]
+    if kind == SPHERE:
+        return intersect_sphere(px, py, pz, qx, qy, qz, t_max), 0, 0.0, 0.0, 1
+    if kind == BOX:
+        t, face = intersect_box(px, py, pz, qx, qy, qz, t_max)
+        return t, face, 0.0, 0.0, 1
+    return intersect_mesh(vertices, triangles, tri_offset, inst_mesh[i],
+                          px, py, pz, qx, qy, qz, t_max)
+
+
+@scalar
+def closest_hit(geometry, use_bounds, ox, oy, oz, dx, dy, dz, t_max):
+    """(t, instance, prim, b1, b2, box tests, primitive tests) for one ray."""
+    inst_type, inst_mesh, ofw, lo, hi = geometry[0], geometry[1], geometry[2], geometry[3], geometry[4]
+    ix, iy, iz = 1.0 / dx, 1.0 / dy, 1.0 / dz
+    best_t, best_i, best_prim, best_b1, best_b2 = t_max, -1, -1, 0.0, 0.0
+    box_tests, prim_tests = 0, 0
+    for i in range(inst_type.shape[0]):
+        if use_bounds:
+            box_tests += 1
+            if not hit_bounds(ox, oy, oz, ix, iy, iz, lo[i, 0], lo[i, 1], lo[i, 2],
+                              hi[i, 0], hi[i, 1], hi[i, 2], best_t):
+                continue
+        t, prim, b1, b2, tests = intersect_instance(geometry, i, ox, oy, oz, dx, dy, dz, best_t)
+        prim_tests += tests
+        if t < best_t:
+            best_t, best_i, best_prim, best_b1, best_b2 = t, i, prim, b1, b2
+    if best_i < 0:
+        best_t = INF
+    return best_t, best_i, best_prim, best_b1, best_b2, box_tests, prim_tests
+
+
+@scalar
+def any_hit(geometry, use_bounds, ox, oy, oz, dx, dy, dz, t_max):
+    """(occluded, box tests, primitive tests): stops at the first hit below t_max."""
+    inst_type, lo, hi = geometry[0], geometry[3], geometry[4]
+    ix, iy, iz = 1.0 / dx, 1.0 / dy, 1.0 / dz
+    box_tests, prim_tests = 0, 0
+    for i in range(inst_type.shape[0]):
+        if use_bounds:
+            box_tests += 1
+            if not hit_bounds(ox, oy, oz, ix, iy, iz, lo[i, 0], lo[i, 1], lo[i, 2],
+                              hi[i, 0], hi[i, 1], hi[i, 2], t_max):
+                continue
+        t, prim, b1, b2, tests = intersect_instance(geometry, i, ox, oy, oz, dx, dy, dz, t_max)
+        prim_tests += tests
+        if t < t_max:
+            return True, box_tests, prim_tests
+    return False, box_tests, prim_tests
+
+
+@kernel
+def _closest_kernel(origin, direction, t_max, geometry, use_bounds,
+                    t, inst, prim, b1, b2, box_tests, prim_tests):
+    for r in prange(origin.shape[0]):
+        (t[r], inst[r], prim[r], b1[r], b2[r], box_tests[r], prim_tests[r]) = closest_hit(
+            geometry, use_bounds, origin[r, 0], origin[r, 1], origin[r, 2],
+            direction[r, 0], direction[r, 1], direction[r, 2], t_max[r])
+
+
+@kernel
+def _any_kernel(origin, direction, t_max, geometry, use_bounds,
+                occluded, box_tests, prim_tests):
+    for r in prange(origin.shape[0]):
+        occluded[r], box_tests[r], prim_tests[r] = any_hit(
+            geometry, use_bounds, origin[r, 0], origin[r, 1], origin[r, 2],
+            direction[r, 0], direction[r, 1], direction[r, 2], t_max[r])
+
+
+def intersect_closest(rays: RayBatch, geometry: tuple, use_bounds: bool) -> tuple[HitBatch, int, int]:
+    """The closest hit of every ray, with the batch's box and primitive test counts."""
+    n = rays.size
+    hits = HitBatch.empty(n)
+    box_tests, prim_tests = np.zeros(n, np.int64), np.zeros(n, np.int64)
+    _closest_kernel(rays.origin, rays.direction, rays.t_max, geometry, use_bounds,
+                    hits.t, hits.inst, hits.prim, hits.b1, hits.b2, box_tests, prim_tests)
+    return hits, int(box_tests.sum()), int(prim_tests.sum())
+
+
+def intersect_any(rays: RayBatch, geometry: tuple, use_bounds: bool) -> tuple[np.ndarray, int, int]:
+    """Whether anything blocks each ray before its t_max (shadow rays)."""
+    n = rays.size
+    occluded = np.zeros(n, np.bool_)
+    box_tests, prim_tests = np.zeros(n, np.int64), np.zeros(n, np.int64)
+    _any_kernel(rays.origin, rays.direction, rays.t_max, geometry, use_bounds,
+                occluded, box_tests, prim_tests)
+    return occluded, int(box_tests.sum()), int(prim_tests.sum())

@@ -1,0 +1,100 @@
+"""The wavefront loop: the image in 20 bands of rows, each traced as one wave.
+
+    generate_camera_rays → intersect_closest → (misses) add_background
+                         → surface_frames → spawn_shadow_rays → intersect_any
+                         → shade_direct → accumulate
+
+Bands make progress and partial writes fall every 5%. Each stage is a numba
+kernel over the whole wave; a stage the scene does not need is never called.
+"""
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..compile.world import World, build_world
+from ..scene.job import RenderJob
+from ..shading.background import background
+from ..shading.phong import shade_direct, spawn_shadow_rays
+from ..shading.surface import surface_frames
+from .camera_rays import generate_camera_rays
+from .film import write_png
+from .intersect import intersect_any, intersect_closest
+from .options import RenderOptions
+from .progress import Progress
+from .records import RayBatch
+from .sampling import samples_per_side
+from .stats import RenderStats
+
+BANDS = 20
+
+
+def output_path(job: RenderJob, options: RenderOptions, index: int = 0) -> Path:
+    if options.output is None:
+        return Path(job.output)
+    path = Path(options.output)
+    return path if index == 0 else path.with_name(f"{path.stem}_{index + 1}{path.suffix}")
+
+
+def render(job: RenderJob, options: RenderOptions = RenderOptions(), path: Path | None = None,
+           progress: Progress | None = None) -> tuple[np.ndarray, RenderStats]:
+    """Render a job; returns the float image (h, w, 3) and the statistics.
+
+    With a `path`, the PNG is written there (partially every 5% unless
+    options.partial_writes is off, completely at the end)."""
+    stats = RenderStats()
+    start = time.perf_counter()
+    width, height = options.size or (job.width, job.height)
+    with stats.stage("compile_world"):
+        world = build_world(job)
+    side = samples_per_side(options.antialias)
+    image = np.zeros((height, width, 3))
+    bands = np.linspace(0, height, min(BANDS, height) + 1).round().astype(int)
+    reported = 0
+    for k in range(len(bands) - 1):
+        row0, rows = bands[k], bands[k + 1] - bands[k]
+        with stats.stage("generate_camera_rays"):
+            rays = generate_camera_rays(job.camera, width, height, row0, rows, side)
+        stats.primary_rays += rays.size
+        radiance = trace(rays, world, options, stats)
+        image[row0:row0 + rows] = radiance.reshape(rows, width, side * side, 3).mean(axis=2)
+        percent = 5 * (20 * (k + 1) // (len(bands) - 1))
+        if percent > reported:
+            reported = percent
+            if progress is not None:
+                progress.update(percent)
+            if path is not None and options.partial_writes and percent < 100:
+                with stats.stage("write_partial_png"):
+                    write_png(path, image, fast=True)
+    stats.render_seconds = time.perf_counter() - start
+    if path is not None:
+        with stats.stage("write_png"):
+            write_png(path, image)
+    return image, stats
+
+
+def trace(rays: RayBatch, world: World, options: RenderOptions, stats: RenderStats) -> np.ndarray:
+    """Radiance (n, 3) arriving along each ray of a wave."""
+    radiance = np.zeros((rays.size, 3))
+    with stats.stage("intersect_closest"):
+        hits, box_tests, prim_tests = intersect_closest(rays, world.geometry, options.use_bounds)
+    stats.count_tests(box_tests, prim_tests)
+    with stats.stage("add_background"):
+        miss = hits.inst < 0
+        radiance[miss] += rays.weight[miss] * background(rays.direction[miss])
+    with stats.stage("surface_frames"):
+        surfaces = surface_frames(rays, hits, world, options.smooth)
+    visible = np.zeros(surfaces.size * world.light_position.shape[0], np.bool_)
+    if world.features.n_point_lights:
+        with stats.stage("spawn_shadow_rays"):
+            shadow_rays, pair = spawn_shadow_rays(surfaces, world.light_position)
+        stats.shadow_rays += shadow_rays.size
+        with stats.stage("intersect_any"):
+            occluded, box_tests, prim_tests = intersect_any(shadow_rays, world.geometry,
+                                                            options.use_bounds)
+        stats.count_tests(box_tests, prim_tests)
+        visible[pair] = ~occluded
+    with stats.stage("shade_direct"):
+        colour = shade_direct(surfaces, visible, world)
+        radiance[surfaces.ray] += rays.weight[surfaces.ray] * colour
+    return radiance

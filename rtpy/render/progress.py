@@ -1,0 +1,28 @@
+"""Progress at every 5%: a tqdm bar on a terminal, plain lines otherwise."""
+import sys
+
+from tqdm import tqdm
+
+
+class Progress:
+    def __init__(self, label: str, quiet: bool = False, stream=None):
+        self.stream = stream or sys.stderr
+        self.quiet = quiet
+        self.bar = None
+        if not quiet and self.stream.isatty():
+            self.bar = tqdm(total=100, desc=label, unit="%", file=self.stream,
+                            bar_format="{desc} {bar} {n:.0f}% [{elapsed}<{remaining}]")
+        self.percent = 0
+
+    def update(self, percent: int) -> None:
+        if self.quiet:
+            return
+        if self.bar is not None:
+            self.bar.update(percent - self.percent)
+        else:
+            print(f"{percent:3d}%", file=self.stream, flush=True)
+        self.percent = percent
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()

@@ -1,0 +1,60 @@
+"""Render statistics: one object the loop fills, tests read and the CLI prints.
+
+The manual's list (render time; primary, shadow, reflected, refracted and total
+rays; primitive and box tests and their averages per ray) plus the stages that
+ran and the seconds spent in each.
+"""
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+
+@dataclass
+class RenderStats:
+    primary_rays: int = 0
+    shadow_rays: int = 0
+    reflected_rays: int = 0
+    refracted_rays: int = 0
+    primitive_tests: int = 0
+    box_tests: int = 0
+    render_seconds: float = 0.0
+    stage_seconds: dict = field(default_factory=dict)  # stage name → seconds, in order run
+
+    @property
+    def total_rays(self) -> int:
+        return self.primary_rays + self.shadow_rays + self.reflected_rays + self.refracted_rays
+
+    @property
+    def stages_ran(self) -> list[str]:
+        return list(self.stage_seconds)
+
+    @contextmanager
+    def stage(self, name: str):
+        """Time a stage; its seconds add up over the waves."""
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.stage_seconds[name] = self.stage_seconds.get(name, 0.0) + time.perf_counter() - start
+
+    def count_tests(self, box_tests: int, primitive_tests: int) -> None:
+        self.box_tests += box_tests
+        self.primitive_tests += primitive_tests
+
+    def report(self) -> str:
+        per_ray = max(self.total_rays, 1)
+        lines = [
+            f"Render time:                 {self.render_seconds:.3f} s",
+            f"Primary rays:                {self.primary_rays:,}",
+            f"Shadow rays:                 {self.shadow_rays:,}",
+            f"Reflected rays:              {self.reflected_rays:,}",
+            f"Refracted rays:              {self.refracted_rays:,}",
+            f"Total rays:                  {self.total_rays:,}",
+            f"Primitive tests:             {self.primitive_tests:,}",
+            f"  per ray:                   {self.primitive_tests / per_ray:.2f}",
+            f"Bounding box tests:          {self.box_tests:,}",
+            f"  per ray:                   {self.box_tests / per_ray:.2f}",
+            "Stages (seconds):",
+        ]
+        lines += [f"  {name:<26} {seconds:.3f}" for name, seconds in self.stage_seconds.items()]
+        return "\n".join(lines)

@@ -1,0 +1,1 @@
+"""The scene graph: plain Python objects built by the Lua `gr` calls."""

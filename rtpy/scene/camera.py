@@ -1,0 +1,31 @@
+"""The pinhole camera of gr.render: eye, view direction, up, vertical fov."""
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Camera:
+    """eye (3,), forward/right/up (3,) orthonormal, tan_half_fov = tan(fov/2)."""
+    eye: np.ndarray
+    forward: np.ndarray
+    right: np.ndarray
+    up: np.ndarray
+    tan_half_fov: float
+
+    @staticmethod
+    def look(eye, view, up, fov_degrees: float) -> "Camera":
+        """Build the frame; `view` is a direction, not a point. Raises ValueError."""
+        view, up = np.asarray(view, float), np.asarray(up, float)
+        if not np.linalg.norm(view) > 0:
+            raise ValueError("the view direction has zero length")
+        if not np.linalg.norm(up) > 0:
+            raise ValueError("the up vector has zero length")
+        forward = view / np.linalg.norm(view)
+        right = np.cross(forward, up)
+        if not np.linalg.norm(right) > 1e-12 * np.linalg.norm(up):
+            raise ValueError("the up vector is parallel to the view direction")
+        right /= np.linalg.norm(right)
+        true_up = np.cross(right, forward)
+        return Camera(np.asarray(eye, float), forward, right, true_up,
+                      float(np.tan(np.radians(fov_degrees) / 2)))

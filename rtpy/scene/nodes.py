@@ -1,0 +1,58 @@
+"""Nodes, primitives, materials and lights of the scene graph.
+
+The graph is a DAG: `add_child` may put one node under several parents
+(instancing). Nodes keep their transform calls unevaluated (see transforms.py) so
+the era can be decided after the script has shown which one it is.
+"""
+from dataclasses import dataclass, field
+
+import numpy as np
+
+SPHERE, BOX, MESH = 0, 1, 2
+PRIMITIVE_NAMES = {SPHERE: "sphere", BOX: "box", MESH: "mesh"}
+
+
+@dataclass(eq=False)
+class Material:
+    """Phong material: ambient·kd + Σ (kd·(n·l) + ks·(r·v)^shininess)·I/falloff."""
+    kd: tuple
+    ks: tuple
+    shininess: float
+
+
+@dataclass(eq=False)
+class PointLight:
+    position: tuple
+    colour: tuple
+    falloff: tuple  # c0, c1, c2: intensity / (c0 + c1·d + c2·d²)
+
+
+@dataclass(eq=False)
+class MeshData:
+    """A polygon mesh, triangulated as a fan over each face.
+
+    vertices (V, 3) float64; triangles (F, 3) int32; face_of_triangle (F,) int32
+    gives the source polygon. normals (N, 3) and normal_index (F, 3) int32 are the
+    OBJ file's vertex normals (empty when it has none), -1 where a corner has none.
+    """
+    vertices: np.ndarray
+    triangles: np.ndarray
+    normals: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    normal_index: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int32))
+
+
+@dataclass(eq=False)
+class Node:
+    """A transform node (gr.node, gr.joint); geometry nodes add a primitive."""
+    name: str
+    ops: list = field(default_factory=list)
+    children: list = field(default_factory=list)
+    material: Material | None = None
+    primitive: int | None = None
+    # object space of the primitive inside this node (nh_sphere centre/radius ...)
+    primitive_matrix: np.ndarray = field(default_factory=lambda: np.eye(4))
+    mesh: MeshData | None = None
+
+    @property
+    def is_geometry(self) -> bool:
+        return self.primitive is not None

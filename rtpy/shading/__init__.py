@@ -1,0 +1,1 @@
+"""Shading: surface frames, Phong with shadow rays, the background."""

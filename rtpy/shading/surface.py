@@ -1,0 +1,109 @@
+"""The surface frame at each kept hit: position, normals, material.
+
+Only hits that survive intersection reach here (cheap hit first, frame later).
+Object-space normals go to world space with the inverse transpose of the
+instance matrix; both normals are turned to face the incoming ray, so meshes
+and open surfaces shade two-sided.
+"""
+import math
+
+import numpy as np
+from numba import prange
+
+from ..jit import kernel, scalar
+from ..scene.nodes import BOX, MESH, SPHERE
+from ..render.records import HitBatch, RayBatch, SurfaceBatch
+
+# Spawned rays start this far off the surface, relative to the size of the
+# hit's coordinates and distance: ~1e7 times the float64 rounding bound of a
+# re-projected hit (γ5·|p|), far below any feature a scene resolves.
+SPAWN_OFFSET = 1e-9
+
+
+@scalar
+def _normalise(x, y, z):
+    s = math.sqrt(x * x + y * y + z * z)
+    if s == 0.0:
+        return 0.0, 0.0, 0.0
+    return x / s, y / s, z / s
+
+
+@scalar
+def object_normal(kind, ofw, i, prim, b1, b2, vertices, triangles, tri_offset, mesh,
+                  corner_normals, smooth, px, py, pz):
+    """(geometric, shading) normals in object space at world point p."""
+    if kind == SPHERE:
+        m = ofw[i]
+        x = m[0, 0] * px + m[0, 1] * py + m[0, 2] * pz + m[0, 3]
+        y = m[1, 0] * px + m[1, 1] * py + m[1, 2] * pz + m[1, 3]
+        z = m[2, 0] * px + m[2, 1] * py + m[2, 2] * pz + m[2, 3]
+        return x, y, z, x, y, z
+    if kind == BOX:
+        axis, sign = prim // 2, (1.0 if prim % 2 == 1 else -1.0)
+        x = sign if axis == 0 else 0.0
+        y = sign if axis == 1 else 0.0
+        z = sign if axis == 2 else 0.0
+        return x, y, z, x, y, z
+    k = tri_offset[mesh] + prim
+    a, b, c = triangles[k, 0], triangles[k, 1], triangles[k, 2]
+    e1x, e1y, e1z = vertices[b, 0] - vertices[a, 0], vertices[b, 1] - vertices[a, 1], vertices[b, 2] - vertices[a, 2]
+    e2x, e2y, e2z = vertices[c, 0] - vertices[a, 0], vertices[c, 1] - vertices[a, 1], vertices[c, 2] - vertices[a, 2]
+    gx, gy, gz = e1y * e2z - e1z * e2y, e1z * e2x - e1x * e2z, e1x * e2y - e1y * e2x
+    if not smooth:
+        return gx, gy, gz, gx, gy, gz
+    b0 = 1.0 - b1 - b2
+    nx = b0 * corner_normals[k, 0, 0] + b1 * corner_normals[k, 1, 0] + b2 * corner_normals[k, 2, 0]
+    ny = b0 * corner_normals[k, 0, 1] + b1 * corner_normals[k, 1, 1] + b2 * corner_normals[k, 2, 1]
+    nz = b0 * corner_normals[k, 0, 2] + b1 * corner_normals[k, 1, 2] + b2 * corner_normals[k, 2, 2]
+    if nx == 0.0 and ny == 0.0 and nz == 0.0:
+        return gx, gy, gz, gx, gy, gz
+    return gx, gy, gz, nx, ny, nz
+
+
+@kernel
+def _frame_kernel(index, origin, direction, t, inst, prim, b1, b2,
+                  inst_type, inst_mesh, inst_material, ofw, nfo,
+                  vertices, triangles, tri_offset, corner_normals, smooth,
+                  p, n, ng, wo, material, scale):
+    for s in prange(index.shape[0]):
+        r = index[s]
+        i = inst[r]
+        dx, dy, dz = direction[r, 0], direction[r, 1], direction[r, 2]
+        px = origin[r, 0] + t[r] * dx
+        py = origin[r, 1] + t[r] * dy
+        pz = origin[r, 2] + t[r] * dz
+        gx, gy, gz, sx, sy, sz = object_normal(
+            inst_type[i], ofw, i, prim[r], b1[r], b2[r], vertices, triangles, tri_offset,
+            inst_mesh[i], corner_normals, smooth, px, py, pz)
+        m = nfo[i]
+        gx, gy, gz = _normalise(m[0, 0] * gx + m[0, 1] * gy + m[0, 2] * gz,
+                                m[1, 0] * gx + m[1, 1] * gy + m[1, 2] * gz,
+                                m[2, 0] * gx + m[2, 1] * gy + m[2, 2] * gz)
+        sx, sy, sz = _normalise(m[0, 0] * sx + m[0, 1] * sy + m[0, 2] * sz,
+                                m[1, 0] * sx + m[1, 1] * sy + m[1, 2] * sz,
+                                m[2, 0] * sx + m[2, 1] * sy + m[2, 2] * sz)
+        if gx * dx + gy * dy + gz * dz > 0.0:  # face the incoming ray
+            gx, gy, gz = -gx, -gy, -gz
+        if sx * gx + sy * gy + sz * gz < 0.0:  # shading normal on the same side
+            sx, sy, sz = -sx, -sy, -sz
+        p[s, 0], p[s, 1], p[s, 2] = px, py, pz
+        ng[s, 0], ng[s, 1], ng[s, 2] = gx, gy, gz
+        n[s, 0], n[s, 1], n[s, 2] = sx, sy, sz
+        wo[s, 0], wo[s, 1], wo[s, 2] = -dx, -dy, -dz
+        material[s] = inst_material[i]
+        scale[s] = SPAWN_OFFSET * max(abs(px), abs(py), abs(pz), t[r])
+
+
+def surface_frames(rays: RayBatch, hits: HitBatch, world, smooth: bool) -> SurfaceBatch:
+    """The frame of every ray that hit something."""
+    index = np.flatnonzero(hits.inst >= 0)
+    k = index.size
+    frames = SurfaceBatch(index, np.empty((k, 3)), np.empty((k, 3)), np.empty((k, 3)),
+                          np.empty((k, 3)), np.empty(k, np.int32), np.empty(k))
+    mt = world.meshes
+    _frame_kernel(index, rays.origin, rays.direction, hits.t, hits.inst, hits.prim,
+                  hits.b1, hits.b2, world.inst_type, world.inst_mesh, world.inst_material,
+                  world.object_from_world, world.normal_from_object,
+                  mt.vertices, mt.triangles, mt.tri_offset, mt.corner_normals, smooth,
+                  frames.p, frames.n, frames.ng, frames.wo, frames.material, frames.scale)
+    return frames
