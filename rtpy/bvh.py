@@ -1,0 +1,755 @@
+"""Bounding volume hierarchies: binned-SAH build, wide flattened nodes, mesh traversal.
+
+Lua: every `gr.mesh` gets one BVH in object space (shared by its instances); the top
+level over instances reuses `build_bvh` on the instances' world bounds.
+
+Build (docs/bvh.md, "Build"): a binary tree by binned SAH (Wald 2007), in numba.
+A node over primitives P with bounds A splits along the axis and bin plane that minimise
+    cost = C_trav A + C_isect (A_L N_L + A_R N_R)        (A = surface area, N = count)
+and becomes a leaf when  C_isect N A  is not larger and N <= max_leaf. The binary tree
+is then collapsed to a `WIDTH`-wide tree: each wide node opens its binary children,
+largest area first, until it holds `WIDTH` children.
+
+Layout (structure of arrays, one wide node = one row):
+    bounds[node, k, j]   k = 0..5 is lo_x, lo_y, lo_z, hi_x, hi_y, hi_z of child j
+    child[node, j]       >= 0: index of an inner node;  < 0: leaf, ~child = start << 4 | (count - 1)
+                         (prims prim_order[start : start + count]); empty slots have
+                         bounds lo = +inf, hi = -inf, which no ray can hit.
+Traversal (docs/bvh.md, "Traversal"): a stack of (ref, t_near); all children of a node
+are tested against the ray (robust slab test, NUMERICS §5), the hit ones pushed sorted
+so the nearest is popped first; a popped entry farther than the closest hit is skipped.
+"""
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from llvmlite import ir
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+from rtpy.jit import kernel, scalar
+from rtpy.shapes.triangle import INF, triangle_is_degenerate, watertight_core
+from rtpy.shapes.triangle import _pick as _pick3
+from rtpy.shapes.triangle import ray_shear as _shear
+
+WIDTH = 4          # children per node
+MAX_LEAF = 8       # triangles per leaf at most (<= 16, the leaf encoding has 4 bits)
+N_BINS = 16        # SAH bins per axis
+C_TRAV = 1.0       # SAH cost of one node visit, relative to
+C_ISECT = 1.0      # one primitive test
+STACK_SIZE = 128   # traversal stack entries (checked at build: 3 * depth + 1 <= this)
+LEAF_BITS = 4
+# Ize 2013: widen t_far by (1 + 2 gamma_3) so rounding never culls a box the ray touches
+T_FAR_WIDEN = 1.0 + 2.0 * (3 * 2.0 ** -53 / (1 - 3 * 2.0 ** -53))
+
+
+# ---------------------------------------------------------------- records
+
+@dataclass(frozen=True)
+class BVH:
+    """A flattened wide BVH over n primitives (root = node 0).
+
+    bounds     (m, 6, WIDTH) float64   child boxes, rows lo_x lo_y lo_z hi_x hi_y hi_z
+    child      (m, WIDTH)    int32     >= 0 inner node; < 0 leaf: ~c = start << 4 | (count-1)
+    prim_order (n,)          int32     leaf slot i holds primitive prim_order[i]
+    depth      int                     levels of wide nodes
+    """
+    bounds: np.ndarray
+    child: np.ndarray
+    prim_order: np.ndarray
+    depth: int
+
+
+@dataclass(frozen=True)
+class MeshBVH:
+    """A triangle mesh's BVH plus its triangles in leaf order.
+
+    bvh        BVH over the non-degenerate triangles
+    tri_verts  (f, 9) float64  a_xyz, b_xyz, c_xyz of leaf slot i
+    tri_index  (f,)   int32    original face index of leaf slot i
+    n_faces    int             faces in the input (degenerate ones are dropped: they never hit)
+    """
+    bvh: BVH
+    tri_verts: np.ndarray
+    tri_index: np.ndarray
+    n_faces: int
+
+    @property
+    def nbytes(self):
+        return (self.bvh.bounds.nbytes + self.bvh.child.nbytes + self.tri_verts.nbytes
+                + self.tri_index.nbytes)
+
+
+@dataclass(frozen=True)
+class PackedMeshes:
+    """Every mesh of a scene in one set of arrays (node and leaf refs made global).
+
+    node_bounds (M, 6, WIDTH) float64, node_child (M, WIDTH) int32,
+    tri_verts (T, 9) float64, tri_index (T,) int32 (original face index within its mesh),
+    node_offset (k+1,) int32 (root of mesh i = node_offset[i]),
+    tri_offset (k+1,) int32 (mesh i's triangles are slots tri_offset[i] : tri_offset[i+1]).
+    `arrays` is that tuple, in that order, to splat into the kernels.
+    """
+    node_bounds: np.ndarray
+    node_child: np.ndarray
+    tri_verts: np.ndarray
+    tri_index: np.ndarray
+    node_offset: np.ndarray
+    tri_offset: np.ndarray
+
+    @property
+    def arrays(self):
+        return (self.node_bounds, self.node_child, self.tri_verts, self.tri_index,
+                self.node_offset, self.tri_offset)
+
+
+# ---------------------------------------------------------------- build: binary SAH
+
+@scalar
+def _half_area(x0, y0, z0, x1, y1, z1):
+    ex = x1 - x0
+    ey = y1 - y0
+    ez = z1 - z0
+    if not (ex >= 0.0):  # empty box
+        return 0.0
+    return ex * ey + ey * ez + ez * ex
+
+
+@scalar
+def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect):
+    """Binned-SAH binary BVH. Node i: box (b_lo[i], b_hi[i]); count[i] > 0 is a leaf over
+    order[first[i] : first[i] + count[i]], else children first[i], second[i]."""
+    n = lo.shape[0]
+    order = np.arange(n).astype(np.int32)
+    cen = 0.5 * (lo + hi)
+    cap = max(2 * n - 1, 1)
+    b_lo = np.empty((cap, 3))
+    b_hi = np.empty((cap, 3))
+    first = np.zeros(cap, np.int32)
+    second = np.zeros(cap, np.int32)
+    count = np.zeros(cap, np.int32)
+    t_node = np.empty(cap + 1, np.int32)
+    t_start = np.empty(cap + 1, np.int32)
+    t_end = np.empty(cap + 1, np.int32)
+    bin_cnt = np.zeros((3, n_bins), np.int64)
+    bin_box = np.empty((3, n_bins, 6))
+    right_area = np.empty(n_bins)
+    n_nodes = 1
+    sp = 0
+    t_node[0] = 0
+    t_start[0] = 0
+    t_end[0] = n
+    sp = 1
+    if n == 0:
+        b_lo[0, :] = INF
+        b_hi[0, :] = -INF
+        count[0] = 0
+        return b_lo, b_hi, first, second, count, order, 0
+    while sp > 0:
+        sp -= 1
+        node = t_node[sp]
+        s = t_start[sp]
+        e = t_end[sp]
+        # node bounds and centroid bounds
+        x0 = y0 = z0 = INF
+        x1 = y1 = z1 = -INF
+        cx0 = cy0 = cz0 = INF
+        cx1 = cy1 = cz1 = -INF
+        for i in range(s, e):
+            p = order[i]
+            x0 = min(x0, lo[p, 0])
+            y0 = min(y0, lo[p, 1])
+            z0 = min(z0, lo[p, 2])
+            x1 = max(x1, hi[p, 0])
+            y1 = max(y1, hi[p, 1])
+            z1 = max(z1, hi[p, 2])
+            cx0 = min(cx0, cen[p, 0])
+            cy0 = min(cy0, cen[p, 1])
+            cz0 = min(cz0, cen[p, 2])
+            cx1 = max(cx1, cen[p, 0])
+            cy1 = max(cy1, cen[p, 1])
+            cz1 = max(cz1, cen[p, 2])
+        b_lo[node, 0] = x0
+        b_lo[node, 1] = y0
+        b_lo[node, 2] = z0
+        b_hi[node, 0] = x1
+        b_hi[node, 1] = y1
+        b_hi[node, 2] = z1
+        cnt = e - s
+        first[node] = s
+        count[node] = cnt
+        if cnt <= 1:
+            continue
+        # binning
+        c_min = (cx0, cy0, cz0)
+        c_ext = (cx1 - cx0, cy1 - cy0, cz1 - cz0)
+        area = _half_area(x0, y0, z0, x1, y1, z1)
+        best_cost = INF
+        best_axis = -1
+        best_bin = -1
+        for a in range(3):
+            if not (c_ext[a] > 0.0):
+                continue
+            bin_cnt[a, :] = 0
+            bin_box[a, :, 0:3] = INF
+            bin_box[a, :, 3:6] = -INF
+            scale = n_bins * (1.0 - 1e-9) / c_ext[a]
+            for i in range(s, e):
+                p = order[i]
+                b = int((cen[p, a] - c_min[a]) * scale)
+                if b >= n_bins:
+                    b = n_bins - 1
+                bin_cnt[a, b] += 1
+                for k in range(3):
+                    bin_box[a, b, k] = min(bin_box[a, b, k], lo[p, k])
+                    bin_box[a, b, 3 + k] = max(bin_box[a, b, 3 + k], hi[p, k])
+            # sweep from the right: area of bins b..end
+            rx0 = ry0 = rz0 = INF
+            rx1 = ry1 = rz1 = -INF
+            for b in range(n_bins - 1, 0, -1):
+                rx0 = min(rx0, bin_box[a, b, 0])
+                ry0 = min(ry0, bin_box[a, b, 1])
+                rz0 = min(rz0, bin_box[a, b, 2])
+                rx1 = max(rx1, bin_box[a, b, 3])
+                ry1 = max(ry1, bin_box[a, b, 4])
+                rz1 = max(rz1, bin_box[a, b, 5])
+                right_area[b] = _half_area(rx0, ry0, rz0, rx1, ry1, rz1)
+            # sweep from the left, split between bin b-1 and b
+            lx0 = ly0 = lz0 = INF
+            lx1 = ly1 = lz1 = -INF
+            n_left = 0
+            for b in range(1, n_bins):
+                lx0 = min(lx0, bin_box[a, b - 1, 0])
+                ly0 = min(ly0, bin_box[a, b - 1, 1])
+                lz0 = min(lz0, bin_box[a, b - 1, 2])
+                lx1 = max(lx1, bin_box[a, b - 1, 3])
+                ly1 = max(ly1, bin_box[a, b - 1, 4])
+                lz1 = max(lz1, bin_box[a, b - 1, 5])
+                n_left += bin_cnt[a, b - 1]
+                n_right = cnt - n_left
+                if n_left == 0 or n_right == 0:
+                    continue
+                cost = (_half_area(lx0, ly0, lz0, lx1, ly1, lz1) * n_left
+                        + right_area[b] * n_right)
+                if cost < best_cost:
+                    best_cost = cost
+                    best_axis = a
+                    best_bin = b
+        if best_axis < 0:
+            # all centroids coincide: no plane separates them
+            if cnt <= max_leaf:
+                continue
+            mid = (s + e) // 2
+        else:
+            split_cost = c_trav * area + c_isect * best_cost
+            leaf_cost = c_isect * cnt * area
+            if cnt <= max_leaf and leaf_cost <= split_cost:
+                continue
+            # partition order[s:e] by bin
+            a = best_axis
+            scale = n_bins * (1.0 - 1e-9) / c_ext[a]
+            i = s
+            j = e - 1
+            while i <= j:
+                b = int((cen[order[i], a] - c_min[a]) * scale)
+                if b >= n_bins:
+                    b = n_bins - 1
+                if b < best_bin:
+                    i += 1
+                else:
+                    tmp = order[i]
+                    order[i] = order[j]
+                    order[j] = tmp
+                    j -= 1
+            mid = i
+        left = n_nodes
+        right = n_nodes + 1
+        n_nodes += 2
+        count[node] = 0
+        first[node] = left
+        second[node] = right
+        t_node[sp] = right
+        t_start[sp] = mid
+        t_end[sp] = e
+        sp += 1
+        t_node[sp] = left
+        t_start[sp] = s
+        t_end[sp] = mid
+        sp += 1
+    return b_lo, b_hi, first, second, count, order, n_nodes
+
+
+# ---------------------------------------------------------------- build: collapse to wide
+
+@scalar
+def _collapse(b_lo, b_hi, first, second, count, n_nodes, width):
+    """Collapse the binary tree into `width`-wide nodes (largest-area child opened first)."""
+    cap = max((n_nodes + 1) // 2, 1)
+    bounds = np.empty((cap, 6, width))
+    bounds[:, 0:3, :] = INF
+    bounds[:, 3:6, :] = -INF
+    child = np.zeros((cap, width), np.int32)
+    depth_of = np.zeros(cap, np.int32)
+    st_b = np.empty(cap + 1, np.int32)
+    st_w = np.empty(cap + 1, np.int32)
+    slots = np.empty(width, np.int32)
+    n_wide = 1
+    max_depth = 1
+    st_b[0] = 0
+    st_w[0] = 0
+    sp = 1
+    while sp > 0:
+        sp -= 1
+        b = st_b[sp]
+        w = st_w[sp]
+        # gather up to `width` binary nodes below b
+        if count[b] > 0 or n_nodes == 1:
+            k = 1
+            slots[0] = b
+        else:
+            k = 2
+            slots[0] = first[b]
+            slots[1] = second[b]
+            while k < width:
+                best = -1
+                best_area = -1.0
+                for i in range(k):
+                    c = slots[i]
+                    if count[c] == 0:
+                        ar = _half_area(b_lo[c, 0], b_lo[c, 1], b_lo[c, 2],
+                                        b_hi[c, 0], b_hi[c, 1], b_hi[c, 2])
+                        if ar > best_area:
+                            best_area = ar
+                            best = i
+                if best < 0:
+                    break
+                c = slots[best]
+                slots[best] = first[c]
+                slots[k] = second[c]
+                k += 1
+        for j in range(k - 1, -1, -1):
+            c = slots[j]
+            for a in range(3):
+                bounds[w, a, j] = b_lo[c, a]
+                bounds[w, 3 + a, j] = b_hi[c, a]
+            if count[c] > 0:
+                child[w, j] = ~((first[c] << LEAF_BITS) | (count[c] - 1))
+            elif n_nodes == 1:
+                child[w, j] = 0  # empty tree: the root's only slot is empty
+            else:
+                child[w, j] = n_wide
+                depth_of[n_wide] = depth_of[w] + 1
+                max_depth = max(max_depth, depth_of[n_wide] + 1)
+                st_b[sp] = c
+                st_w[sp] = n_wide
+                sp += 1
+                n_wide += 1
+    return bounds[:n_wide].copy(), child[:n_wide].copy(), max_depth
+
+
+def build_bvh(lo, hi, *, width=WIDTH, max_leaf=MAX_LEAF, n_bins=N_BINS,
+              c_trav=C_TRAV, c_isect=C_ISECT):
+    """Binned-SAH BVH over the boxes [lo[i], hi[i]] (arrays (n, 3) float64)."""
+    lo = np.ascontiguousarray(lo, dtype=np.float64).reshape(-1, 3)
+    hi = np.ascontiguousarray(hi, dtype=np.float64).reshape(-1, 3)
+    if lo.shape != hi.shape:
+        raise ValueError("lo and hi must have the same shape (n, 3)")
+    if not 1 <= max_leaf <= 1 << LEAF_BITS:
+        raise ValueError(f"max_leaf must be in 1..{1 << LEAF_BITS}")
+    if lo.shape[0] >= 1 << (31 - LEAF_BITS):
+        raise ValueError("too many primitives for the leaf encoding")
+    b_lo, b_hi, first, second, count, order, n_nodes = _build_binary(
+        lo, hi, max_leaf, n_bins, c_trav, c_isect)
+    bounds, child, depth = _collapse(b_lo, b_hi, first, second, count, max(n_nodes, 1), width)
+    if (width - 1) * depth + 1 > STACK_SIZE:
+        raise ValueError(f"BVH too deep ({depth} levels) for the traversal stack")
+    return BVH(bounds=bounds, child=child, prim_order=order, depth=int(depth))
+
+
+@scalar
+def _triangle_boxes(vertices, triangles):
+    f = triangles.shape[0]
+    lo = np.empty((f, 3))
+    hi = np.empty((f, 3))
+    ok = np.empty(f, np.bool_)
+    for i in range(f):
+        ia = triangles[i, 0]
+        ib = triangles[i, 1]
+        ic = triangles[i, 2]
+        for k in range(3):
+            a = vertices[ia, k]
+            b = vertices[ib, k]
+            c = vertices[ic, k]
+            lo[i, k] = min(a, b, c)
+            hi[i, k] = max(a, b, c)
+        ok[i] = not triangle_is_degenerate(
+            vertices[ia, 0], vertices[ia, 1], vertices[ia, 2],
+            vertices[ib, 0], vertices[ib, 1], vertices[ib, 2],
+            vertices[ic, 0], vertices[ic, 1], vertices[ic, 2])
+    return lo, hi, ok
+
+
+@scalar
+def _gather_triangles(vertices, triangles, faces):
+    f = faces.shape[0]
+    out = np.empty((f, 9))
+    for i in range(f):
+        for v in range(3):
+            idx = triangles[faces[i], v]
+            for k in range(3):
+                out[i, 3 * v + k] = vertices[idx, k]
+    return out
+
+
+def build_mesh_bvh(vertices, triangles, **build_options):
+    """BVH over a triangle mesh: vertices (V, 3) float64, triangles (F, 3) int32."""
+    vertices = np.ascontiguousarray(vertices, dtype=np.float64).reshape(-1, 3)
+    triangles = np.ascontiguousarray(triangles, dtype=np.int32).reshape(-1, 3)
+    if triangles.size and (triangles.min() < 0 or triangles.max() >= len(vertices)):
+        raise ValueError("triangle index out of range")
+    lo, hi, ok = _triangle_boxes(vertices, triangles)
+    keep = np.flatnonzero(ok).astype(np.int32)
+    bvh = build_bvh(lo[keep], hi[keep], **build_options)
+    faces = keep[bvh.prim_order]
+    return MeshBVH(bvh=bvh, tri_verts=_gather_triangles(vertices, triangles, faces),
+                   tri_index=faces.astype(np.int32), n_faces=len(triangles))
+
+
+def pack_meshes(meshes):
+    """Concatenate MeshBVHs into one PackedMeshes (node and leaf references made global)."""
+    widths = {m.bvh.bounds.shape[2] for m in meshes}
+    if len(widths) > 1:
+        raise ValueError("all meshes must have the same node width")
+    width = widths.pop() if widths else WIDTH
+    node_offset = np.zeros(len(meshes) + 1, np.int64)
+    tri_offset = np.zeros(len(meshes) + 1, np.int64)
+    for i, m in enumerate(meshes):
+        node_offset[i + 1] = node_offset[i] + len(m.bvh.child)
+        tri_offset[i + 1] = tri_offset[i] + len(m.tri_index)
+    if tri_offset[-1] >= 1 << (31 - LEAF_BITS) or node_offset[-1] >= 1 << 31:
+        raise ValueError("too many triangles for the leaf encoding")
+    childs = []
+    for i, m in enumerate(meshes):
+        c = m.bvh.child.astype(np.int64)
+        leaf = c < 0
+        inner = np.where(leaf, 0, c + node_offset[i])
+        leaf_ref = ~(~c + (tri_offset[i] << LEAF_BITS))
+        childs.append(np.where(leaf, leaf_ref, inner).astype(np.int32))
+    if meshes:
+        bounds = np.concatenate([m.bvh.bounds for m in meshes])
+        child = np.concatenate(childs)
+        verts = np.concatenate([m.tri_verts for m in meshes])
+        index = np.concatenate([m.tri_index for m in meshes])
+    else:
+        bounds = np.empty((0, 6, width))
+        child = np.empty((0, width), np.int32)
+        verts = np.empty((0, 9))
+        index = np.empty(0, np.int32)
+    return PackedMeshes(
+        node_bounds=np.ascontiguousarray(bounds), node_child=np.ascontiguousarray(child),
+        tri_verts=np.ascontiguousarray(verts), tri_index=np.ascontiguousarray(index),
+        node_offset=node_offset.astype(np.int32), tri_offset=tri_offset.astype(np.int32))
+
+
+# ---------------------------------------------------------------- traversal
+
+if numba.config.DISABLE_JIT:
+    @numba.njit
+    def _new_stack_i32():
+        return np.empty(STACK_SIZE, np.int32)
+
+    @numba.njit
+    def _new_stack_f64():
+        return np.empty(STACK_SIZE, np.float64)
+else:
+    def _alloca_intrinsic(nbty):
+        @intrinsic
+        def _alloca(typingctx, size):
+            if not isinstance(size, numba.types.IntegerLiteral):
+                return None
+            n = size.literal_value
+
+            def codegen(context, builder, signature, args):
+                elt = context.get_value_type(nbty)
+                ptr = cgutils.alloca_once(builder, ir.ArrayType(elt, n))
+                return builder.bitcast(ptr, elt.as_pointer())
+            return numba.types.CPointer(nbty)(size), codegen
+        return _alloca
+
+    _alloca_i32 = _alloca_intrinsic(numba.types.int32)
+    _alloca_f64 = _alloca_intrinsic(numba.types.float64)
+
+    # inline='always' puts the alloca in the caller's frame: a stack without malloc
+    @numba.njit(inline="always")
+    def _new_stack_i32():
+        return numba.carray(_alloca_i32(STACK_SIZE), STACK_SIZE)
+
+    @numba.njit(inline="always")
+    def _new_stack_f64():
+        return numba.carray(_alloca_f64(STACK_SIZE), STACK_SIZE)
+
+
+@scalar
+def _safe_inverse(d):
+    """1/d keeping the sign of zero: 1/+0 = +inf, 1/-0 = -inf (error_model='numpy')."""
+    return 1.0 / d
+
+
+@scalar
+def _slab(bounds, node, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_far_max):
+    """Entry distance of the ray into child box j of `node`, or inf if it misses.
+
+    nx is 0 (lo_x is the near plane) when ix >= 0 else 3; fx is the far plane (3 or 0).
+    A 0 * inf = NaN slab (origin on the plane, d = 0) is ignored by the ordered
+    comparisons `a if a > b else b`, which is right: that ray lies in the slab.
+    """
+    tn = 0.0
+    tf = INF
+    t = (bounds[node, nx, j] - ox) * ix
+    tn = t if t > tn else tn
+    t = (bounds[node, ny, j] - oy) * iy
+    tn = t if t > tn else tn
+    t = (bounds[node, nz, j] - oz) * iz
+    tn = t if t > tn else tn
+    t = (bounds[node, fx, j] - ox) * ix
+    tf = t if t < tf else tf
+    t = (bounds[node, fy, j] - oy) * iy
+    tf = t if t < tf else tf
+    t = (bounds[node, fz, j] - oz) * iz
+    tf = t if t < tf else tf
+    tf = tf * T_FAR_WIDEN
+    tf = tf if tf < t_far_max else t_far_max
+    if tn <= tf:
+        return tn
+    return INF
+
+
+@scalar
+def _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max):
+    return watertight_core(
+        tri_verts[i, kx] - okx, tri_verts[i, ky] - oky, tri_verts[i, kz] - okz,
+        tri_verts[i, 3 + kx] - okx, tri_verts[i, 3 + ky] - oky, tri_verts[i, 3 + kz] - okz,
+        tri_verts[i, 6 + kx] - okx, tri_verts[i, 6 + ky] - oky, tri_verts[i, 6 + kz] - okz,
+        sx, sy, sz, t_max)
+
+
+@scalar
+def _ray_setup(ox, oy, oz, dx, dy, dz):
+    kx, ky, kz, sx, sy, sz = _shear(dx, dy, dz)
+    okx = _pick3(ox, oy, oz, kx)
+    oky = _pick3(ox, oy, oz, ky)
+    okz = _pick3(ox, oy, oz, kz)
+    return kx, ky, kz, sx, sy, sz, okx, oky, okz
+
+
+@scalar
+def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
+                 mesh_id, ox, oy, oz, dx, dy, dz, t_max):
+    """Closest hit of a ray with mesh `mesh_id` of the packed arrays.
+
+    Returns (t, tri, b1, b2, n_box_tests, n_tri_tests); tri is the original face index
+    within the mesh, t = inf and tri = -1 on a miss (0 < t < t_max).
+    """
+    width = node_bounds.shape[2]
+    ix = _safe_inverse(dx)
+    iy = _safe_inverse(dy)
+    iz = _safe_inverse(dz)
+    nx = 0 if ix >= 0.0 else 3
+    ny = 1 if iy >= 0.0 else 4
+    nz = 2 if iz >= 0.0 else 5
+    fx = 3 - nx
+    fy = 5 - ny
+    fz = 7 - nz
+    kx, ky, kz, sx, sy, sz, okx, oky, okz = _ray_setup(ox, oy, oz, dx, dy, dz)
+    st_ref = _new_stack_i32()
+    st_t = _new_stack_f64()
+    n_box = 0
+    n_tri = 0
+    best_t = t_max
+    best_slot = -1
+    best_b1 = 0.0
+    best_b2 = 0.0
+    if tri_offset[mesh_id + 1] == tri_offset[mesh_id]:
+        return INF, -1, 0.0, 0.0, 0, 0
+    st_ref[0] = node_offset[mesh_id]
+    st_t[0] = 0.0
+    sp = 1
+    while sp > 0:
+        sp -= 1
+        if st_t[sp] >= best_t:
+            continue
+        ref = st_ref[sp]
+        if ref >= 0:
+            base = sp
+            n_box += width
+            for j in range(width):
+                tn = _slab(node_bounds, ref, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, best_t)
+                if tn < INF:
+                    # insert keeping the segment sorted, nearest on top
+                    p = sp
+                    while p > base and st_t[p - 1] < tn:
+                        st_t[p] = st_t[p - 1]
+                        st_ref[p] = st_ref[p - 1]
+                        p -= 1
+                    st_t[p] = tn
+                    st_ref[p] = node_child[ref, j]
+                    sp += 1
+        else:
+            r = ~ref
+            start = r >> LEAF_BITS
+            cnt = (r & ((1 << LEAF_BITS) - 1)) + 1
+            n_tri += cnt
+            for i in range(start, start + cnt):
+                t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, best_t)
+                if t < best_t:
+                    best_t = t
+                    best_slot = i
+                    best_b1 = b1
+                    best_b2 = b2
+    if best_slot < 0:
+        return INF, -1, 0.0, 0.0, n_box, n_tri
+    return best_t, tri_index[best_slot], best_b1, best_b2, n_box, n_tri
+
+
+@scalar
+def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
+             mesh_id, ox, oy, oz, dx, dy, dz, t_max):
+    """Does the ray hit mesh `mesh_id` with 0 < t < t_max? (hit, n_box_tests, n_tri_tests)"""
+    width = node_bounds.shape[2]
+    ix = _safe_inverse(dx)
+    iy = _safe_inverse(dy)
+    iz = _safe_inverse(dz)
+    nx = 0 if ix >= 0.0 else 3
+    ny = 1 if iy >= 0.0 else 4
+    nz = 2 if iz >= 0.0 else 5
+    fx = 3 - nx
+    fy = 5 - ny
+    fz = 7 - nz
+    kx, ky, kz, sx, sy, sz, okx, oky, okz = _ray_setup(ox, oy, oz, dx, dy, dz)
+    st_ref = _new_stack_i32()
+    n_box = 0
+    n_tri = 0
+    if tri_offset[mesh_id + 1] == tri_offset[mesh_id]:
+        return False, 0, 0
+    st_ref[0] = node_offset[mesh_id]
+    sp = 1
+    while sp > 0:
+        sp -= 1
+        ref = st_ref[sp]
+        if ref >= 0:
+            n_box += width
+            for j in range(width):
+                tn = _slab(node_bounds, ref, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_max)
+                if tn < INF:
+                    st_ref[sp] = node_child[ref, j]
+                    sp += 1
+        else:
+            r = ~ref
+            start = r >> LEAF_BITS
+            cnt = (r & ((1 << LEAF_BITS) - 1)) + 1
+            for i in range(start, start + cnt):
+                n_tri += 1
+                t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max)
+                if t < t_max:
+                    return True, n_box, n_tri
+    return False, n_box, n_tri
+
+
+@scalar
+def mesh_closest_brute(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
+                       mesh_id, ox, oy, oz, dx, dy, dz, t_max):
+    """`mesh_closest` by testing every triangle of the mesh (the renderer's -n)."""
+    kx, ky, kz, sx, sy, sz, okx, oky, okz = _ray_setup(ox, oy, oz, dx, dy, dz)
+    best_t = t_max
+    best_slot = -1
+    best_b1 = 0.0
+    best_b2 = 0.0
+    s = tri_offset[mesh_id]
+    e = tri_offset[mesh_id + 1]
+    for i in range(s, e):
+        t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, best_t)
+        if t < best_t:
+            best_t = t
+            best_slot = i
+            best_b1 = b1
+            best_b2 = b2
+    if best_slot < 0:
+        return INF, -1, 0.0, 0.0, 0, e - s
+    return best_t, tri_index[best_slot], best_b1, best_b2, 0, e - s
+
+
+@scalar
+def mesh_any_brute(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
+                   mesh_id, ox, oy, oz, dx, dy, dz, t_max):
+    """`mesh_any` by testing every triangle of the mesh."""
+    kx, ky, kz, sx, sy, sz, okx, oky, okz = _ray_setup(ox, oy, oz, dx, dy, dz)
+    s = tri_offset[mesh_id]
+    e = tri_offset[mesh_id + 1]
+    for i in range(s, e):
+        t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max)
+        if t < t_max:
+            return True, 0, i - s + 1
+    return False, 0, e - s
+
+
+# ---------------------------------------------------------------- batch kernels
+
+@kernel
+def intersect_closest_batch(origins, directions, t_max, node_bounds, node_child, tri_verts,
+                            tri_index, node_offset, tri_offset, mesh_id):
+    """Closest hits of n rays with one mesh: (t (n,), tri (n,) int32, box_tests (n,) int32,
+    tri_tests (n,) int32)."""
+    n = origins.shape[0]
+    t_out = np.empty(n)
+    tri_out = np.empty(n, np.int32)
+    boxes = np.empty(n, np.int32)
+    tris = np.empty(n, np.int32)
+    for r in numba.prange(n):
+        t, tri, b1, b2, nb, nt = mesh_closest(
+            node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id,
+            origins[r, 0], origins[r, 1], origins[r, 2],
+            directions[r, 0], directions[r, 1], directions[r, 2], t_max[r])
+        t_out[r] = t
+        tri_out[r] = tri
+        boxes[r] = nb
+        tris[r] = nt
+    return t_out, tri_out, boxes, tris
+
+
+@kernel
+def intersect_any_batch(origins, directions, t_max, node_bounds, node_child, tri_verts,
+                        tri_index, node_offset, tri_offset, mesh_id):
+    """Occlusion of n rays by one mesh: (hit (n,) bool, box_tests (n,), tri_tests (n,))."""
+    n = origins.shape[0]
+    hit = np.empty(n, np.bool_)
+    boxes = np.empty(n, np.int32)
+    tris = np.empty(n, np.int32)
+    for r in numba.prange(n):
+        h, nb, nt = mesh_any(
+            node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id,
+            origins[r, 0], origins[r, 1], origins[r, 2],
+            directions[r, 0], directions[r, 1], directions[r, 2], t_max[r])
+        hit[r] = h
+        boxes[r] = nb
+        tris[r] = nt
+    return hit, boxes, tris
+
+
+@kernel
+def intersect_closest_brute_batch(origins, directions, t_max, node_bounds, node_child,
+                                  tri_verts, tri_index, node_offset, tri_offset, mesh_id):
+    """`intersect_closest_batch` by brute force (for tests and -n)."""
+    n = origins.shape[0]
+    t_out = np.empty(n)
+    tri_out = np.empty(n, np.int32)
+    boxes = np.zeros(n, np.int32)
+    tris = np.empty(n, np.int32)
+    for r in numba.prange(n):
+        t, tri, b1, b2, nb, nt = mesh_closest_brute(
+            node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id,
+            origins[r, 0], origins[r, 1], origins[r, 2],
+            directions[r, 0], directions[r, 1], directions[r, 2], t_max[r])
+        t_out[r] = t
+        tri_out[r] = tri
+        tris[r] = nt
+    return t_out, tri_out, boxes, tris

@@ -1,0 +1,217 @@
+"""BVH build and mesh traversal: agreement with brute force, robustness, structure."""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from rtpy import bvh as B
+
+FAST = settings(max_examples=25, deadline=None)
+
+
+def soup(rng, n, size=0.1):
+    c = rng.random((n, 1, 3))
+    v = (c + size * (rng.random((n, 3, 3)) - 0.5)).reshape(-1, 3)
+    return v, np.arange(3 * n, dtype=np.int32).reshape(-1, 3)
+
+
+def grid_mesh(n):
+    """An n x n height-field of integer-coordinate triangles (shared edges everywhere)."""
+    xs, ys = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
+    zs = (xs * 7 + ys * 3) % 5
+    v = np.stack([xs, ys, zs], -1).reshape(-1, 3).astype(float)
+    f = []
+    for i in range(n):
+        for j in range(n):
+            a, b, c, d = i * (n + 1) + j, (i + 1) * (n + 1) + j, (i + 1) * (n + 1) + j + 1, i * (n + 1) + j + 1
+            f += [(a, b, c), (a, c, d)]
+    return v, np.array(f, np.int32)
+
+
+def random_rays(rng, n, lo=-0.5, hi=1.5):
+    o = rng.uniform(lo, hi, (n, 3))
+    d = rng.normal(size=(n, 3))
+    return o, d, np.full(n, np.inf)
+
+
+def closest(p, o, d, tm, mesh_id=0):
+    return B.intersect_closest_batch(o, d, tm, *p.arrays, mesh_id)
+
+
+def brute(p, o, d, tm, mesh_id=0):
+    return B.intersect_closest_brute_batch(o, d, tm, *p.arrays, mesh_id)
+
+
+def assert_same_closest(a, b):
+    t1, i1 = a[0], a[1]
+    t2, i2 = b[0], b[1]
+    np.testing.assert_array_equal(t1, t2)
+    np.testing.assert_array_equal(i1 >= 0, i2 >= 0)
+    np.testing.assert_array_equal(i1, i2)
+
+
+@FAST
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 400), width=st.sampled_from([2, 4, 8]),
+       max_leaf=st.integers(1, 16))
+def test_bvh_and_brute_force_agree_on_closest_hit(seed, n, width, max_leaf):
+    rng = np.random.default_rng(seed)
+    v, f = soup(rng, n, size=rng.uniform(0.01, 0.5))
+    p = B.pack_meshes([B.build_mesh_bvh(v, f, width=width, max_leaf=max_leaf)])
+    o, d, tm = random_rays(rng, 300)
+    tm[::3] = rng.uniform(0.1, 2.0, len(tm[::3]))
+    a, b = closest(p, o, d, tm), brute(p, o, d, tm)
+    assert_same_closest(a, b)
+    assert (a[3] <= b[3]).all()
+
+
+@FAST
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 300))
+def test_any_hit_agrees_with_closest_hit_on_occlusion(seed, n):
+    rng = np.random.default_rng(seed)
+    v, f = soup(rng, n, size=0.3)
+    p = B.pack_meshes([B.build_mesh_bvh(v, f)])
+    o, d, tm = random_rays(rng, 300)
+    tm[::2] = rng.uniform(0.0, 2.0, len(tm[::2]))
+    t, tri, _, _ = closest(p, o, d, tm)
+    hit, _, _ = B.intersect_any_batch(o, d, tm, *p.arrays, 0)
+    np.testing.assert_array_equal(hit, tri >= 0)
+    for i in range(0, 300, 7):
+        h_b, _, _ = B.mesh_any_brute(*p.arrays, 0, *o[i], *d[i], tm[i])
+        assert h_b == hit[i]
+
+
+def test_axis_aligned_rays_with_origins_on_slab_planes_never_lose_a_hit():
+    v, f = grid_mesh(12)
+    m = B.build_mesh_bvh(v, f, max_leaf=2)
+    p = B.pack_meshes([m])
+    # every plane a node box lies on, and the mesh's integer coordinates
+    planes = [np.unique(np.concatenate([m.bvh.bounds[:, k, :].ravel(),
+                                        m.bvh.bounds[:, 3 + k, :].ravel()])) for k in range(3)]
+    planes = [pl[np.isfinite(pl)] for pl in planes]
+    rng = np.random.default_rng(3)
+    o, d = [], []
+    for _ in range(4000):
+        axis = rng.integers(3)
+        oo = np.array([rng.choice(planes[k]) for k in range(3)])
+        dd = np.zeros(3)
+        dd[axis] = rng.choice([-1.0, 1.0])
+        if rng.random() < 0.5:  # a second non-zero component, the third stays (signed) zero
+            dd[(axis + 1) % 3] = rng.choice([-0.5, 0.5, 1.0])
+        dd[dd == 0] = rng.choice([0.0, -0.0], size=(dd == 0).sum())
+        oo[axis] = -1.0 if dd[axis] > 0 else 20.0
+        o.append(oo)
+        d.append(dd)
+    o, d = np.array(o), np.array(d)
+    tm = np.full(len(o), np.inf)
+    a, b = closest(p, o, d, tm), brute(p, o, d, tm)
+    np.testing.assert_array_equal(a[0], b[0])  # t equal (ties at shared edges may pick either face)
+    assert (b[1] >= 0).sum() > 1000
+    hit, _, _ = B.intersect_any_batch(o, d, tm, *p.arrays, 0)
+    np.testing.assert_array_equal(hit, b[1] >= 0)
+    assert not np.isnan(a[0]).any()
+
+
+def test_rays_on_box_faces_of_a_flat_mesh_hit():
+    # a mesh in the plane z = 0: every box is flat, rays run inside the slab z = 0
+    v = np.array([(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)], float)
+    f = np.array([(0, 1, 2), (0, 2, 3)], np.int32)
+    p = B.pack_meshes([B.build_mesh_bvh(v, f)])
+    o = np.array([(0.5, 0.25, 1.0), (0.0, 0.0, 1.0), (1.0, 0.5, -1.0), (0.5, 0.5, -0.0)])
+    d = np.array([(0.0, 0.0, -1.0), (-0.0, 0.0, -1.0), (0.0, -0.0, 1.0), (1.0, 0.0, 0.0)])
+    t, tri, _, _ = closest(p, o, d, np.full(4, np.inf))
+    assert list(t[:3]) == [1.0, 1.0, 1.0] and (tri[:3] >= 0).all()
+    assert t[3] == math.inf  # in the plane of the mesh: parallel, never a hit
+
+
+def _check_node(bvh, node, lo, hi, seen, prim_lo, prim_hi):
+    for j in range(bvh.child.shape[1]):
+        blo, bhi = bvh.bounds[node, 0:3, j], bvh.bounds[node, 3:6, j]
+        if not np.isfinite(blo).all():
+            continue  # empty slot
+        assert (blo >= lo).all() and (bhi <= hi).all()
+        c = bvh.child[node, j]
+        if c >= 0:
+            _check_node(bvh, c, blo, bhi, seen, prim_lo, prim_hi)
+        else:
+            r = ~c
+            s, n = r >> B.LEAF_BITS, (r & 15) + 1
+            prims = bvh.prim_order[s:s + n]
+            assert (prim_lo[prims] >= blo).all() and (prim_hi[prims] <= bhi).all()
+            seen.extend(range(s, s + n))
+
+
+@FAST
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(0, 2000), width=st.sampled_from([2, 4, 8]),
+       dup=st.booleans())
+def test_every_node_contains_its_children_and_primitives(seed, n, width, dup):
+    rng = np.random.default_rng(seed)
+    lo = rng.normal(size=(n, 3)) * rng.uniform(0.1, 100)
+    if dup and n:
+        lo[: n // 2] = lo[0]  # many coincident centroids
+    hi = lo + rng.random((n, 3)) * rng.choice([0.0, 0.01, 1.0])
+    bvh = B.build_bvh(lo, hi, width=width)
+    seen = []
+    _check_node(bvh, 0, -np.inf, np.inf, seen, lo, hi)
+    assert sorted(seen) == list(range(n))
+    assert sorted(bvh.prim_order) == list(range(n))
+    assert bvh.bounds.shape == (len(bvh.child), 6, width)
+
+
+def test_packed_meshes_report_original_face_index_per_mesh():
+    rng = np.random.default_rng(5)
+    meshes, raw = [], []
+    for k in range(3):
+        v, f = soup(rng, 50 + 40 * k, size=0.2)
+        f = f[rng.permutation(len(f))]
+        raw.append((v, f))
+        meshes.append(B.build_mesh_bvh(v, f))
+    p = B.pack_meshes(meshes)
+    o, d, tm = random_rays(rng, 400)
+    for k, (v, f) in enumerate(raw):
+        t, tri, _, _ = closest(p, o, d, tm, k)
+        for i in np.flatnonzero(tri >= 0)[:40]:
+            a, b, c = v[f[tri[i]]]
+            from rtpy.shapes.triangle import intersect_triangle
+            assert intersect_triangle(*o[i], *d[i], np.inf, *a, *b, *c)[0] == t[i]
+        assert_same_closest((t, tri), brute(p, o, d, tm, k))
+        tt, ti, b1, b2, nb, nt = B.mesh_closest(*p.arrays, k, *o[0], *d[0], np.inf)
+        assert tt == t[0] and ti == tri[0]
+
+
+def test_degenerate_triangles_are_dropped_and_never_hit():
+    v = np.array([(0, 0, 0), (1, 0, 0), (2, 0, 0), (0, 1, 0), (1, 1, 1)], float)
+    f = np.array([(0, 1, 2), (0, 0, 3), (0, 1, 3), (4, 4, 4)], np.int32)
+    m = B.build_mesh_bvh(v, f)
+    assert list(m.tri_index) == [2] and m.n_faces == 4
+    p = B.pack_meshes([m])
+    o = np.array([(0.5, 0.0, 1.0), (0.2, 0.2, 1.0), (1.0, 1.0, 2.0)])
+    d = np.array([(0.0, 0.0, -1.0)] * 3)
+    t, tri, _, _ = closest(p, o, d, np.full(3, np.inf))
+    assert list(tri) == [2, 2, -1] and not np.isnan(t).any()
+
+
+def test_empty_mesh_and_ray_with_zero_direction_miss():
+    p = B.pack_meshes([B.build_mesh_bvh(np.zeros((0, 3)), np.zeros((0, 3), np.int32)),
+                       B.build_mesh_bvh(*soup(np.random.default_rng(0), 20))])
+    assert B.mesh_closest(*p.arrays, 0, 0.5, 0.5, -1.0, 0.0, 0.0, 1.0, np.inf)[1] == -1
+    assert not B.mesh_any(*p.arrays, 0, 0.5, 0.5, -1.0, 0.0, 0.0, 1.0, np.inf)[0]
+    t, tri, b1, b2, nb, nt = B.mesh_closest(*p.arrays, 1, 0.5, 0.5, 0.5, 0.0, 0.0, 0.0, np.inf)
+    assert tri == -1 and t == math.inf
+
+
+def test_box_and_triangle_counters_count_work():
+    rng = np.random.default_rng(2)
+    p = B.pack_meshes([B.build_mesh_bvh(*soup(rng, 2000, 0.02))])
+    o, d, tm = random_rays(rng, 500)
+    _, _, boxes, tris = closest(p, o, d, tm)
+    _, _, _, tris_b = brute(p, o, d, tm)
+    assert (boxes > 0).all() and (tris_b == 2000).all() and tris.mean() < 100
+
+
+@pytest.mark.parametrize("n", [1, 2, 17])
+def test_tiny_meshes_match_brute_force(n):
+    rng = np.random.default_rng(n)
+    p = B.pack_meshes([B.build_mesh_bvh(*soup(rng, n, 0.5))])
+    o, d, tm = random_rays(rng, 500)
+    assert_same_closest(closest(p, o, d, tm), brute(p, o, d, tm))
