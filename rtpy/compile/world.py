@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..scene.job import RenderJob
-from ..scene.nodes import BOX, MESH, SPHERE
+from ..scene.nodes import BOX, MESH, SPHERE, PlaneLight
 from .meshes import MeshTable, pack_meshes
 
 # object-space bounds of the canonical primitives
@@ -22,7 +22,10 @@ class Features:
     """Which effects the scene calls for; the render builds its stages from these."""
     has_meshes: bool
     has_smooth_normals: bool
-    n_point_lights: int
+    has_reflection: bool
+    has_refraction: bool
+    has_area_lights: bool
+    n_lights: int
 
 
 @dataclass(frozen=True)
@@ -36,7 +39,12 @@ class World:
     normal_from_object (n, 3, 3)    inverse transpose of its linear part
     inst_lo, inst_hi (n, 3)         world-space bounds
     mat_kd, mat_ks (m, 3), mat_shininess (m,)
-    light_position, light_colour, light_falloff (L, 3)
+    mat_reflective, mat_refractive, mat_ior (m,)
+    light_position (L, 3)           point light position; plane light centre
+    light_corner, light_edge1, light_edge2 (L, 3)
+                                    plane light p1, p2 − p1, p3 − p1 (zero for points)
+    light_is_area (L,) bool
+    light_colour, light_falloff (L, 3)
     ambient (3,)
     meshes                          MeshTable (packed triangles, see meshes.py)
     """
@@ -50,7 +58,14 @@ class World:
     mat_kd: np.ndarray
     mat_ks: np.ndarray
     mat_shininess: np.ndarray
+    mat_reflective: np.ndarray
+    mat_refractive: np.ndarray
+    mat_ior: np.ndarray
     light_position: np.ndarray
+    light_corner: np.ndarray
+    light_edge1: np.ndarray
+    light_edge2: np.ndarray
+    light_is_area: np.ndarray
     light_colour: np.ndarray
     light_falloff: np.ndarray
     ambient: np.ndarray
@@ -65,8 +80,8 @@ class World:
                 self.inst_lo, self.inst_hi) + self.meshes.arrays
 
     @property
-    def lights(self) -> tuple:
-        return self.light_position, self.light_colour, self.light_falloff
+    def n_lights(self) -> int:
+        return self.light_position.shape[0]
 
 
 def build_world(job: RenderJob) -> World:
@@ -101,20 +116,31 @@ def build_world(job: RenderJob) -> World:
             lo, hi = map(np.array, CANONICAL_BOUNDS[inst.primitive])
         inst_lo[i], inst_hi[i] = transform_bounds(m, lo, hi)
     lights = job.lights
+    area = [isinstance(lt, PlaneLight) for lt in lights]
+    corner = np.array([lt.p1 if a else lt.position for lt, a in zip(lights, area)], float).reshape(-1, 3)
+    edge1 = np.array([np.subtract(lt.p2, lt.p1) if a else (0, 0, 0) for lt, a in zip(lights, area)],
+                     float).reshape(-1, 3)
+    edge2 = np.array([np.subtract(lt.p3, lt.p1) if a else (0, 0, 0) for lt, a in zip(lights, area)],
+                     float).reshape(-1, 3)
+    reflective = np.array([mt.reflective for mt in materials], float)
+    refractive = np.array([mt.refractive for mt in materials], float)
     return World(
         inst_type, inst_mesh, inst_material, object_from_world, normal_from_object,
         inst_lo, inst_hi,
         np.array([mt.kd for mt in materials], float).reshape(-1, 3),
         np.array([mt.ks for mt in materials], float).reshape(-1, 3),
         np.array([mt.shininess for mt in materials], float),
-        np.array([lt.position for lt in lights], float).reshape(-1, 3),
+        reflective, refractive, np.array([mt.ior for mt in materials], float),
+        corner + 0.5 * edge1 + 0.5 * edge2, corner, edge1, edge2, np.array(area, np.bool_),
         np.array([lt.colour for lt in lights], float).reshape(-1, 3),
         np.array([lt.falloff for lt in lights], float).reshape(-1, 3),
         np.array(job.ambient, float),
         pack_meshes(meshes),
         Features(has_meshes=bool(meshes),
                  has_smooth_normals=any(len(m.normals) for m in meshes),
-                 n_point_lights=len(lights)),
+                 has_reflection=bool((reflective > 0).any()),
+                 has_refraction=bool((refractive > 0).any()),
+                 has_area_lights=any(area), n_lights=len(lights)),
         tuple(inst.name for inst in instances),
     )
 

@@ -47,10 +47,12 @@ def _camera_kernel(eye, forward, right, up, tan_half, width, height, row0, rows,
 
 def generate_camera_rays(camera: Camera, width: int, height: int, row0: int, rows: int,
                          side: int) -> RayBatch:
-    """Rays of rows row0 .. row0+rows-1; ray q·spp + s is sample s of band pixel q."""
+    """Rays of rows row0 .. row0+rows-1; ray q·spp + s is sample s of band pixel q.
+    Its path id is its index among all the image's rays."""
     n = rows * width * side * side
     origin, direction = np.empty((n, 3)), np.empty((n, 3))
     _camera_kernel(camera.eye, camera.forward, camera.right, camera.up, camera.tan_half_fov,
                    width, height, row0, rows, side, origin, direction)
+    first = row0 * width * side * side
     return RayBatch(origin, direction, np.full(n, np.inf), np.arange(n, dtype=np.int64),
-                    np.ones((n, 3)))
+                    np.ones((n, 3)), np.arange(first, first + n, dtype=np.int64))

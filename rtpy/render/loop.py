@@ -2,12 +2,16 @@
 
     generate_camera_rays → intersect_closest → (misses) add_background
                          → surface_frames → spawn_shadow_rays → intersect_any
-                         → shade_direct → accumulate
+                         → shade_direct → spawn_refracted_rays, spawn_reflected_rays
+                         → compact → (next bounce: intersect_closest ...)
 
 Bands make progress and partial writes fall every 5%. Each stage is a numba
-kernel over the whole wave; a stage the scene does not need is never called.
+kernel over the whole wave; a stage the scene does not need is never called
+(Stages.plan). Secondary rays form the next, smaller wave: only live rays
+(weight ≥ secondary.MIN_WEIGHT) are spawned, so the buffers shrink.
 """
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -15,14 +19,16 @@ import numpy as np
 from ..compile.world import World, build_world
 from ..scene.job import RenderJob
 from ..shading.background import background
-from ..shading.phong import shade_direct, spawn_shadow_rays
+from ..shading.lights import spawn_shadow_rays, visible_fraction
+from ..shading.phong import shade_direct
+from ..shading.secondary import spawn_reflected_rays, spawn_refracted_rays
 from ..shading.surface import surface_frames
 from .camera_rays import generate_camera_rays
 from .film import write_png
 from .intersect import intersect_any, intersect_closest
 from .options import RenderOptions
 from .progress import Progress
-from .records import RayBatch
+from .records import RayBatch, concatenate
 from .sampling import samples_per_side
 from .stats import RenderStats
 
@@ -47,6 +53,7 @@ def render(job: RenderJob, options: RenderOptions = RenderOptions(), path: Path 
     width, height = options.size or (job.width, job.height)
     with stats.stage("compile_world"):
         world = build_world(job)
+    stages = Stages.plan(world, options)
     side = samples_per_side(options.antialias)
     image = np.zeros((height, width, 3))
     bands = np.linspace(0, height, min(BANDS, height) + 1).round().astype(int)
@@ -56,7 +63,7 @@ def render(job: RenderJob, options: RenderOptions = RenderOptions(), path: Path 
         with stats.stage("generate_camera_rays"):
             rays = generate_camera_rays(job.camera, width, height, row0, rows, side)
         stats.primary_rays += rays.size
-        radiance = trace(rays, world, options, stats)
+        radiance = trace(rays, world, stages, options, stats)
         image[row0:row0 + rows] = radiance.reshape(rows, width, side * side, 3).mean(axis=2)
         percent = 5 * (20 * (k + 1) // (len(bands) - 1))
         if percent > reported:
@@ -73,28 +80,70 @@ def render(job: RenderJob, options: RenderOptions = RenderOptions(), path: Path 
     return image, stats
 
 
-def trace(rays: RayBatch, world: World, options: RenderOptions, stats: RenderStats) -> np.ndarray:
-    """Radiance (n, 3) arriving along each ray of a wave."""
+@dataclass(frozen=True)
+class Stages:
+    """The optional stages a render runs, decided once from the scene's features:
+    shadow rays only with lights, reflection only with a reflective material (or
+    refraction, whose total internal reflection reflects), refraction only with a
+    refractive material, and neither at -d 0."""
+    shadows: bool
+    reflection: bool
+    refraction: bool
+
+    @staticmethod
+    def plan(world: World, options: RenderOptions) -> "Stages":
+        f = world.features
+        secondary = options.depth > 0
+        return Stages(shadows=f.n_lights > 0,
+                      reflection=secondary and (f.has_reflection or f.has_refraction),
+                      refraction=secondary and f.has_refraction)
+
+
+def trace(rays: RayBatch, world: World, stages: Stages, options: RenderOptions,
+          stats: RenderStats) -> np.ndarray:
+    """Radiance (n, 3) arriving along each ray of a camera wave, following its
+    reflected and refracted rays wave by wave up to the depth limit."""
     radiance = np.zeros((rays.size, 3))
-    with stats.stage("intersect_closest"):
-        hits, box_tests, prim_tests = intersect_closest(rays, world.geometry, options.use_bounds)
-    stats.count_tests(box_tests, prim_tests)
-    with stats.stage("add_background"):
-        miss = hits.inst < 0
-        radiance[miss] += rays.weight[miss] * background(rays.direction[miss])
-    with stats.stage("surface_frames"):
-        surfaces = surface_frames(rays, hits, world, options.smooth)
-    visible = np.zeros(surfaces.size * world.light_position.shape[0], np.bool_)
-    if world.features.n_point_lights:
-        with stats.stage("spawn_shadow_rays"):
-            shadow_rays, pair = spawn_shadow_rays(surfaces, world.light_position)
-        stats.shadow_rays += shadow_rays.size
-        with stats.stage("intersect_any"):
-            occluded, box_tests, prim_tests = intersect_any(shadow_rays, world.geometry,
-                                                            options.use_bounds)
+    for bounce in range(options.depth + 1):
+        with stats.stage("intersect_closest"):
+            hits, box_tests, prim_tests = intersect_closest(rays, world.geometry, options.use_bounds)
         stats.count_tests(box_tests, prim_tests)
-        visible[pair] = ~occluded
-    with stats.stage("shade_direct"):
-        colour = shade_direct(surfaces, visible, world)
-        radiance[surfaces.ray] += rays.weight[surfaces.ray] * colour
+        with stats.stage("add_background"):
+            miss = hits.inst < 0
+            np.add.at(radiance, rays.slot[miss], rays.weight[miss] * background(rays.direction[miss]))
+        with stats.stage("surface_frames"):
+            surfaces = surface_frames(rays, hits, world, options.smooth)
+        visible = np.ones((surfaces.size, world.n_lights))
+        if stages.shadows:
+            with stats.stage("spawn_shadow_rays"):
+                shadow_rays, index, counts = spawn_shadow_rays(
+                    surfaces, rays.path[surfaces.ray], bounce, world, options.shadow_grid)
+            stats.shadow_rays += shadow_rays.size
+            with stats.stage("intersect_any"):
+                occluded, box_tests, prim_tests = intersect_any(shadow_rays, world.geometry,
+                                                                options.use_bounds)
+            stats.count_tests(box_tests, prim_tests)
+            visible = visible_fraction(surfaces.size, index, occluded, counts)
+        secondary = bounce < options.depth and (stages.reflection or stages.refraction)
+        with stats.stage("shade_direct"):
+            colour = shade_direct(surfaces, visible, world, combine=secondary)
+            np.add.at(radiance, rays.slot[surfaces.ray], rays.weight[surfaces.ray] * colour)
+        if not secondary:
+            break
+        waves = []
+        tir = np.zeros(surfaces.size, np.bool_)
+        if stages.refraction:
+            with stats.stage("spawn_refracted_rays"):
+                refracted, tir = spawn_refracted_rays(rays, surfaces, world)
+            stats.refracted_rays += refracted.size
+            waves.append(refracted)
+        if stages.reflection:
+            with stats.stage("spawn_reflected_rays"):
+                reflected = spawn_reflected_rays(rays, surfaces, world, tir)
+            stats.reflected_rays += reflected.size
+            waves.append(reflected)
+        with stats.stage("compact"):
+            rays = concatenate(waves)
+        if rays.size == 0:
+            break
     return radiance

@@ -9,12 +9,15 @@ class RayBatch:
     """n rays. origin, direction (n, 3) float64 (direction unit length for camera
     and secondary rays; shadow rays are unit too); t_max (n,) float64;
     slot (n,) int64: the wave radiance slot its light adds to; weight (n, 3): the
-    colour its radiance is multiplied by before it reaches the film."""
+    colour its radiance is multiplied by before it reaches the film;
+    path (n,) int64: an id unique to the ray's path from the camera, which seeds
+    the jitter of everything sampled along it."""
     origin: np.ndarray
     direction: np.ndarray
     t_max: np.ndarray
     slot: np.ndarray
     weight: np.ndarray
+    path: np.ndarray
 
     @property
     def size(self) -> int:
@@ -23,7 +26,7 @@ class RayBatch:
     def take(self, keep: np.ndarray) -> "RayBatch":
         """The rays where `keep` (a mask or index array) selects: compaction."""
         return RayBatch(self.origin[keep], self.direction[keep], self.t_max[keep],
-                        self.slot[keep], self.weight[keep])
+                        self.slot[keep], self.weight[keep], self.path[keep])
 
 
 @dataclass(frozen=True)
@@ -49,7 +52,8 @@ class SurfaceBatch:
     batch; p (n, 3) world position; n (n, 3) unit shading normal facing the
     incoming ray; ng (n, 3) unit geometric normal, same side; wo (n, 3) unit
     direction back to the ray's origin; material (n,) int32; scale (n,) size of
-    the rounding error bound to offset spawned rays by."""
+    the rounding error bound to offset spawned rays by; entering (n,) bool: the
+    ray arrives from the outside (decided with the geometric normal)."""
     ray: np.ndarray
     p: np.ndarray
     n: np.ndarray
@@ -57,7 +61,16 @@ class SurfaceBatch:
     wo: np.ndarray
     material: np.ndarray
     scale: np.ndarray
+    entering: np.ndarray
 
     @property
     def size(self) -> int:
         return self.p.shape[0]
+
+
+def concatenate(batches: list[RayBatch]) -> RayBatch:
+    """One wave from several (the reflected and refracted rays of a bounce)."""
+    if len(batches) == 1:
+        return batches[0]
+    return RayBatch(*(np.concatenate([getattr(b, f) for b in batches])
+                      for f in ("origin", "direction", "t_max", "slot", "weight", "path")))

@@ -14,10 +14,16 @@ PRIMITIVE_NAMES = {SPHERE: "sphere", BOX: "box", MESH: "mesh"}
 
 @dataclass(eq=False)
 class Material:
-    """Phong material: ambient·kd + Σ (kd·(n·l) + ks·(r·v)^shininess)·I/falloff."""
+    """Phong material: ambient·kd + Σ (kd·(n·l) + ks·(r·v)^shininess)·I/falloff.
+
+    gr.rr_material adds the fractions of light reflected and refracted (each
+    in [0, 1]) and the index of refraction; gr.material leaves them 0, 0, 1."""
     kd: tuple
     ks: tuple
     shininess: float
+    reflective: float = 0.0
+    refractive: float = 0.0
+    ior: float = 1.0
 
 
 @dataclass(eq=False)
@@ -25,6 +31,16 @@ class PointLight:
     position: tuple
     colour: tuple
     falloff: tuple  # c0, c1, c2: intensity / (c0 + c1·d + c2·d²)
+
+
+@dataclass(eq=False)
+class PlaneLight:
+    """gr.planelight: the parallelogram p1 + s·(p2 − p1) + t·(p3 − p1), s, t ∈ [0, 1]."""
+    p1: tuple
+    p2: tuple
+    p3: tuple
+    colour: tuple
+    falloff: tuple
 
 
 @dataclass(eq=False)

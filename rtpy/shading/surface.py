@@ -64,7 +64,7 @@ def object_normal(kind, ofw, i, prim, b1, b2, vertices, triangles, tri_offset, m
 def _frame_kernel(index, origin, direction, t, inst, prim, b1, b2,
                   inst_type, inst_mesh, inst_material, ofw, nfo,
                   vertices, triangles, tri_offset, corner_normals, smooth,
-                  p, n, ng, wo, material, scale):
+                  p, n, ng, wo, material, scale, entering):
     for s in prange(index.shape[0]):
         r = index[s]
         i = inst[r]
@@ -82,7 +82,8 @@ def _frame_kernel(index, origin, direction, t, inst, prim, b1, b2,
         sx, sy, sz = _normalise(m[0, 0] * sx + m[0, 1] * sy + m[0, 2] * sz,
                                 m[1, 0] * sx + m[1, 1] * sy + m[1, 2] * sz,
                                 m[2, 0] * sx + m[2, 1] * sy + m[2, 2] * sz)
-        if gx * dx + gy * dy + gz * dz > 0.0:  # face the incoming ray
+        entering[s] = gx * dx + gy * dy + gz * dz < 0.0
+        if not entering[s]:  # face the incoming ray
             gx, gy, gz = -gx, -gy, -gz
         if sx * gx + sy * gy + sz * gz < 0.0:  # shading normal on the same side
             sx, sy, sz = -sx, -sy, -sz
@@ -99,11 +100,13 @@ def surface_frames(rays: RayBatch, hits: HitBatch, world, smooth: bool) -> Surfa
     index = np.flatnonzero(hits.inst >= 0)
     k = index.size
     frames = SurfaceBatch(index, np.empty((k, 3)), np.empty((k, 3)), np.empty((k, 3)),
-                          np.empty((k, 3)), np.empty(k, np.int32), np.empty(k))
+                          np.empty((k, 3)), np.empty(k, np.int32), np.empty(k),
+                          np.empty(k, np.bool_))
     mt = world.meshes
     _frame_kernel(index, rays.origin, rays.direction, hits.t, hits.inst, hits.prim,
                   hits.b1, hits.b2, world.inst_type, world.inst_mesh, world.inst_material,
                   world.object_from_world, world.normal_from_object,
                   mt.vertices, mt.triangles, mt.tri_offset, mt.corner_normals, smooth,
-                  frames.p, frames.n, frames.ng, frames.wo, frames.material, frames.scale)
+                  frames.p, frames.n, frames.ng, frames.wo, frames.material, frames.scale,
+                  frames.entering)
     return frames
