@@ -28,8 +28,15 @@ def _size(text: str) -> tuple[int, int]:
     return w, h
 
 
+class _Parser(argparse.ArgumentParser):
+    """A usage error is one line (SPEC.md: exit 2, one clear line), not the usage block."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="rtpy", description="A teaching ray tracer for CS488 Lua scenes.")
+    p = _Parser(prog="rtpy", description="A teaching ray tracer for CS488 Lua scenes.")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("render", help="render every gr.render call of a scene",
                        description="Render every gr.render call a Lua scene makes.")

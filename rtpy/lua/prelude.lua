@@ -6,10 +6,16 @@ local host = ...
 local real_load, getinfo = load, debug.getinfo
 local select, error, setmetatable, type = select, error, setmetatable, type
 
+-- A chunk's file name in full (short_src cuts long paths to "...tail").
+local function source_name(info)
+  if info.source:sub(1, 1) == "@" then return info.source:sub(2) end
+  return info.short_src
+end
+
 -- Where the scene called us from, for era evidence ("hier.lua:12").
 local function caller(level)
   local info = getinfo(level + 1, "Sl")
-  return info and (info.short_src .. ":" .. info.currentline) or "?"
+  return info and (source_name(info) .. ":" .. info.currentline) or "?"
 end
 
 local function copy(t)
@@ -121,6 +127,27 @@ local env = {
 }
 env._G = env
 
+-- What a scene reaches for and may not have says why, instead of "attempt to
+-- call a nil value". Other undefined globals stay nil, as in plain Lua.
+local function refuse(prefix, why)
+  return {__index = function(_, key)
+    error(prefix .. tostring(key) .. " is not available to scenes: " .. why, 2)
+  end}
+end
+setmetatable(env.os, refuse("os.", "a scene cannot run programs or change files"))
+setmetatable(env.io, refuse("io.", "a scene may only read files beside itself, with io.open"))
+local run_files = "a scene may only load Lua files beside itself, with require('name')"
+local denied = {
+  dofile = run_files, loadfile = run_files, package = run_files,
+  debug = "the debug library could reach outside the sandbox",
+  python = "Python objects are not reachable from a scene",
+  Python = "Python objects are not reachable from a scene",
+}
+setmetatable(env, {__index = function(_, key)
+  local why = denied[key]
+  if why then error(tostring(key) .. " is not available to scenes: " .. why, 2) end
+end})
+
 -- Old Lua (5.0/5.1) names that 2005-era scenes use; each is evidence of the era.
 local real_unpack, real_gmatch = table.unpack, string.gmatch
 env.unpack = function(...)
@@ -156,11 +183,32 @@ env.require = function(name)
   return result
 end
 
+-- The scene's (or a required module's) line nearest the top of the stack: the
+-- first frame whose chunk came from a file ("@path").
+local function scene_line(level)
+  while true do
+    local info = getinfo(level, "Sl")
+    if info == nil then return nil end
+    if info.source:sub(1, 1) == "@" and info.currentline > 0 then
+      return source_name(info) .. ":" .. info.currentline
+    end
+    level = level + 1
+  end
+end
+
+-- An error raised by Python (not by a gr check, which are Lua strings with the
+-- line already) carries no position: note where the scene was so Python can say.
+local function locate(e)
+  if type(e) ~= "string" then host.note_where(scene_line(2)) end
+  return e
+end
+
 -- Run the scene itself: syntax errors come back as (nil, message).
 local function run(source, chunkname)
   local chunk, message = real_load(source, chunkname, "t", env)
   if chunk == nil then error(message, 0) end
-  return chunk()
+  local ok, e = xpcall(chunk, locate)
+  if not ok then error(e, 0) end
 end
 
 return run

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import lupa.lua54 as lupa
 
+from ..compile.flatten import CycleError
 from ..scene.job import RenderJob
 from .api import GrApi
 from .args import ArgError
@@ -33,31 +34,36 @@ def load_scene(path: str | Path, era: str | None = None, echo=print) -> list[Ren
     api = GrApi(sandbox, EraDetector(), era)
     lua = lupa.LuaRuntime(unpack_returned_tuples=True, register_eval=False,
                           register_builtins=False, attribute_filter=_deny_attributes)
-    host = _host(lua, api, sandbox, echo)
+    where: list[str] = []  # the scene line of an error raised by Python code
+    chunks = [str(path)]  # the scene and its modules, to undo Lua's cut of long names
+    host = _host(lua, api, sandbox, echo, where, chunks)
     prelude = resources.files("rtpy.lua").joinpath("prelude.lua").read_text()
     run = lua.execute(prelude, host)
     try:
         run(_source(path), "@" + str(path))
     except lupa.LuaError as e:
-        raise SceneError(_first_line(e)) from None
+        raise SceneError(_full_names(_first_line(e), chunks)) from None
+    except Exception as e:  # e.g. the attribute filter, or calling a Python object
+        at = where[-1] if where else str(path)
+        raise SceneError(f"{at}: {e}") from e
     if not api.jobs:
         raise SceneError(f"{path}: the scene never calls gr.render, so there is nothing to render")
     return api.jobs
 
 
-def _host(lua, api: GrApi, sandbox: Sandbox, echo):
+def _host(lua, api: GrApi, sandbox: Sandbox, echo, where: list, chunks: list):
     """The table of Python callbacks the prelude may use, and nothing else."""
     def call_gr(name, where, *args):
         try:
             kind, obj = getattr(api, name)(where, *args)
-        except (ArgError, PermissionError) as e:
+        except (ArgError, PermissionError, CycleError) as e:
             return False, f"gr.{name}: {e}", None
         return True, kind, obj
 
     def call_method(kind, name, obj, *args):
         try:
             result = getattr(api, f"{kind}_{name}")(obj, *args)
-        except (ArgError, PermissionError) as e:
+        except (ArgError, PermissionError, CycleError) as e:
             return False, f"{kind} '{obj.name}':{name}: {e}", None
         return (True,) + (result or (None, None))
 
@@ -83,6 +89,7 @@ def _host(lua, api: GrApi, sandbox: Sandbox, echo):
             return None, f"require('{name}'): {e}"
         if not path.is_file():
             return None, f"require('{name}'): module not found (tried {path})"
+        chunks.append(sandbox.display(path))
         return _source(path), "@" + sandbox.display(path)
 
     def echo_lua(*values):
@@ -93,6 +100,7 @@ def _host(lua, api: GrApi, sandbox: Sandbox, echo):
         "method_names": lua.table_from({k: lua.table_from(v) for k, v in GrApi.METHODS.items()}),
         "call_gr": call_gr, "call_method": call_method, "read_lines": read_lines,
         "read_module": read_module, "evidence": api.era.add, "print": echo_lua,
+        "note_where": lambda at: where.append(at) if at else None,
     })
 
 
@@ -107,6 +115,19 @@ def _source(path: Path) -> str:
 def _first_line(error: Exception) -> str:
     message = str(error).split("\nstack traceback:")[0].strip()
     return message.splitlines()[0] if message else "unknown Lua error"
+
+
+LUA_ID_TAIL = 56  # Lua 5.4 shows a file name longer than 59 as "..." + its last 56
+
+
+def _full_names(message: str, chunks: list[str]) -> str:
+    """Put back the file name Lua shortened at the start of a message."""
+    if message.startswith("..."):
+        for name in chunks:
+            tail = name[-LUA_ID_TAIL:]
+            if len(name) > LUA_ID_TAIL and message.startswith("..." + tail + ":"):
+                return name + message[3 + len(tail):]
+    return message
 
 
 def _lua_str(value) -> str:

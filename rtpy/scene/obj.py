@@ -22,33 +22,42 @@ def triangulate(polygons: list[list[int]]) -> np.ndarray:
 
 
 def read_obj(path: Path) -> MeshData:
-    vertices, normals, faces, face_normals = [], [], [], []
+    vertices, normals, faces, face_normals, face_lines = [], [], [], [], []
     with open(path, encoding="utf-8", errors="replace") as f:
         for number, line in enumerate(f, 1):
             words = line.split()
             if not words:
                 continue
+            where = f"{path}:{number}"
             try:
                 if words[0] == "v":
-                    vertices.append([float(w) for w in words[1:4]])
+                    vertices.append(_coords(words, 3))
                 elif words[0] == "vn":
-                    normals.append([float(w) for w in words[1:4]])
+                    normals.append(_coords(words, 3))
                 elif words[0] == "f":
                     corners = [w.split("/") for w in words[1:]]
+                    if len(corners) < 3:
+                        raise ObjError(f"{where}: a face needs at least 3 vertices, "
+                                       f"got {len(corners)} in {line.strip()!r}")
                     faces.append([_index(c[0], len(vertices)) for c in corners])
                     face_normals.append([_index(c[2], len(normals)) if len(c) > 2 and c[2]
                                          else -1 for c in corners])
+                    face_lines.append(number)
+            except ObjError:
+                raise
             except (ValueError, IndexError) as e:
-                raise ObjError(f"{path}:{number}: cannot read {line.strip()!r} ({e})") from None
+                raise ObjError(f"{where}: cannot read {line.strip()!r} ({e})") from None
     if not faces:
         raise ObjError(f"{path}: no faces")
-    for number, face in enumerate(faces, 1):
-        if len(face) < 3:
-            raise ObjError(f"{path}: face {number} has fewer than 3 vertices")
+    for face, normal_face, number in zip(faces, face_normals, face_lines):
+        for index, count, what in ((face, len(vertices), "vertex"),
+                                   (normal_face, len(normals), "vertex normal")):
+            bad = [j for j in index if j >= count]  # negatives were checked per line
+            if bad:
+                raise ObjError(f"{path}:{number}: the face refers to {what} {bad[0] + 1}, "
+                               f"but the file has only {count}")
     verts = np.array(vertices, dtype=np.float64).reshape(-1, 3)
     tris = triangulate(faces)
-    if tris.size and (tris.min() < 0 or tris.max() >= len(verts)):
-        raise ObjError(f"{path}: a face refers to a vertex that does not exist")
     mesh = MeshData(verts, tris)
     if normals and all(i >= 0 for fn in face_normals for i in fn):
         mesh.normals = np.array(normals, dtype=np.float64)
@@ -56,6 +65,17 @@ def read_obj(path: Path) -> MeshData:
     return mesh
 
 
+def _coords(words: list[str], n: int) -> list[float]:
+    if len(words) < n + 1:
+        raise ValueError(f"expected {n} numbers after {words[0]!r}, got {len(words) - 1}")
+    return [float(w) for w in words[1:n + 1]]
+
+
 def _index(word: str, count: int) -> int:
     i = int(word)
+    if i == 0:
+        raise ValueError("OBJ indices start at 1; 0 is not an index")
+    if i < 0 and count + i < 0:
+        raise ValueError(f"index {i} counts back past the first of the {count} entries so far")
     return i - 1 if i > 0 else count + i
+

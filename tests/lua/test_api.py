@@ -1,0 +1,356 @@
+"""The gr functions and node methods: what each call puts into the render job."""
+import math
+
+import numpy as np
+import pytest
+
+from rtpy.compile.flatten import DEFAULT_MATERIAL
+from rtpy.scene import transforms as tf
+from rtpy.scene.nodes import BOX, MESH, SPHERE
+
+from ..conftest import MODERN, OLD, needs_corpus, run_scene, scene_error, write_scene
+
+CAMERA = "{0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 50, {0.1, 0.2, 0.3}, {}"
+
+
+def job_of(tmp_path, body, root="root", camera=CAMERA, **kw):
+    """Run `body`, then gr.render(root, ...); the single job."""
+    text = body + f"gr.render({root}, 'out.png', 8, 8, {camera})\n"
+    jobs, _ = run_scene(tmp_path, text, render=False, **kw)
+    assert len(jobs) == 1
+    return jobs[0]
+
+
+def instances(tmp_path, body, **kw):
+    return job_of(tmp_path, "root = gr.node('root')\n" + body, **kw).instances
+
+
+def error(tmp_path, body):
+    message = scene_error(tmp_path, body)
+    prefix = f"{tmp_path / 'scene.lua'}:"
+    assert message.startswith(prefix), message
+    return message[len(prefix):]
+
+
+# -- nodes and primitives ------------------------------------------------------------------
+
+def test_transform_nodes_have_no_primitive(tmp_path):
+    assert instances(tmp_path, "n = gr.node('n')\nj = gr.joint('j', {-10, 0, 10}, {0, 0, 0})\n"
+                               "root:add_child(n)\nn:add_child(j)\n") == ()
+
+
+def test_sphere_and_cube_are_unit_primitives(tmp_path):
+    (s, c) = instances(tmp_path, "s = gr.sphere('ball')\nc = gr.cube('box')\n"
+                                 "root:add_child(s)\nroot:add_child(c)\n")
+    assert (s.name, s.primitive, c.name, c.primitive) == ("ball", SPHERE, "box", BOX)
+    np.testing.assert_array_equal(s.world_from_object, np.eye(4))
+    np.testing.assert_array_equal(c.world_from_object, np.eye(4))
+    assert s.mesh is None and c.mesh is None
+
+
+def test_nh_sphere_matrix_is_centre_and_radius(tmp_path):
+    (s,) = instances(tmp_path, "root:add_child(gr.nh_sphere('s', {1, -2, 3}, 2.5))\n")
+    assert (s.name, s.primitive) == ("s", SPHERE)
+    np.testing.assert_allclose(s.world_from_object, tf.translation(1, -2, 3) @ tf.scaling(2.5, 2.5, 2.5))
+
+
+def test_nh_box_matrix_is_corner_and_size(tmp_path):
+    (b,) = instances(tmp_path, "root:add_child(gr.nh_box('b', {-1, 0, 2}, 3))\n")
+    assert (b.name, b.primitive) == ("b", BOX)
+    m = b.world_from_object
+    np.testing.assert_allclose(m @ [0, 0, 0, 1], [-1, 0, 2, 1])  # corner
+    np.testing.assert_allclose(m @ [1, 1, 1, 1], [2, 3, 5, 1])   # corner + size
+
+
+def test_nh_primitive_transforms_apply_after_its_own_placement(tmp_path):
+    (s,) = instances(tmp_path, "s = gr.nh_sphere('s', {1, 0, 0}, 1)\ns:translate(0, 5, 0)\n"
+                               "root:add_child(s)\n")
+    np.testing.assert_allclose(s.world_from_object[:3, 3], [1, 5, 0])
+
+
+def test_joint_ranges_must_be_triples(tmp_path):
+    assert error(tmp_path, "j = gr.joint('j', {0, 1}, {0, 0, 0})\n") == (
+        "1: gr.joint: argument 2 (x_range {min, init, max}) must have exactly 3 numbers, got 2")
+
+
+def test_node_name_must_be_a_string(tmp_path):
+    assert error(tmp_path, "n = gr.node(42)\n") == (
+        "1: gr.node: argument 1 (name) must be a string, got 42")
+
+
+def test_vector_must_have_three_numbers(tmp_path):
+    assert error(tmp_path, "s = gr.nh_sphere('s', {0, 0, 0, 0}, 1)\n") == (
+        "1: gr.nh_sphere: argument 2 (centre) must have exactly 3 numbers, got 4")
+    assert error(tmp_path, "s = gr.nh_sphere('s', {0, 'a', 0}, 1)\n") == (
+        "1: gr.nh_sphere: argument 2 (centre)[2] must be a number, got the string 'a'")
+    assert error(tmp_path, "s = gr.nh_sphere('s', 5, 1)\n") == (
+        "1: gr.nh_sphere: argument 2 (centre) must be a table of 3 numbers {x, y, z}, got 5")
+
+
+def test_infinite_radius_is_refused(tmp_path):
+    assert error(tmp_path, "s = gr.nh_sphere('s', {0, 0, 0}, 1/0)\n") == (
+        "1: gr.nh_sphere: argument 3 (radius) is infinite")
+
+
+# -- materials and lights --------------------------------------------------------------------
+
+def test_material_values(tmp_path):
+    (s,) = instances(tmp_path, "m = gr.material({0.1, 0.2, 0.3}, {0.4, 0.5, 0.6}, 25)\n"
+                               "s = gr.sphere('s')\ns:set_material(m)\nroot:add_child(s)\n")
+    assert (s.material.kd, s.material.ks, s.material.shininess) == ((0.1, 0.2, 0.3), (0.4, 0.5, 0.6), 25.0)
+
+
+def test_negative_shininess_is_refused(tmp_path):
+    assert error(tmp_path, "m = gr.material({1, 1, 1}, {1, 1, 1}, -3)\n") == (
+        "1: gr.material: argument 3 (shininess) must not be negative, got -3")
+
+
+def test_material_is_inherited_from_the_nearest_ancestor(tmp_path):
+    body = ("a = gr.material({1, 0, 0}, {0, 0, 0}, 1)\nb = gr.material({0, 1, 0}, {0, 0, 0}, 1)\n"
+            "g = gr.node('g')\ng:set_material(a)\nroot:add_child(g)\n"
+            "s1 = gr.sphere('s1')\ng:add_child(s1)\n"
+            "s2 = gr.sphere('s2')\ns2:set_material(b)\ng:add_child(s2)\n"
+            "s3 = gr.sphere('s3')\nroot:add_child(s3)\n")
+    s1, s2, s3 = instances(tmp_path, body)
+    assert s1.material.kd == (1, 0, 0)
+    assert s2.material.kd == (0, 1, 0)
+    assert s3.material is DEFAULT_MATERIAL
+
+
+def test_light_values(tmp_path):
+    job = job_of(tmp_path, "root = gr.node('root')\nl = gr.light({1, 2, 3}, {0.9, 0.8, 0.7}, {1, 0.5, 0.25})\n",
+                 camera="{0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 50, {0, 0, 0}, {l, l}")
+    assert len(job.lights) == 2
+    light = job.lights[0]
+    assert (light.position, light.colour, light.falloff) == ((1, 2, 3), (0.9, 0.8, 0.7), (1, 0.5, 0.25))
+
+
+def test_light_falloff_all_zero_is_refused(tmp_path):
+    message = error(tmp_path, "l = gr.light({0, 0, 0}, {1, 1, 1}, {0, 0, 0})\n")
+    assert message.startswith("1: gr.light: argument 3 (falloff")
+    assert "must be non-negative and not all zero" in message
+
+
+# -- gr.render -------------------------------------------------------------------------------
+
+def test_render_snapshot(tmp_path):
+    body = "root = gr.node('root')\nl = gr.light({0, 5, 0}, {1, 1, 1}, {1, 0, 0})\n"
+    text = body + ("gr.render(root, 'pic.png', 64, 32, {1, 2, 30}, {0, 0, -10}, {0, 1, 1}, 60,"
+                   " {0.1, 0.2, 0.3}, {l})\n")
+    (job,), _ = run_scene(tmp_path, text, render=False)
+    assert (job.output, job.width, job.height) == ("pic.png", 64, 32)
+    assert job.ambient == (0.1, 0.2, 0.3)
+    assert len(job.lights) == 1 and job.lights[0].position == (0, 5, 0)
+    cam = job.camera
+    np.testing.assert_allclose(cam.eye, [1, 2, 30])
+    np.testing.assert_allclose(cam.forward, [0, 0, -1])  # view is a direction, normalised
+    np.testing.assert_allclose(cam.up, [0, 1, 0], atol=1e-15)  # up made orthogonal to view
+    np.testing.assert_allclose(cam.right, [1, 0, 0], atol=1e-15)
+    frame = np.array([cam.forward, cam.right, cam.up])
+    np.testing.assert_allclose(frame @ frame.T, np.eye(3), atol=1e-14)
+    assert np.linalg.det(np.array([cam.right, cam.up, -cam.forward])) == pytest.approx(1)
+    assert cam.tan_half_fov == pytest.approx(math.tan(math.radians(30)))
+
+
+def test_render_oblique_camera_is_orthonormal(tmp_path):
+    job = job_of(tmp_path, "root = gr.node('root')\n",
+                 camera="{0, 2, 30}, {0.3, -0.2, -1}, {0.1, 1, 0.2}, 50, {0, 0, 0}, {}")
+    cam = job.camera
+    frame = np.array([cam.forward, cam.right, cam.up])
+    np.testing.assert_allclose(frame @ frame.T, np.eye(3), atol=1e-14)
+    np.testing.assert_allclose(cam.forward, np.array([0.3, -0.2, -1]) / np.linalg.norm([0.3, -0.2, -1]))
+    assert cam.up @ [0.1, 1, 0.2] > 0
+
+
+def test_render_up_parallel_to_view_is_refused(tmp_path):
+    text = "gr.render(gr.node('r'), 'o.png', 8, 8, {0, 0, 5}, {0, 0, -1}, {0, 0, 2}, 50, {0, 0, 0}, {})\n"
+    assert error(tmp_path, text) == "1: gr.render: the up vector is parallel to the view direction"
+
+
+@pytest.mark.parametrize("fov", ["0", "180", "-5"])
+def test_render_fov_out_of_range_is_refused(tmp_path, fov):
+    text = f"gr.render(gr.node('r'), 'o.png', 8, 8, {{0, 0, 5}}, {{0, 0, -1}}, {{0, 1, 0}}, {fov}, {{0, 0, 0}}, {{}})\n"
+    assert error(tmp_path, text) == (
+        f"1: gr.render: argument 8 (fov) must be between 0 and 180 degrees, got {fov}")
+
+
+def test_render_size_must_be_whole(tmp_path):
+    text = "gr.render(gr.node('r'), 'o.png', 8.5, 8, {0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 50, {0, 0, 0}, {})\n"
+    assert error(tmp_path, text) == (
+        "1: gr.render: argument 3 (width) must be a whole number from 1 to 16384, got 8.5")
+
+
+def test_render_root_must_be_a_node(tmp_path):
+    text = "gr.render({}, 'o.png', 8, 8, {0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 50, {0, 0, 0}, {})\n"
+    assert error(tmp_path, text) == "1: gr.render: argument 1 (root) must be a node, got a table"
+
+
+def test_render_with_missing_arguments(tmp_path):
+    assert error(tmp_path, "gr.render(gr.node('r'), 'o.png', 8, 8)\n") == (
+        "1: gr.render: expects 10 arguments (root, file, width, height, eye, view, up, fov, "
+        "ambient, lights), got 4")
+
+
+def test_node_render_equals_gr_render(tmp_path):
+    body = "root = gr.node('root')\nroot:translate(1, 2, 3)\nroot:add_child(gr.nh_sphere('s', {0, 0, 0}, 2))\n"
+    call = "'x.png', 16, 8, {0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 40, {0.1, 0.1, 0.1}, {}"
+    jobs, _ = run_scene(tmp_path, body + f"gr.render(root, {call})\nroot:render({call})\n", render=False)
+    a, b = jobs
+    assert (a.output, a.width, a.height, a.ambient, a.era) == (b.output, b.width, b.height, b.ambient, b.era)
+    for field in ("eye", "forward", "right", "up"):
+        np.testing.assert_array_equal(getattr(a.camera, field), getattr(b.camera, field))
+    assert a.camera.tan_half_fov == b.camera.tan_half_fov
+    assert len(a.instances) == len(b.instances) == 1
+    np.testing.assert_array_equal(a.instances[0].world_from_object, b.instances[0].world_from_object)
+
+
+def test_node_render_argument_errors_count_from_file(tmp_path):
+    text = "r = gr.node('r')\nr:render('o.png', 8, 8, {0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 'wide', {0, 0, 0}, {})\n"
+    assert error(tmp_path, text) == (
+        "2: node 'r':render: argument 7 (fov) must be a number, got the string 'wide'")
+
+
+def test_each_render_call_snapshots_the_transforms_at_that_time(tmp_path):
+    text = ("root = gr.node('root')\ns = gr.sphere('s')\nroot:add_child(s)\n"
+            "for i = 1, 3 do\n  s:translate(1, 0, 0)\n"
+            "  gr.render(root, 'frame' .. i .. '.png', 8, 8, {0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 50, {0, 0, 0}, {})\n"
+            "end\n")
+    jobs, _ = run_scene(tmp_path, text, render=False)
+    assert [j.output for j in jobs] == ["frame1.png", "frame2.png", "frame3.png"]
+    assert [j.instances[0].world_from_object[0, 3] for j in jobs] == [1.0, 2.0, 3.0]
+
+
+def test_each_render_call_snapshots_the_graph_at_that_time(tmp_path):
+    text = ("root = gr.node('root')\n"
+            "gr.render(root, 'a.png', 8, 8, {0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 50, {0, 0, 0}, {})\n"
+            "root:add_child(gr.sphere('s'))\n"
+            "gr.render(root, 'b.png', 8, 8, {0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 50, {0, 0, 0}, {})\n")
+    jobs, _ = run_scene(tmp_path, text, render=False)
+    assert [len(j.instances) for j in jobs] == [0, 1]
+
+
+# -- node methods ----------------------------------------------------------------------------
+
+def test_rotate_axis_in_either_case(tmp_path):
+    (a, b) = instances(tmp_path, "a = gr.sphere('a')\na:rotate('X', 30)\nroot:add_child(a)\n"
+                                 "b = gr.sphere('b')\nb:rotate('x', 30)\nroot:add_child(b)\n")
+    np.testing.assert_array_equal(a.world_from_object, b.world_from_object)
+    np.testing.assert_allclose(a.world_from_object, tf.rotation("x", 30))
+
+
+def test_rotate_is_right_handed(tmp_path):
+    (s,) = instances(tmp_path, "s = gr.sphere('s')\ns:rotate('z', 90)\nroot:add_child(s)\n")
+    np.testing.assert_allclose(s.world_from_object @ [1, 0, 0, 0], [0, 1, 0, 0], atol=1e-15)
+
+
+def test_scale_by_zero_is_refused(tmp_path):
+    assert error(tmp_path, "n = gr.node('n')\nn:scale(1, 0, 1)\n") == (
+        "2: node 'n':scale: a scale factor of 0 flattens the node to nothing")
+
+
+def test_translate_needs_three_numbers(tmp_path):
+    assert error(tmp_path, "n = gr.node('n')\nn:translate(1, 2)\n") == (
+        "2: node 'n':translate: expects 3 arguments (x, y, z), got 2")
+    assert error(tmp_path, "n = gr.node('n')\nn:translate(1, 2, 'z')\n") == (
+        "2: node 'n':translate: argument 3 (z) must be a number, got the string 'z'")
+
+
+def test_add_child_needs_a_node(tmp_path):
+    assert error(tmp_path, "n = gr.node('n')\nn:add_child(gr.material({1, 1, 1}, {0, 0, 0}, 1))\n") == (
+        "2: node 'n':add_child: argument 1 (child) must be a node, got a Material")
+
+
+def test_instancing_gives_one_instance_per_path(tmp_path):
+    body = ("shared = gr.sphere('shared')\n"
+            "for i = 1, 3 do\n  local p = gr.node('p' .. i)\n  p:translate(i, 0, 0)\n"
+            "  p:add_child(shared)\n  root:add_child(p)\nend\n")
+    insts = instances(tmp_path, body)
+    assert [i.name for i in insts] == ["shared"] * 3
+    assert [i.world_from_object[0, 3] for i in insts] == [1.0, 2.0, 3.0]
+
+
+@needs_corpus
+@pytest.mark.parametrize("folder", [OLD, MODERN], ids=["2005", "2015"])
+def test_corpus_instance_scene_has_six_arches(folder):
+    from rtpy.lua.runtime import load_scene
+    (job,) = load_scene(folder / "instance.lua", echo=lambda *a: None)
+    names = [i.name for i in job.instances]
+    # the floor, the sphere, and 6 instanced arches of 2 pillars and a sphere each
+    assert len(names) == 20
+    assert sorted(set(names)) == ["p1", "p2", "plane", "s", "sphere"]
+    assert (names.count("p1"), names.count("p2"), names.count("s")) == (6, 6, 6)
+    pillars = np.array([i.world_from_object[:3, 3] for i in job.instances if i.name == "p1"])
+    assert len(np.unique(pillars.round(9), axis=0)) == 6  # six different places
+
+
+# -- gr.mesh ---------------------------------------------------------------------------------
+
+def test_mesh_from_lua_tables_triangulates_polygons(tmp_path):
+    body = ("m = gr.mesh('m', {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {-1, 0.5, 0}},"
+            " {{0, 1, 2, 3}, {0, 1, 2, 3, 4}, {4, 2, 0}})\nroot:add_child(m)\n")
+    (m,) = instances(tmp_path, body)
+    assert (m.name, m.primitive) == ("m", MESH)
+    np.testing.assert_array_equal(m.mesh.vertices[4], [-1, 0.5, 0])
+    assert m.mesh.triangles.tolist() == [[0, 1, 2], [0, 2, 3],                # quad: 2
+                                         [0, 1, 2], [0, 2, 3], [0, 3, 4],     # pentagon: 3
+                                         [4, 2, 0]]                           # triangle: 1
+    assert m.mesh.triangles.dtype == np.int32
+
+
+def test_mesh_face_index_out_of_range_names_the_argument(tmp_path):
+    message = error(tmp_path, "m = gr.mesh('m', {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, {{0, 1, 2}, {0, 1, 3}})\n")
+    assert message == "1: gr.mesh: argument 3 (faces)[2][3] must be a whole number from 0 to 2, got 3"
+
+
+def test_mesh_face_index_is_zero_based(tmp_path):
+    message = error(tmp_path, "m = gr.mesh('m', {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, {{-1, 0, 1}})\n")
+    assert message == "1: gr.mesh: argument 3 (faces)[1][1] must be a whole number from 0 to 2, got -1"
+
+
+def test_mesh_face_with_two_vertices_is_refused(tmp_path):
+    message = error(tmp_path, "m = gr.mesh('m', {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, {{0, 1}})\n")
+    assert message == "1: gr.mesh: argument 3 (faces)[1] must have at least 3 vertex indices, got 2"
+
+
+def test_mesh_vertex_must_be_three_numbers(tmp_path):
+    message = error(tmp_path, "m = gr.mesh('m', {{0, 0, 0}, {1, 0}, {0, 1, 0}}, {{0, 1, 2}})\n")
+    assert message == "1: gr.mesh: argument 2 (vertices)[2] must have exactly 3 numbers, got 2"
+
+
+def test_mesh_wrong_argument_count(tmp_path):
+    assert error(tmp_path, "m = gr.mesh('m')\n") == (
+        "1: gr.mesh: expects (name, 'file.obj') or (name, vertices, faces), got 1 arguments")
+
+
+def test_mesh_from_obj_file(tmp_path):
+    write_scene(tmp_path, "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n", "quad.obj")
+    (m,) = instances(tmp_path, "m = gr.mesh('q', 'quad.obj')\nroot:add_child(m)\n")
+    assert (m.name, m.primitive) == ("q", MESH)
+    assert m.mesh.vertices.shape == (4, 3)
+    assert m.mesh.triangles.tolist() == [[0, 1, 2], [0, 2, 3]]
+
+
+def test_mesh_malformed_obj_names_file_and_line(tmp_path):
+    write_scene(tmp_path, "v 0 0 0\nv 1 0 0\nv 1 x 0\nf 1 2 3\n", "bad.obj")
+    message = error(tmp_path, "\nm = gr.mesh('q', 'bad.obj')\n")
+    assert message.startswith(f"2: gr.mesh: {tmp_path.resolve() / 'bad.obj'}:3: cannot read 'v 1 x 0'")
+
+
+def test_mesh_obj_outside_the_folder_is_refused(tmp_path):
+    write_scene(tmp_path, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "tri.obj")
+    message = scene_error(tmp_path / "sub", "m = gr.mesh('q', '../tri.obj')\n")
+    assert message.startswith(f"{tmp_path / 'sub' / 'scene.lua'}:1: gr.mesh: '../tri.obj' is outside the scene's folder")
+
+
+@needs_corpus
+def test_corpus_mesh_tables_and_obj_files_agree():
+    """The old hier.lua's inline dodecahedron and the modern dodeca.obj are the same mesh."""
+    from rtpy.lua.runtime import load_scene
+    old = {i.name: i for i in load_scene(OLD / "hier.lua", echo=lambda *a: None)[0].instances}
+    new = {i.name: i for i in load_scene(MODERN / "hier.lua", echo=lambda *a: None)[0].instances}
+    meshes = sorted(n for n, i in old.items() if i.primitive == MESH)
+    assert meshes == sorted(n for n, i in new.items() if i.primitive == MESH)
+    for name in meshes:
+        a, b = old[name].mesh, new[name].mesh
+        assert len(a.triangles) == len(b.triangles)
+        np.testing.assert_allclose(np.sort(a.vertices, axis=0), np.sort(b.vertices, axis=0), atol=1e-6)

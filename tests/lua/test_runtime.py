@@ -1,0 +1,140 @@
+"""load_scene: running a script, collecting its jobs, and error messages with file and line."""
+import pytest
+
+from rtpy.lua.runtime import SceneError, load_scene
+from rtpy.scene.job import RenderJob
+
+from ..conftest import MODERN, OLD, RENDER, needs_corpus, run_scene, scene_error, write_scene
+
+MODULES = ["buckyball", "cylinder", "dodeca", "mickey", "readobj", "smstdodeca"]  # no gr.render
+SCENES = ["hier", "instance", "macho-cows", "nonhier", "simple-cows", "simple"]
+
+
+def test_one_job_per_render_call(tmp_path):
+    jobs, _ = run_scene(tmp_path, RENDER + RENDER)
+    assert len(jobs) == 3
+    assert all(isinstance(j, RenderJob) for j in jobs)
+    assert {j.scene_file for j in jobs} == {str(tmp_path / "scene.lua")}
+
+
+def test_missing_scene_file(tmp_path):
+    with pytest.raises(SceneError, match="scene file not found"):
+        load_scene(tmp_path / "nope.lua")
+
+
+def test_scene_without_render_is_an_error(tmp_path):
+    message = scene_error(tmp_path, "n = gr.node('n')\n", render=False)
+    assert message == (f"{tmp_path / 'scene.lua'}: the scene never calls gr.render, "
+                       "so there is nothing to render")
+
+
+def test_print_and_io_write_go_to_echo(tmp_path):
+    _, printed = run_scene(tmp_path, "print('a', 1, 2.5, true, nil)\nio.write('w')\nprint(3.0)\n")
+    assert printed == ["a\t1\t2.5\ttrue\tnil", "w", "3.0"]
+
+
+def test_gr_error_names_the_line_of_the_gr_call(tmp_path):
+    text = ("local function bad()\n  local s = gr.nh_sphere('s', {0, 0, 0}, -1)\n  return s\nend\n\nbad()\n")
+    message = scene_error(tmp_path, text)
+    assert message == (f"{tmp_path / 'scene.lua'}:2: gr.nh_sphere: argument 3 (radius) "
+                       "must be positive, got -1")
+
+
+def test_runtime_lua_error_names_the_line(tmp_path):
+    message = scene_error(tmp_path, "local t = nil\n\nprint(t.x)\n")
+    assert message == f"{tmp_path / 'scene.lua'}:3: attempt to index a nil value (local 't')"
+
+
+def test_scene_error_call_is_reported(tmp_path):
+    message = scene_error(tmp_path, "error('my own mistake')\n")
+    assert message == f"{tmp_path / 'scene.lua'}:1: my own mistake"
+
+
+def test_scene_may_catch_a_gr_error_with_pcall(tmp_path):
+    text = "local ok, e = pcall(gr.nh_sphere, 's', {0, 0, 0}, -1)\nprint(ok, e)\n"
+    _, printed = run_scene(tmp_path, text)
+    assert printed[0].startswith("false\t")
+    assert "gr.nh_sphere: argument 3 (radius) must be positive, got -1" in printed[0]
+
+
+def test_method_called_with_a_dot_is_explained(tmp_path):
+    message = scene_error(tmp_path, "n = gr.node('n')\nn.translate(1, 2, 3)\n")
+    assert message == (f"{tmp_path / 'scene.lua'}:2: node:translate must be called with ':' "
+                       "(obj:translate(...))")
+
+
+def test_unknown_method_is_named(tmp_path):
+    message = scene_error(tmp_path, "n = gr.node('n')\nn:spin(3)\n")
+    assert message == f"{tmp_path / 'scene.lua'}:2: node has no method 'spin'"
+
+
+def test_material_has_no_node_methods(tmp_path):
+    message = scene_error(tmp_path, "m = gr.material({1, 1, 1}, {0, 0, 0}, 1)\nm:translate(1, 2, 3)\n")
+    assert message == f"{tmp_path / 'scene.lua'}:2: material has no method 'translate'"
+
+
+def test_cycle_in_the_graph_is_reported_at_render(tmp_path):
+    text = ("a = gr.node('a')\nb = gr.node('b')\na:add_child(b)\nb:add_child(a)\n"
+            "gr.render(a, 'o.png', 8, 8, {0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 50, {0, 0, 0}, {})\n")
+    message = scene_error(tmp_path, text, render=False)
+    assert message.startswith(f"{tmp_path / 'scene.lua'}:5: gr.render: node ")
+    assert "is its own ancestor (a cycle in add_child)" in message
+
+
+def test_syntax_error_in_a_module_names_the_module(tmp_path):
+    write_scene(tmp_path, "x = 1\ny = = 2\n", "broken.lua")
+    message = scene_error(tmp_path, "require('broken')\n")
+    assert message == f"{tmp_path / 'broken.lua'}:2: unexpected symbol near '='"
+
+
+def test_gr_error_in_a_module_names_the_module_line(tmp_path):
+    write_scene(tmp_path, "\n\nm = gr.mesh('m', 'missing.obj')\n", "meshes.lua")
+    message = scene_error(tmp_path, "require('meshes')\n")
+    assert message.startswith(f"{tmp_path / 'meshes.lua'}:3: gr.mesh: argument 2: OBJ file not found")
+
+
+def test_relative_scene_path_is_kept_relative(tmp_path, monkeypatch):
+    write_scene(tmp_path, "x = = 1\n", "sub/rel.lua")
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SceneError) as info:
+        load_scene("sub/rel.lua")
+    assert str(info.value) == "sub/rel.lua:1: unexpected symbol near '='"
+
+
+def test_long_file_names_are_not_cut_short(tmp_path):
+    """Lua shortens chunk names over 59 characters to '...tail'; messages show them whole."""
+    folder = tmp_path / ("a_rather_long_folder_name_" * 4)
+    write_scene(folder, "\nn = = 1\n", "long_module_name.lua")
+    scene = folder / "long_scene_name.lua"
+    assert len(str(scene)) > 100
+    for text, where in [("\n\nx = = 1\n", scene), ("s = gr.sphere()\n", scene),
+                        ("require('long_module_name')\n", folder / "long_module_name.lua")]:
+        message = scene_error(folder, text, name="long_scene_name.lua")
+        assert message.startswith(f"{where}:"), message
+        assert "..." not in message
+
+
+def test_era_reason_names_the_full_path(tmp_path):
+    folder = tmp_path / ("long_folder_" * 8)
+    jobs, _ = run_scene(folder, "local a = unpack({1})\n")
+    assert jobs[0].era_reason == f"unpack() at {folder / 'scene.lua'}:1"
+
+
+@needs_corpus
+@pytest.mark.parametrize("path", [OLD / f"{n}.lua" for n in SCENES] +
+                         [MODERN / f"{n}.lua" for n in SCENES + ["nonhier2"]],
+                         ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_corpus_scene_loads_with_one_job(path):
+    (job,) = load_scene(path, echo=lambda *a: None)
+    assert job.width == job.height == 256
+    assert job.instances and job.lights
+    assert job.output.endswith(".png")
+
+
+@needs_corpus
+@pytest.mark.parametrize("name", MODULES)
+def test_corpus_module_alone_has_nothing_to_render(name):
+    with pytest.raises(SceneError) as info:
+        load_scene(OLD / f"{name}.lua", echo=lambda *a: None)
+    assert str(info.value) == (f"{OLD / name}.lua: the scene never calls gr.render, "
+                               "so there is nothing to render")

@@ -1,0 +1,248 @@
+"""The command line's error handling: broken scenes (exit 1) and usage errors (exit 2).
+
+A broken scene ends with ONE stderr line, `rtpy: error: FILE:LINE: gr.FUNCTION: ...`,
+and no traceback unless --debug. Nothing here renders except the few tests at the
+end, at 8x8.
+"""
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from .conftest import SPHERE_SCENE, run_cli, write_scene
+
+
+@pytest.fixture(autouse=True)
+def in_tmp(tmp_path, monkeypatch):
+    """Outputs a scene names are relative to the current folder: keep them in tmp_path."""
+    monkeypatch.chdir(tmp_path)
+
+
+def cli_error(tmp_path, text, *options, name="scene.lua"):
+    """Run a broken scene; check the common shape and return the one error line."""
+    path = write_scene(tmp_path, text, name)
+    code, out, err = run_cli("render", path, *options)
+    assert code == 1, (code, out, err)
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    line = lines[0]
+    assert line.startswith("rtpy: error: "), line
+    assert str(path) in line, line  # names the scene file
+    return line
+
+
+# -- broken scenes ---------------------------------------------------------------
+
+def test_lua_syntax_error_names_file_and_line(tmp_path):
+    line = cli_error(tmp_path, "-- a comment\nx = = 1\n")
+    assert f"{tmp_path / 'scene.lua'}:2:" in line
+    assert "unexpected symbol near '='" in line
+
+
+def test_unknown_gr_function_is_named(tmp_path):
+    line = cli_error(tmp_path, "\n\ns = gr.spherez('s')\n")
+    assert f"scene.lua:3: gr.spherez is not a function rtpy knows" in line
+
+
+def test_wrong_argument_count_names_function_and_expected_arguments(tmp_path):
+    line = cli_error(tmp_path, "s = gr.nh_sphere('s', {0, 0, 0})\n")
+    assert "scene.lua:1: gr.nh_sphere: expects 3 arguments (name, centre, radius), got 2" in line
+
+
+def test_wrong_argument_type_names_the_argument(tmp_path):
+    line = cli_error(tmp_path, "s = gr.nh_sphere('s', {0, 0, 0}, 'big')\n")
+    assert ("scene.lua:1: gr.nh_sphere: argument 3 (radius) must be a number, "
+            "got the string 'big'") in line
+
+
+def test_nan_coordinate_is_refused(tmp_path):
+    line = cli_error(tmp_path, "x = 1\ns = gr.nh_sphere('s', {0, 0/0, 0}, 1)\n")
+    assert "scene.lua:2: gr.nh_sphere: argument 2 (centre)[2] is NaN" in line
+
+
+def test_negative_radius_is_refused(tmp_path):
+    line = cli_error(tmp_path, "s = gr.nh_sphere('s', {0, 0, 0}, -1)\n")
+    assert "scene.lua:1: gr.nh_sphere: argument 3 (radius) must be positive, got -1" in line
+
+
+@pytest.mark.parametrize("size", ["-2", "0"])
+def test_negative_or_zero_box_size_is_refused(tmp_path, size):
+    line = cli_error(tmp_path, f"b = gr.nh_box('b', {{0, 0, 0}}, {size})\n")
+    assert f"scene.lua:1: gr.nh_box: argument 3 (size) must be positive, got {size}" in line
+
+
+def test_missing_obj_file_names_the_path_tried(tmp_path):
+    line = cli_error(tmp_path, "m = gr.mesh('cow', 'nocow.obj')\n")
+    assert "scene.lua:1: gr.mesh: argument 2: OBJ file not found" in line
+    assert f"(tried {tmp_path.resolve() / 'nocow.obj'})" in line
+
+
+def test_missing_module_names_the_path_tried(tmp_path):
+    line = cli_error(tmp_path, "require('buckyball')\n")
+    assert "scene.lua:1: require('buckyball'): module not found" in line
+    assert f"(tried {tmp_path.resolve() / 'buckyball.lua'})" in line
+
+
+RENDER_CALL = ("gr.render(gr.node('root'), 'out.png', 8, 8, {{0, 0, 5}}, {view}, {up}, 50,"
+               " {{0.1, 0.1, 0.1}}, {lights})\n")
+
+
+def test_zero_length_view_vector_is_refused(tmp_path):
+    text = RENDER_CALL.format(view="{0, 0, 0}", up="{0, 1, 0}", lights="{}")
+    line = cli_error(tmp_path, text)
+    assert "scene.lua:1: gr.render: the view direction has zero length" in line
+
+
+def test_zero_length_up_vector_is_refused(tmp_path):
+    text = RENDER_CALL.format(view="{0, 0, -1}", up="{0, 0, 0}", lights="{}")
+    line = cli_error(tmp_path, text)
+    assert "scene.lua:1: gr.render: the up vector has zero length" in line
+
+
+def test_light_list_with_a_non_light_is_refused(tmp_path):
+    text = "l = gr.light({0, 5, 0}, {1, 1, 1}, {1, 0, 0})\n" + RENDER_CALL.format(
+        view="{0, 0, -1}", up="{0, 1, 0}", lights="{l, gr.node('n')}")
+    line = cli_error(tmp_path, text)
+    assert "scene.lua:2: gr.render: argument 10 (lights)[2] must be a light, got a Node" in line
+
+
+def test_set_material_with_a_non_material_is_refused(tmp_path):
+    line = cli_error(tmp_path, "n = gr.node('n')\nn:set_material(gr.light({0, 0, 0}, {1, 1, 1}, {1, 0, 0}))\n")
+    assert ("scene.lua:2: node 'n':set_material: argument 1 (material) must be a material, "
+            "got a PointLight") in line
+
+
+def test_rotate_about_axis_w_is_refused(tmp_path):
+    line = cli_error(tmp_path, "n = gr.node('n')\nn:rotate('w', 30)\n")
+    assert "scene.lua:2: node 'n':rotate: argument 1 (axis) must be 'x', 'y' or 'z', got 'w'" in line
+
+
+def test_scene_without_render_call_says_so(tmp_path):
+    line = cli_error(tmp_path, "n = gr.node('n')\n")
+    assert "the scene never calls gr.render, so there is nothing to render" in line
+
+
+def test_missing_scene_file(tmp_path):
+    code, out, err = run_cli("render", tmp_path / "nope.lua")
+    assert code == 1
+    assert err.splitlines() == [f"rtpy: error: {tmp_path / 'nope.lua'}: scene file not found"]
+
+
+def test_debug_shows_the_traceback(tmp_path):
+    path = write_scene(tmp_path, "s = gr.nh_sphere('s', {0, 0, 0}, -1)\n")
+    code, out, err = run_cli("render", path, "--debug")
+    assert code == 1
+    assert "Traceback (most recent call last)" in err
+    assert "SceneError" in err
+    assert "gr.nh_sphere: argument 3 (radius) must be positive" in err
+
+
+def test_debug_traceback_from_the_real_command(tmp_path):
+    """The console entry point itself: one line without --debug, a traceback with it."""
+    path = write_scene(tmp_path, "x = = 1\n")
+    plain = subprocess.run([sys.executable, "-m", "rtpy", "render", str(path)],
+                           capture_output=True, text=True)
+    assert plain.returncode == 1
+    assert plain.stderr.splitlines() == [
+        f"rtpy: error: {path}:1: unexpected symbol near '='"]
+    debug = subprocess.run([sys.executable, "-m", "rtpy", "render", str(path), "--debug"],
+                           capture_output=True, text=True)
+    assert debug.returncode == 1
+    assert "Traceback (most recent call last)" in debug.stderr
+
+
+def test_python_attribute_access_is_one_clear_line(tmp_path):
+    line = cli_error(tmp_path, "n = gr.node('n')\n\nprint(n._py.__class__)\n")
+    assert "scene.lua:3: Python attributes are not visible to scenes" in line
+
+
+# -- usage errors: exit 2, one line ------------------------------------------------
+
+@pytest.mark.parametrize("options, expected", [
+    (["-a", "4"], "argument -a: must be from 0 to 3, got 4"),
+    (["-d", "11"], "argument -d: must be from 0 to 10, got 11"),
+    (["-s", "-1"], "argument -s: must be from 0 to 10, got -1"),
+    (["-a", "x"], "argument -a: expected a whole number from 0 to 3, got 'x'"),
+    (["--size", "0x5"], "argument --size: width and height must be from 1 to 16384, got '0x5'"),
+    (["--size", "abc"], "argument --size: expected WIDTHxHEIGHT such as 512x512, got 'abc'"),
+    (["--era", "1999"], "argument --era: invalid choice: '1999'"),
+])
+def test_bad_option_is_a_one_line_usage_error(tmp_path, options, expected):
+    path = write_scene(tmp_path, SPHERE_SCENE)
+    code, out, err = run_cli("render", path, *options)
+    assert code == 2
+    assert out == ""
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("rtpy render: error: "), lines[0]
+    assert expected in lines[0]
+    assert "Traceback" not in err
+    assert not (tmp_path / "out.png").exists()
+
+
+def test_usage_error_comes_before_the_scene_runs(tmp_path):
+    """A bad option is reported even when the scene is broken too."""
+    path = write_scene(tmp_path, "x = = 1\n")
+    code, _, err = run_cli("render", path, "-d", "99")
+    assert code == 2
+    assert "argument -d" in err and "unexpected symbol" not in err
+
+
+# -- output files ----------------------------------------------------------------
+
+def _png_bytes():
+    from PIL import Image
+    import io
+    buf = io.BytesIO()
+    Image.new("RGB", (3, 2), (10, 20, 30)).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+@pytest.mark.parametrize("where", ["before", "after"])
+def test_failed_scene_leaves_existing_png_untouched(tmp_path, where):
+    """Whether the error comes before or after the gr.render that names the image."""
+    target = tmp_path / "out.png"
+    original = _png_bytes()
+    target.write_bytes(original)
+    old = time.time() - 1000
+    os.utime(target, (old, old))
+    mtime = target.stat().st_mtime_ns
+    broken = "s = gr.nh_sphere('s', {0, 0, 0}, -1)\n"
+    text = broken + SPHERE_SCENE if where == "before" else SPHERE_SCENE + broken
+    path = write_scene(tmp_path, text)
+    code, _, err = run_cli("render", path)
+    assert code == 1
+    assert "gr.nh_sphere: argument 3 (radius) must be positive" in err
+    assert target.read_bytes() == original
+    assert target.stat().st_mtime_ns == mtime
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.png", "scene.lua"]
+
+
+# -- a working scene (the only renders in this file: 8x8) -------------------------------
+
+def test_good_scene_renders_and_reports_the_era(tmp_path):
+    path = write_scene(tmp_path, SPHERE_SCENE)
+    code, out, err = run_cli("render", path, "--size", "8x8", "-f")
+    assert code == 0, err
+    png = tmp_path / "out.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    from PIL import Image
+    assert Image.open(png).size == (8, 8)
+    assert f"Rendering {path} -> out.png (8x8)" in out
+    assert ("Transform order: 2015+ (each transform composed on the left, M = T·M): "
+            "no era-specific call seen; the 2015+ order is the default") in out
+    assert "Traceback" not in err
+
+
+def test_era_option_is_reported(tmp_path):
+    path = write_scene(tmp_path, SPHERE_SCENE)
+    code, out, err = run_cli("render", path, "--size", "4x4", "-f", "--era", "2005", "-o",
+                             tmp_path / "forced.png")
+    assert code == 0, err
+    assert "Transform order: 2005 (each transform composed on the right, M = M·T): forced by --era" in out
+    assert (tmp_path / "forced.png").is_file()
+    assert not (tmp_path / "out.png").exists()
