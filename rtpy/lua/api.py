@@ -10,7 +10,7 @@ from ..compile.flatten import flatten
 from ..scene import transforms
 from ..scene.camera import Camera
 from ..scene.job import RenderJob
-from ..scene.nodes import BOX, MESH, SPHERE, Material, MeshData, Node, PointLight
+from ..scene.nodes import BOX, MESH, SPHERE, Material, MeshData, Node, PlaneLight, PointLight
 from ..scene.obj import ObjError, read_obj, triangulate
 from . import args as a
 from .args import ArgError
@@ -27,7 +27,7 @@ class GrApi:
         self.jobs: list[RenderJob] = []
 
     FUNCTIONS = ("node", "joint", "sphere", "cube", "nh_sphere", "nh_box", "mesh",
-                 "material", "light", "render")
+                 "material", "light", "render", "rr_material", "planelight")
     METHODS = {
         "node": ("add_child", "set_material", "translate", "scale", "rotate", "render"),
         "material": (),
@@ -115,13 +115,38 @@ class GrApi:
         shininess = a.non_negative(args[2], a.label(3, "shininess"))
         return "material", Material(kd, ks, shininess)
 
+    def rr_material(self, where, *args):
+        a.count(args, ["kd", "ks", "shininess", "reflective", "refractive", "ior"], "gr.rr_material")
+        kd = a.vec3(args[0], a.label(1, "kd"))
+        ks = a.vec3(args[1], a.label(2, "ks"))
+        shininess = a.non_negative(args[2], a.label(3, "shininess"))
+        reflective = a.fraction(args[3], a.label(4, "reflective"))
+        refractive = a.fraction(args[4], a.label(5, "refractive"))
+        ior = a.positive(args[5], a.label(6, "ior"))
+        return "material", Material(kd, ks, shininess, reflective, refractive, ior)
+
+    def planelight(self, where, *args):
+        a.count(args, ["p1", "p2", "p3", "colour", "falloff"], "gr.planelight")
+        p1, p2, p3 = (a.vec3(args[i], a.label(i + 1, f"p{i + 1}")) for i in range(3))
+        colour = a.vec3(args[3], a.label(4, "colour"))
+        falloff = self._falloff(args[4], a.label(5, "falloff {c0, c1, c2}"))
+        e1, e2 = np.subtract(p2, p1), np.subtract(p3, p1)
+        if not np.linalg.norm(np.cross(e1, e2)) > 0:
+            raise ArgError("p1, p2 and p3 must span a parallelogram (they are collinear)")
+        return "light", PlaneLight(p1, p2, p3, colour, falloff)
+
+    @staticmethod
+    def _falloff(value, label):
+        falloff = a.vec3(value, label)
+        if min(falloff) < 0 or max(falloff) <= 0:
+            raise ArgError(f"{label} must be non-negative and not all zero")
+        return falloff
+
     def light(self, where, *args):
         a.count(args, ["position", "colour", "falloff"], "gr.light")
         position = a.vec3(args[0], a.label(1, "position"))
         colour = a.vec3(args[1], a.label(2, "colour"))
-        falloff = a.vec3(args[2], a.label(3, "falloff {c0, c1, c2}"))
-        if min(falloff) < 0 or max(falloff) <= 0:
-            raise ArgError("argument 3 (falloff) must be non-negative and not all zero")
+        falloff = self._falloff(args[2], a.label(3, "falloff {c0, c1, c2}"))
         return "light", PointLight(position, colour, falloff)
 
     # -- render --------------------------------------------------------------
@@ -145,7 +170,7 @@ class GrApi:
         if not 0 < fov < 180:
             raise ArgError(f"{label(6)} must be between 0 and 180 degrees, got {fov:g}")
         ambient = a.vec3(args[7], label(7))
-        lights = tuple(a.instance_of(x, PointLight, f"{label(8)}[{i}]", "a light")
+        lights = tuple(a.instance_of(x, (PointLight, PlaneLight), f"{label(8)}[{i}]", "a light")
                        for i, x in enumerate(a.sequence(args[8], label(8)), 1))
         try:
             camera = Camera.look(eye, view, up, fov)

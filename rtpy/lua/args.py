@@ -66,6 +66,13 @@ def non_negative(value, label: str) -> float:
     return x
 
 
+def fraction(value, label: str) -> float:
+    x = number(value, label)
+    if not 0.0 <= x <= 1.0:
+        raise ArgError(f"{label} must be a fraction from 0 to 1, got {describe(value)}")
+    return x
+
+
 def integer(value, label: str, lo: int, hi: int) -> int:
     x = number(value, label)
     if x != int(x) or not lo <= x <= hi:

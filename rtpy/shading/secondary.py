@@ -9,7 +9,8 @@ so the reflected ray carries w·(1 − τ)·ρ·ks and the refracted ray w·τ·
 
 Reflection:  r = d + 2 cos θi n,  cos θi = −d·n  (n faces the incoming ray).
 Refraction:  η = 1/ior entering, ior leaving (entering is decided by the
-geometric normal, NUMERICS.md §7); k = 1 − η²(1 − cos²θi);
+geometric normal, NUMERICS.md §7); k = 1 − η²(1 − cos²θi), computed as
+(1 − η)(1 + η) + η²cos²θi;
 t = η d + (η cos θi − √k) n. When k < 0 (total internal reflection) there is no
 refracted ray and its share goes to the reflected ray.
 
@@ -29,7 +30,9 @@ MIN_WEIGHT = 1.0 / 1024.0
 def refract(dx, dy, dz, nx, ny, nz, eta):
     """(ok, tx, ty, tz): the refracted unit direction, or ok = False on TIR."""
     cos_i = min(1.0, max(0.0, -(dx * nx + dy * ny + dz * nz)))
-    k = 1.0 - eta * eta * (1.0 - cos_i * cos_i)
+    # k = 1 − η²(1 − cos²θi) regrouped so that nothing cancels when η ≤ 1
+    # (η = 1 at grazing incidence gives k = cos²θi exactly, so t = d)
+    k = (1.0 - eta) * (1.0 + eta) + eta * eta * cos_i * cos_i
     if k < 0.0:
         return False, 0.0, 0.0, 0.0
     c = eta * cos_i - np.sqrt(k)
