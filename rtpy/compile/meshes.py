@@ -1,7 +1,10 @@
 """Packing every mesh of a scene into one set of arrays, shared by its instances.
 
-Triangles of mesh k are rows tri_offset[k]:tri_offset[k+1] of `triangles`, whose
-entries index the concatenated `vertices`. `corner_normals` (T, 3, 3) holds the
+Each mesh gets one BVH in its object space (rtpy/bvh.py), built once however many
+instances use it; `packed` holds them all for the intersection kernels.
+For shading, triangles of mesh k are rows tri_offset[k]:tri_offset[k+1] of
+`triangles` (in the mesh's own order), whose entries index the concatenated
+`vertices`. `corner_normals` (T, 3, 3) holds the
 shading normal at each triangle corner for -p: the OBJ file's `vn` where it has
 them, else the area-weighted average of the faces around the vertex.
 """
@@ -9,21 +12,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..bvh import PackedMeshes, build_mesh_bvh
+from ..bvh import pack_meshes as pack_bvhs
 from ..scene.nodes import MeshData
 
 
 @dataclass(frozen=True)
 class MeshTable:
     """vertices (V, 3) float64, triangles (T, 3) int32, tri_offset (M+1,) int32,
-    corner_normals (T, 3, 3) float64."""
+    corner_normals (T, 3, 3) float64, packed: the meshes' BVHs (bvh.PackedMeshes)."""
     vertices: np.ndarray
     triangles: np.ndarray
     tri_offset: np.ndarray
     corner_normals: np.ndarray
+    packed: PackedMeshes
 
     @property
     def arrays(self) -> tuple:
-        return self.vertices, self.triangles, self.tri_offset
+        """What the intersection kernels take, in bvh.PackedMeshes.arrays order."""
+        return self.packed.arrays
 
     @property
     def n_triangles(self) -> int:
@@ -41,10 +48,11 @@ def pack_meshes(meshes: list[MeshData]) -> MeshTable:
         offsets.append(offsets[-1] + len(mesh.triangles))
     if not meshes:
         return MeshTable(np.zeros((1, 3)), np.zeros((0, 3), np.int32),
-                         np.zeros(1, np.int32), np.zeros((0, 3, 3)))
+                         np.zeros(1, np.int32), np.zeros((0, 3, 3)), pack_bvhs([]))
+    packed = pack_bvhs([build_mesh_bvh(m.vertices, m.triangles) for m in meshes])
     return MeshTable(np.concatenate(vertices).astype(np.float64),
                      np.concatenate(triangles).astype(np.int32),
-                     np.array(offsets, np.int32), np.concatenate(normals))
+                     np.array(offsets, np.int32), np.concatenate(normals), packed)
 
 
 def corner_normals(mesh: MeshData) -> np.ndarray:

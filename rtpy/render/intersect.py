@@ -14,50 +14,61 @@ from ..jit import kernel, scalar
 from ..scene.nodes import BOX, MESH, SPHERE
 from ..shapes.box import hit_bounds, intersect_box
 from ..shapes.sphere import intersect_sphere
-from ..shapes.triangle import intersect_triangle
+from ..bvh import mesh_any, mesh_any_brute, mesh_closest, mesh_closest_brute
 from .records import HitBatch, RayBatch
 
 INF = math.inf
 
 
 @scalar
-def intersect_mesh(vertices, triangles, tri_offset, mesh, ox, oy, oz, dx, dy, dz, t_max):
-    """Nearest triangle of one mesh: (t, triangle, b1, b2, tests)."""
-    best_t, best_tri, best_b1, best_b2 = t_max, -1, 0.0, 0.0
-    first, last = tri_offset[mesh], tri_offset[mesh + 1]
-    for k in range(first, last):
-        a, b, c = triangles[k, 0], triangles[k, 1], triangles[k, 2]
-        t, b1, b2 = intersect_triangle(
-            ox, oy, oz, dx, dy, dz, best_t,
-            vertices[a, 0], vertices[a, 1], vertices[a, 2],
-            vertices[b, 0], vertices[b, 1], vertices[b, 2],
-            vertices[c, 0], vertices[c, 1], vertices[c, 2])
-        if t < best_t:
-            best_t, best_tri, best_b1, best_b2 = t, k - first, b1, b2
-    if best_tri < 0:
-        best_t = INF
-    return best_t, best_tri, best_b1, best_b2, last - first
+def to_object(ofw, i, ox, oy, oz, dx, dy, dz):
+    """The ray in instance i's object space (direction not normalised, so t is kept)."""
+    m = ofw[i]
+    return (m[0, 0] * ox + m[0, 1] * oy + m[0, 2] * oz + m[0, 3],
+            m[1, 0] * ox + m[1, 1] * oy + m[1, 2] * oz + m[1, 3],
+            m[2, 0] * ox + m[2, 1] * oy + m[2, 2] * oz + m[2, 3],
+            m[0, 0] * dx + m[0, 1] * dy + m[0, 2] * dz,
+            m[1, 0] * dx + m[1, 1] * dy + m[1, 2] * dz,
+            m[2, 0] * dx + m[2, 1] * dy + m[2, 2] * dz)
 
 
 @scalar
-def intersect_instance(geometry, i, ox, oy, oz, dx, dy, dz, t_max):
-    """Nearest hit of instance i in (0, t_max): (t, prim, b1, b2, primitive tests)."""
-    inst_type, inst_mesh, ofw, lo, hi, vertices, triangles, tri_offset = geometry
-    m = ofw[i]
-    px = m[0, 0] * ox + m[0, 1] * oy + m[0, 2] * oz + m[0, 3]
-    py = m[1, 0] * ox + m[1, 1] * oy + m[1, 2] * oz + m[1, 3]
-    pz = m[2, 0] * ox + m[2, 1] * oy + m[2, 2] * oz + m[2, 3]
-    qx = m[0, 0] * dx + m[0, 1] * dy + m[0, 2] * dz
-    qy = m[1, 0] * dx + m[1, 1] * dy + m[1, 2] * dz
-    qz = m[2, 0] * dx + m[2, 1] * dy + m[2, 2] * dz
+def intersect_instance(geometry, use_bounds, i, ox, oy, oz, dx, dy, dz, t_max):
+    """Nearest hit of instance i in (0, t_max):
+    (t, prim, b1, b2, box tests, primitive tests). A mesh walks its own BVH
+    (every triangle with -n)."""
+    inst_type, inst_mesh, ofw = geometry[0], geometry[1], geometry[2]
+    node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[5:]
+    px, py, pz, qx, qy, qz = to_object(ofw, i, ox, oy, oz, dx, dy, dz)
     kind = inst_type[i]
     if kind == SPHERE:
-        return intersect_sphere(px, py, pz, qx, qy, qz, t_max), 0, 0.0, 0.0, 1
+        return intersect_sphere(px, py, pz, qx, qy, qz, t_max), 0, 0.0, 0.0, 0, 1
     if kind == BOX:
         t, face = intersect_box(px, py, pz, qx, qy, qz, t_max)
-        return t, face, 0.0, 0.0, 1
-    return intersect_mesh(vertices, triangles, tri_offset, inst_mesh[i],
-                          px, py, pz, qx, qy, qz, t_max)
+        return t, face, 0.0, 0.0, 0, 1
+    if use_bounds:
+        return mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset,
+                            tri_offset, inst_mesh[i], px, py, pz, qx, qy, qz, t_max)
+    return mesh_closest_brute(node_bounds, node_child, tri_verts, tri_index, node_offset,
+                              tri_offset, inst_mesh[i], px, py, pz, qx, qy, qz, t_max)
+
+
+@scalar
+def instance_occludes(geometry, use_bounds, i, ox, oy, oz, dx, dy, dz, t_max):
+    """Does instance i block the ray before t_max? (hit, box tests, primitive tests)
+    Meshes stop at their first hit triangle instead of finding the nearest."""
+    inst_type, inst_mesh, ofw = geometry[0], geometry[1], geometry[2]
+    node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[5:]
+    if inst_type[i] != MESH:
+        t, prim, b1, b2, boxes, tests = intersect_instance(geometry, use_bounds, i,
+                                                           ox, oy, oz, dx, dy, dz, t_max)
+        return t < t_max, boxes, tests
+    px, py, pz, qx, qy, qz = to_object(ofw, i, ox, oy, oz, dx, dy, dz)
+    if use_bounds:
+        return mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset,
+                        tri_offset, inst_mesh[i], px, py, pz, qx, qy, qz, t_max)
+    return mesh_any_brute(node_bounds, node_child, tri_verts, tri_index, node_offset,
+                          tri_offset, inst_mesh[i], px, py, pz, qx, qy, qz, t_max)
 
 
 @scalar
@@ -73,7 +84,9 @@ def closest_hit(geometry, use_bounds, ox, oy, oz, dx, dy, dz, t_max):
             if not hit_bounds(ox, oy, oz, ix, iy, iz, lo[i, 0], lo[i, 1], lo[i, 2],
                               hi[i, 0], hi[i, 1], hi[i, 2], best_t):
                 continue
-        t, prim, b1, b2, tests = intersect_instance(geometry, i, ox, oy, oz, dx, dy, dz, best_t)
+        t, prim, b1, b2, boxes, tests = intersect_instance(geometry, use_bounds, i,
+                                                           ox, oy, oz, dx, dy, dz, best_t)
+        box_tests += boxes
         prim_tests += tests
         if t < best_t:
             best_t, best_i, best_prim, best_b1, best_b2 = t, i, prim, b1, b2
@@ -94,9 +107,10 @@ def any_hit(geometry, use_bounds, ox, oy, oz, dx, dy, dz, t_max):
             if not hit_bounds(ox, oy, oz, ix, iy, iz, lo[i, 0], lo[i, 1], lo[i, 2],
                               hi[i, 0], hi[i, 1], hi[i, 2], t_max):
                 continue
-        t, prim, b1, b2, tests = intersect_instance(geometry, i, ox, oy, oz, dx, dy, dz, t_max)
+        hit, boxes, tests = instance_occludes(geometry, use_bounds, i, ox, oy, oz, dx, dy, dz, t_max)
+        box_tests += boxes
         prim_tests += tests
-        if t < t_max:
+        if hit:
             return True, box_tests, prim_tests
     return False, box_tests, prim_tests
 
