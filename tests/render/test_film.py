@@ -1,0 +1,69 @@
+"""The PNG on disk is always complete: atomic writes, partial images every 5%."""
+import io
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from rtpy.lua.runtime import load_scene
+from rtpy.render import film, loop
+from rtpy.render.film import to_8bit, write_png
+from rtpy.render.options import RenderOptions
+from rtpy.render.progress import Progress
+
+SCENE = """
+root = gr.node('root')
+s = gr.nh_sphere('s', {0, 0, 0}, 1)
+s:set_material(gr.material({0.5, 0.5, 0.5}, {0, 0, 0}, 0))
+root:add_child(s)
+gr.render(root, 'out.png', 8, 40, {0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 40, {1, 1, 1}, {})
+"""
+
+
+def test_to_8bit_clamps_and_rounds():
+    assert to_8bit(np.array([-1.0, 0.0, 0.5 / 255, 0.4999, 1.0, 7.0])).tolist() == [0, 0, 1, 127, 255, 255]
+
+
+def test_write_png_replaces_atomically_and_leaves_no_temporary(tmp_path):
+    path = tmp_path / "img.png"
+    write_png(path, np.zeros((4, 5, 3)))
+    write_png(path, np.ones((4, 5, 3)))
+    assert np.asarray(Image.open(path)).min() == 255
+    assert [p.name for p in tmp_path.iterdir()] == ["img.png"]
+
+
+def test_a_failed_write_keeps_the_old_image(tmp_path, monkeypatch):
+    path = tmp_path / "img.png"
+    write_png(path, np.zeros((4, 5, 3)))
+    before = path.read_bytes()
+
+    def broken_save(self, f, **kwargs):
+        f.write(b"\x89PNG half")
+        raise OSError("disk full")
+    monkeypatch.setattr(Image.Image, "save", broken_save)
+    with pytest.raises(OSError):
+        write_png(path, np.ones((4, 5, 3)))
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["img.png"]
+
+
+def test_partial_images_every_five_percent_unless_f(tmp_path, monkeypatch):
+    scene = tmp_path / "scene.lua"
+    scene.write_text(SCENE)
+    job = load_scene(scene, echo=lambda *a: None)[0]
+    writes = []
+    real = film.write_png
+
+    def spy(path, rgb, fast=False):
+        writes.append((rgb > 0).any(axis=(1, 2)).sum())  # rows rendered so far
+        real(path, rgb, fast)
+    monkeypatch.setattr(loop, "write_png", spy)
+    out = tmp_path / "out.png"
+    stream = io.StringIO()
+    loop.render(job, RenderOptions(), out, Progress("x", stream=stream))
+    assert len(writes) == 20  # 19 partial images, then the finished one
+    assert writes == sorted(writes) and writes[0] == 2 and writes[-1] == 40
+    assert stream.getvalue().split() == [f"{p}%" for p in range(5, 101, 5)]
+    writes.clear()
+    loop.render(job, RenderOptions(partial_writes=False), out)
+    assert len(writes) == 1
