@@ -24,10 +24,14 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 from llvmlite import ir
-from numba.core import cgutils
 from numba.extending import intrinsic
 
 from rtpy.jit import kernel, scalar
+
+# `scalar` with IR-level inlining, for the traversal entry points: inlined into the
+# caller's loop, numba's refcount pruning drops the per-call NRT incref/decref of the
+# array arguments (atomic operations that cost as much as a whole node visit)
+scalar_inline = numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
 from rtpy.shapes.triangle import INF, triangle_is_degenerate, watertight_core
 from rtpy.shapes.triangle import _pick as _pick3
 from rtpy.shapes.triangle import ray_shear as _shear
@@ -37,7 +41,7 @@ MAX_LEAF = 8       # triangles per leaf at most (<= 16, the leaf encoding has 4 
 N_BINS = 16        # SAH bins per axis
 C_TRAV = 1.0       # SAH cost of one node visit, relative to
 C_ISECT = 1.0      # one primitive test
-STACK_SIZE = 128   # traversal stack entries (checked at build: 3 * depth + 1 <= this)
+STACK_SIZE = 128   # traversal stack entries, the last a scratch slot (checked at build)
 LEAF_BITS = 4
 # Ize 2013: widen t_far by (1 + 2 gamma_3) so rounding never culls a box the ray touches
 T_FAR_WIDEN = 1.0 + 2.0 * (3 * 2.0 ** -53 / (1 - 3 * 2.0 ** -53))
@@ -49,7 +53,7 @@ T_FAR_WIDEN = 1.0 + 2.0 * (3 * 2.0 ** -53 / (1 - 3 * 2.0 ** -53))
 class BVH:
     """A flattened wide BVH over n primitives (root = node 0).
 
-    bounds     (m, 6, WIDTH) float64   child boxes, rows lo_x lo_y lo_z hi_x hi_y hi_z
+    bounds     (m, 6, WIDTH) float32   child boxes (rounded outward from float64), rows lo_x lo_y lo_z hi_x hi_y hi_z
     child      (m, WIDTH)    int32     >= 0 inner node; < 0 leaf: ~c = start << 4 | (count-1)
     prim_order (n,)          int32     leaf slot i holds primitive prim_order[i]
     depth      int                     levels of wide nodes
@@ -84,7 +88,7 @@ class MeshBVH:
 class PackedMeshes:
     """Every mesh of a scene in one set of arrays (node and leaf refs made global).
 
-    node_bounds (M, 6, WIDTH) float64, node_child (M, WIDTH) int32,
+    node_bounds (M, 6, WIDTH) float32, node_child (M, WIDTH) int32,
     tri_verts (T, 9) float64, tri_index (T,) int32 (original face index within its mesh),
     node_offset (k+1,) int32 (root of mesh i = node_offset[i]),
     tri_offset (k+1,) int32 (mesh i's triangles are slots tri_offset[i] : tri_offset[i+1]).
@@ -347,9 +351,22 @@ def _collapse(b_lo, b_hi, first, second, count, n_nodes, width):
     return bounds[:n_wide].copy(), child[:n_wide].copy(), max_depth
 
 
+def _round_outward(bounds, dtype):
+    """Store boxes in `dtype`, rounding lo down and hi up so they only grow."""
+    out = bounds.astype(dtype)
+    if out.dtype != bounds.dtype:
+        lo, hi = out[:, 0:3], out[:, 3:6]
+        lo[...] = np.where(lo > bounds[:, 0:3], np.nextafter(lo, dtype(-np.inf)), lo)
+        hi[...] = np.where(hi < bounds[:, 3:6], np.nextafter(hi, dtype(np.inf)), hi)
+    return np.ascontiguousarray(out)
+
+
 def build_bvh(lo, hi, *, width=WIDTH, max_leaf=MAX_LEAF, n_bins=N_BINS,
-              c_trav=C_TRAV, c_isect=C_ISECT):
-    """Binned-SAH BVH over the boxes [lo[i], hi[i]] (arrays (n, 3) float64)."""
+              c_trav=C_TRAV, c_isect=C_ISECT, bounds_dtype=np.float32):
+    """Binned-SAH BVH over the boxes [lo[i], hi[i]] (arrays (n, 3) float64).
+
+    Node boxes are stored as `bounds_dtype` (float32 by default: half the memory
+    traffic), rounded outward so that every stored box contains the exact one."""
     lo = np.ascontiguousarray(lo, dtype=np.float64).reshape(-1, 3)
     hi = np.ascontiguousarray(hi, dtype=np.float64).reshape(-1, 3)
     if lo.shape != hi.shape:
@@ -361,7 +378,8 @@ def build_bvh(lo, hi, *, width=WIDTH, max_leaf=MAX_LEAF, n_bins=N_BINS,
     b_lo, b_hi, first, second, count, order, n_nodes = _build_binary(
         lo, hi, max_leaf, n_bins, c_trav, c_isect)
     bounds, child, depth = _collapse(b_lo, b_hi, first, second, count, max(n_nodes, 1), width)
-    if (width - 1) * depth + 1 > STACK_SIZE:
+    bounds = _round_outward(bounds, bounds_dtype)
+    if (width - 1) * depth + 2 > STACK_SIZE:  # the last entry is a scratch slot
         raise ValueError(f"BVH too deep ({depth} levels) for the traversal stack")
     return BVH(bounds=bounds, child=child, prim_order=order, depth=int(depth))
 
@@ -441,7 +459,7 @@ def pack_meshes(meshes):
         verts = np.concatenate([m.tri_verts for m in meshes])
         index = np.concatenate([m.tri_index for m in meshes])
     else:
-        bounds = np.empty((0, 6, width))
+        bounds = np.empty((0, 6, width), np.float32)
         child = np.empty((0, width), np.int32)
         verts = np.empty((0, 9))
         index = np.empty(0, np.int32)
@@ -471,7 +489,10 @@ else:
 
             def codegen(context, builder, signature, args):
                 elt = context.get_value_type(nbty)
-                ptr = cgutils.alloca_once(builder, ir.ArrayType(elt, n))
+                # in the entry block and not zero-filled (cgutils.alloca_once would
+                # clear it on every call): the traversal writes before it reads
+                with builder.goto_entry_block():
+                    ptr = builder.alloca(ir.ArrayType(elt, n))
                 return builder.bitcast(ptr, elt.as_pointer())
             return numba.types.CPointer(nbty)(size), codegen
         return _alloca
@@ -519,9 +540,14 @@ def _slab(bounds, node, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_far
     tf = t if t < tf else tf
     tf = tf * T_FAR_WIDEN
     tf = tf if tf < t_far_max else t_far_max
-    if tn <= tf:
-        return tn
-    return INF
+    return tn if tn <= tf else INF
+
+
+@scalar
+def _cswap(ta, ra, tb, rb):
+    """Compare-exchange of two (t, ref) pairs: the smaller t first, branch-free."""
+    c = tb < ta
+    return (tb if c else ta), (rb if c else ra), (ta if c else tb), (ra if c else rb)
 
 
 @scalar
@@ -542,7 +568,7 @@ def _ray_setup(ox, oy, oz, dx, dy, dz):
     return kx, ky, kz, sx, sy, sz, okx, oky, okz
 
 
-@scalar
+@scalar_inline
 def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
                  mesh_id, ox, oy, oz, dx, dy, dz, t_max):
     """Closest hit of a ray with mesh `mesh_id` of the packed arrays.
@@ -569,6 +595,7 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
     best_slot = -1
     best_b1 = 0.0
     best_b2 = 0.0
+    scratch = STACK_SIZE - 1
     if tri_offset[mesh_id + 1] == tri_offset[mesh_id]:
         return INF, -1, 0.0, 0.0, 0, 0
     st_ref[0] = node_offset[mesh_id]
@@ -579,7 +606,39 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
         if st_t[sp] >= best_t:
             continue
         ref = st_ref[sp]
-        if ref >= 0:
+        if ref >= 0 and width == 4:
+            # all four boxes, a sorting network, then push the h hit children
+            # nearest on top; misses go to the scratch slot (no unpredictable branches)
+            n_box += 4
+            t0 = _slab(node_bounds, ref, 0, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, best_t)
+            t1 = _slab(node_bounds, ref, 1, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, best_t)
+            t2 = _slab(node_bounds, ref, 2, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, best_t)
+            t3 = _slab(node_bounds, ref, 3, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, best_t)
+            r0 = node_child[ref, 0]
+            r1 = node_child[ref, 1]
+            r2 = node_child[ref, 2]
+            r3 = node_child[ref, 3]
+            t0, r0, t1, r1 = _cswap(t0, r0, t1, r1)
+            t2, r2, t3, r3 = _cswap(t2, r2, t3, r3)
+            t0, r0, t2, r2 = _cswap(t0, r0, t2, r2)
+            t1, r1, t3, r3 = _cswap(t1, r1, t3, r3)
+            t1, r1, t2, r2 = _cswap(t1, r1, t2, r2)
+            h = int(t0 < INF) + int(t1 < INF) + int(t2 < INF) + int(t3 < INF)
+            top = sp + h - 1
+            p3 = top - 3 if h > 3 else scratch
+            p2 = top - 2 if h > 2 else scratch
+            p1 = top - 1 if h > 1 else scratch
+            p0 = top if h > 0 else scratch
+            st_t[p3] = t3
+            st_ref[p3] = r3
+            st_t[p2] = t2
+            st_ref[p2] = r2
+            st_t[p1] = t1
+            st_ref[p1] = r1
+            st_t[p0] = t0
+            st_ref[p0] = r0
+            sp += h
+        elif ref >= 0:
             base = sp
             n_box += width
             for j in range(width):
@@ -611,7 +670,7 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
     return best_t, tri_index[best_slot], best_b1, best_b2, n_box, n_tri
 
 
-@scalar
+@scalar_inline
 def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
              mesh_id, ox, oy, oz, dx, dy, dz, t_max):
     """Does the ray hit mesh `mesh_id` with 0 < t < t_max? (hit, n_box_tests, n_tri_tests)"""
@@ -629,6 +688,7 @@ def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_off
     st_ref = _new_stack_i32()
     n_box = 0
     n_tri = 0
+    scratch = STACK_SIZE - 1
     if tri_offset[mesh_id + 1] == tri_offset[mesh_id]:
         return False, 0, 0
     st_ref[0] = node_offset[mesh_id]
@@ -636,7 +696,22 @@ def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_off
     while sp > 0:
         sp -= 1
         ref = st_ref[sp]
-        if ref >= 0:
+        if ref >= 0 and width == 4:
+            n_box += 4
+            h0 = _slab(node_bounds, ref, 0, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_max) < INF
+            h1 = _slab(node_bounds, ref, 1, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_max) < INF
+            h2 = _slab(node_bounds, ref, 2, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_max) < INF
+            h3 = _slab(node_bounds, ref, 3, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_max) < INF
+            p = sp
+            st_ref[p if h0 else scratch] = node_child[ref, 0]
+            p += int(h0)
+            st_ref[p if h1 else scratch] = node_child[ref, 1]
+            p += int(h1)
+            st_ref[p if h2 else scratch] = node_child[ref, 2]
+            p += int(h2)
+            st_ref[p if h3 else scratch] = node_child[ref, 3]
+            sp = p + int(h3)
+        elif ref >= 0:
             n_box += width
             for j in range(width):
                 tn = _slab(node_bounds, ref, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_max)
@@ -753,3 +828,122 @@ def intersect_closest_brute_batch(origins, directions, t_max, node_bounds, node_
         tri_out[r] = tri
         tris[r] = nt
     return t_out, tri_out, boxes, tris
+
+
+# ---------------------------------------------------------------- ray reordering
+
+@scalar
+def _spread3(x):
+    """Spread the low 10 bits of x so that bit i lands at bit 3 i (3-D Morton code)."""
+    x &= 0x3FF
+    x = (x | (x << 16)) & 0x30000FF
+    x = (x | (x << 8)) & 0x300F00F
+    x = (x | (x << 4)) & 0x30C30C3
+    x = (x | (x << 2)) & 0x9249249
+    return x
+
+
+@kernel
+def ray_sort_keys(origins, directions, lo, hi):
+    """30-bit Morton key of the point where each ray enters the box [lo, hi] (rays that
+    miss it get the largest key). Rays entering close together visit the same nodes,
+    so tracing them in key order reuses the caches (the soup's rays end soon after)."""
+    n = origins.shape[0]
+    keys = np.empty(n, np.uint32)
+    for r in numba.prange(n):
+        tn = 0.0
+        tf = INF
+        for k in range(3):
+            inv = 1.0 / directions[r, k]
+            t0 = (lo[k] - origins[r, k]) * inv
+            t1 = (hi[k] - origins[r, k]) * inv
+            a = t0 if t0 < t1 else t1
+            b = t1 if t0 < t1 else t0
+            tn = a if a > tn else tn
+            tf = b if b < tf else tf
+        if not (tn <= tf):
+            keys[r] = 0xFFFFFFFF
+            continue
+        key = 0
+        for k in range(3):
+            ext = hi[k] - lo[k]
+            x = (origins[r, k] + tn * directions[r, k] - lo[k]) / ext if ext > 0.0 else 0.0
+            q = int(min(max(x, 0.0), 1.0) * 1023.0)
+            key |= _spread3(q) << k
+        keys[r] = key
+    return keys
+
+
+@scalar
+def radix_argsort(keys):
+    """Stable argsort of uint32 keys: LSD radix sort, 3 passes of 11 bits."""
+    n = keys.shape[0]
+    perm = np.arange(n).astype(np.int32)
+    tmp = np.empty(n, np.int32)
+    cnt = np.empty(2048, np.int64)
+    for shift in (0, 11, 22):
+        cnt[:] = 0
+        for i in range(n):
+            cnt[(keys[perm[i]] >> shift) & 2047] += 1
+        total = 0
+        for b in range(2048):
+            c = cnt[b]
+            cnt[b] = total
+            total += c
+        for i in range(n):
+            p = perm[i]
+            b = (keys[p] >> shift) & 2047
+            tmp[cnt[b]] = p
+            cnt[b] += 1
+        perm, tmp = tmp, perm
+    return perm
+
+
+@kernel
+def _gather_rays(perm, origins, directions, t_max):
+    n = perm.shape[0]
+    o = np.empty((n, 3))
+    d = np.empty((n, 3))
+    tm = np.empty(n)
+    for i in numba.prange(n):
+        p = perm[i]
+        for k in range(3):
+            o[i, k] = origins[p, k]
+            d[i, k] = directions[p, k]
+        tm[i] = t_max[p]
+    return o, d, tm
+
+
+@kernel
+def _scatter_closest(perm, t, tri, nb, nt):
+    n = perm.shape[0]
+    t_out = np.empty(n)
+    tri_out = np.empty(n, np.int32)
+    nb_out = np.empty(n, np.int32)
+    nt_out = np.empty(n, np.int32)
+    for i in numba.prange(n):
+        p = perm[i]
+        t_out[p] = t[i]
+        tri_out[p] = tri[i]
+        nb_out[p] = nb[i]
+        nt_out[p] = nt[i]
+    return t_out, tri_out, nb_out, nt_out
+
+
+def mesh_bounds(packed, mesh_id):
+    """World box (lo (3,), hi (3,)) of mesh `mesh_id` of a PackedMeshes."""
+    b = packed.node_bounds[packed.node_offset[mesh_id]].astype(np.float64)
+    return b[0:3].min(axis=1), b[3:6].max(axis=1)
+
+
+def intersect_closest_sorted(origins, directions, t_max, node_bounds, node_child, tri_verts,
+                             tri_index, node_offset, tri_offset, mesh_id):
+    """`intersect_closest_batch` for incoherent rays: sort the rays by where they enter
+    the mesh's box (`ray_sort_keys`), trace in that order, return in the caller's order."""
+    b = node_bounds[node_offset[mesh_id]].astype(np.float64)
+    lo, hi = b[0:3].min(axis=1), b[3:6].max(axis=1)
+    perm = radix_argsort(ray_sort_keys(origins, directions, lo, hi))
+    o, d, tm = _gather_rays(perm, origins, directions, t_max)
+    res = intersect_closest_batch(o, d, tm, node_bounds, node_child, tri_verts, tri_index,
+                                  node_offset, tri_offset, mesh_id)
+    return _scatter_closest(perm, *res)

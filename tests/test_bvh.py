@@ -215,3 +215,20 @@ def test_tiny_meshes_match_brute_force(n):
     p = B.pack_meshes([B.build_mesh_bvh(*soup(rng, n, 0.5))])
     o, d, tm = random_rays(rng, 500)
     assert_same_closest(closest(p, o, d, tm), brute(p, o, d, tm))
+
+
+def test_sorted_batch_returns_the_same_hits_in_the_callers_order():
+    rng = np.random.default_rng(11)
+    p = B.pack_meshes([B.build_mesh_bvh(*soup(rng, 3000, 0.05))])
+    o, d, tm = random_rays(rng, 5000, lo=-2, hi=3)
+    a = B.intersect_closest_sorted(o, d, tm, *p.arrays, 0)
+    b = closest(p, o, d, tm)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+
+
+@FAST
+@given(keys=st.lists(st.integers(0, 2**32 - 1), max_size=300))
+def test_radix_argsort_is_a_stable_sort(keys):
+    k = np.array(keys, np.uint32)
+    np.testing.assert_array_equal(B.radix_argsort(k), np.argsort(k, kind="stable"))

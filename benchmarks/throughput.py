@@ -1,0 +1,323 @@
+"""Closest-hit throughput of rtpy's mesh BVH against embreex and Mitsuba 3 (issue 3).
+
+    python benchmarks/throughput.py [--json out.json] [--threads 1,2] [--rays 1000000]
+
+Scenes: (a) an icosphere of 81,920 triangles, (b) a soup of 10^6 small random triangles
+in the unit cube. Rays: coherent (1000 x 1000 pinhole camera) and incoherent (origin on
+a sphere around the bounds, aimed at a random point inside them). Every figure is the
+median of 3 timed runs after a warm-up; Mrays/s = rays / seconds. Also: build time and
+bytes per triangle for soups of 10^3..10^6 triangles, and time per ray across sizes.
+A peer that cannot be imported is reported as unavailable; rtpy's figures still run.
+"""
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+import numba
+import numpy as np
+
+from rtpy import bvh as B
+
+
+# ---------------------------------------------------------------- scenes
+
+def icosphere(level):
+    t = (1 + 5 ** 0.5) / 2
+    v = [(-1, t, 0), (1, t, 0), (-1, -t, 0), (1, -t, 0), (0, -1, t), (0, 1, t),
+         (0, -1, -t), (0, 1, -t), (t, 0, -1), (t, 0, 1), (-t, 0, -1), (-t, 0, 1)]
+    f = [(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4),
+         (11, 10, 2), (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8),
+         (3, 8, 9), (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1)]
+    v = [np.array(p, float) / np.linalg.norm(p) for p in v]
+    for _ in range(level):
+        mid = {}
+        nf = []
+
+        def m(a, b):
+            k = (min(a, b), max(a, b))
+            if k not in mid:
+                p = v[a] + v[b]
+                v.append(p / np.linalg.norm(p))
+                mid[k] = len(v) - 1
+            return mid[k]
+        for a, b, c in f:
+            ab, bc, ca = m(a, b), m(b, c), m(c, a)
+            nf += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
+        f = nf
+    return np.array(v), np.array(f, np.int32)
+
+
+def triangle_soup(n, size, seed=1):
+    rng = np.random.default_rng(seed)
+    c = rng.random((n, 1, 3))
+    v = (c + size * (rng.random((n, 3, 3)) - 0.5)).reshape(-1, 3)
+    return v, np.arange(3 * n, dtype=np.int32).reshape(-1, 3)
+
+
+def coherent_rays(lo, hi, res=1000, fov_deg=40.0):
+    """A pinhole camera on +z looking at the centre of the bounds, res x res pixels."""
+    centre = 0.5 * (lo + hi)
+    radius = 0.5 * np.linalg.norm(hi - lo)
+    dist = radius / np.tan(np.radians(fov_deg) / 2) * 1.05
+    eye = centre + np.array([0.3, 0.4, 1.0]) / np.linalg.norm([0.3, 0.4, 1.0]) * dist
+    w = centre - eye
+    w /= np.linalg.norm(w)
+    u = np.cross(w, [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    vv = np.cross(u, w)
+    s = np.tan(np.radians(fov_deg) / 2)
+    px = (np.arange(res) + 0.5) / res * 2 - 1
+    X, Y = np.meshgrid(px * s, -px * s)
+    d = w[None, :] + X.reshape(-1, 1) * u[None, :] + Y.reshape(-1, 1) * vv[None, :]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    o = np.broadcast_to(eye, d.shape).copy()
+    return o, d
+
+
+def incoherent_rays(lo, hi, n, seed=2):
+    rng = np.random.default_rng(seed)
+    centre = 0.5 * (lo + hi)
+    radius = np.linalg.norm(hi - lo)
+    s = rng.normal(size=(n, 3))
+    o = centre + radius * s / np.linalg.norm(s, axis=1, keepdims=True)
+    target = lo + rng.random((n, 3)) * (hi - lo)
+    d = target - o
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    return o, d
+
+
+# ---------------------------------------------------------------- tracers
+
+def median_time(fn, repeats):
+    fn()  # warm-up
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+class Rtpy:
+    name = "rtpy"
+
+    def __init__(self, v, f):
+        t0 = time.perf_counter()
+        self.mesh = B.build_mesh_bvh(v, f)
+        self.build_s = time.perf_counter() - t0
+        self.packed = B.pack_meshes([self.mesh])
+
+    def prepare(self, o, d):
+        return (np.ascontiguousarray(o), np.ascontiguousarray(d), np.full(len(o), np.inf))
+
+    def run(self, rays, threads):
+        numba.set_num_threads(threads)
+        o, d, tm = rays
+        t, tri, nb, nt = B.intersect_closest_batch(o, d, tm, *self.packed.arrays, 0)
+        return tri >= 0
+
+
+class Embree:
+    name = "embreex"
+
+    def __init__(self, v, f):
+        from embreex import rtcore_scene
+        from embreex.mesh_construction import TriangleMesh
+        t0 = time.perf_counter()
+        self.scene = rtcore_scene.EmbreeScene()
+        self.mesh = TriangleMesh(self.scene, v.astype(np.float32), f.astype(np.int32))
+        self.scene.run(np.zeros((1, 3), np.float32), np.ones((1, 3), np.float32))  # commit
+        self.build_s = time.perf_counter() - t0
+
+    def prepare(self, o, d):
+        return (np.ascontiguousarray(o, np.float32), np.ascontiguousarray(d, np.float32))
+
+    def run(self, rays, threads):
+        o, d = rays
+        if threads == 1:
+            return self.scene.run(o, d) >= 0
+        parts = np.array_split(np.arange(len(o)), threads)
+        with ThreadPoolExecutor(threads) as ex:
+            res = list(ex.map(lambda p: self.scene.run(o[p], d[p]), parts))
+        return np.concatenate(res) >= 0
+
+
+class Mitsuba:
+    name = "mitsuba"
+
+    def __init__(self, v, f):
+        import drjit as dr
+        import mitsuba as mi
+        mi.set_variant("llvm_ad_rgb")
+        self.mi, self.dr = mi, dr
+        t0 = time.perf_counter()
+        mesh = mi.Mesh("mesh", len(v), len(f))
+        params = mi.traverse(mesh)
+        params["vertex_positions"] = mi.Float(v.astype(np.float32).ravel())
+        params["faces"] = mi.UInt(f.astype(np.uint32).ravel())
+        params.update()
+        self.scene = mi.load_dict({"type": "scene", "mesh": mesh})
+        self.build_s = time.perf_counter() - t0
+
+    def prepare(self, o, d):
+        mi = self.mi
+        ray = mi.Ray3f(o=mi.Point3f(np.ascontiguousarray(o.T, np.float32)),
+                       d=mi.Vector3f(np.ascontiguousarray(d.T, np.float32)))
+        self.dr.eval(ray)
+        return ray
+
+    def run(self, ray, threads):
+        dr = self.dr
+        dr.set_thread_count(threads)
+        pi = self.scene.ray_intersect_preliminary(ray)
+        dr.eval(pi.t)
+        dr.sync_thread()
+        return np.isfinite(np.array(pi.t))
+
+
+def make_peers(v, f, wanted, notes):
+    out = []
+    for cls in (Rtpy, Embree, Mitsuba):
+        if cls.name not in wanted:
+            continue
+        try:
+            out.append(cls(v, f))
+        except Exception as e:  # a missing or broken peer is reported, not fatal
+            notes.append(f"{cls.name} unavailable: {type(e).__name__}: {e}")
+    return out
+
+
+# ---------------------------------------------------------------- main
+
+def throughput(args, notes):
+    scenes = {
+        "icosphere": icosphere(6),
+        "soup": triangle_soup(10 ** 6, 0.01),
+    }
+    results = []
+    for sname, (v, f) in scenes.items():
+        lo, hi = v.min(0), v.max(0)
+        tracers = make_peers(v, f, args.peers, notes)
+        rays = {
+            "coherent": coherent_rays(lo, hi, res=int(round(args.rays ** 0.5))),
+            "incoherent": incoherent_rays(lo, hi, args.rays),
+        }
+        for rname, (o, d) in rays.items():
+            hits = {}
+            row = {"scene": sname, "triangles": len(f), "rays": rname, "n_rays": len(o)}
+            for tr in tracers:
+                prepared = tr.prepare(o, d)
+                row[f"{tr.name}_build_s"] = tr.build_s
+                for th in args.threads:
+                    sec = median_time(lambda: tr.run(prepared, th), args.repeats)
+                    row[f"{tr.name}_{th}t_mrays"] = len(o) / sec / 1e6
+                hits[tr.name] = tr.run(prepared, args.threads[0])
+                del prepared
+            for peer in ("embreex", "mitsuba"):
+                if peer in hits and "rtpy" in hits:
+                    row[f"agree_{peer}"] = float(np.mean(hits[peer] == hits["rtpy"]))
+                    for th in args.threads:
+                        row[f"ratio_{peer}_{th}t"] = (row[f"rtpy_{th}t_mrays"]
+                                                      / row[f"{peer}_{th}t_mrays"])
+            if "rtpy" in hits:
+                row["hit_fraction"] = float(hits["rtpy"].mean())
+            results.append(row)
+            print_row(row, args.threads)
+        del tracers
+    return results
+
+
+def print_row(row, threads):
+    s = f"{row['scene']:>9} {row['rays']:>10}"
+    for name in ("rtpy", "embreex", "mitsuba"):
+        for th in threads:
+            k = f"{name}_{th}t_mrays"
+            s += f" {row[k]:8.2f}" if k in row else "      --"
+    for peer in ("embreex", "mitsuba"):
+        k = f"ratio_{peer}_{threads[0]}t"
+        s += f" {row[k]:6.2f}" if k in row else "     --"
+    for peer in ("embreex", "mitsuba"):
+        k = f"agree_{peer}"
+        s += f" {100 * row[k]:8.4f}%" if k in row else "        --"
+    print(s, flush=True)
+
+
+def scaling(args):
+    rows = []
+    n_rays = 200_000
+    for n in (10 ** 3, 10 ** 4, 10 ** 5, 10 ** 6):
+        v, f = triangle_soup(n, 0.01 * (10 ** 6 / n) ** 0.5)  # n * size^2 fixed: same depth
+        B.build_mesh_bvh(v[:30], f[:10])  # compiled already; keeps timings fair
+        t0 = time.perf_counter()
+        m = B.build_mesh_bvh(v, f)
+        build = time.perf_counter() - t0
+        p = B.pack_meshes([m])
+        lo, hi = v.min(0), v.max(0)
+        o, d = incoherent_rays(lo, hi, n_rays)
+        tm = np.full(n_rays, np.inf)
+        numba.set_num_threads(1)
+        sec = median_time(lambda: B.intersect_closest_batch(o, d, tm, *p.arrays, 0), args.repeats)
+        _, tri, nb, nt = B.intersect_closest_batch(o, d, tm, *p.arrays, 0)
+        row = {"triangles": n, "build_s": build, "bytes_per_triangle": m.nbytes / n,
+               "ns_per_ray": sec / n_rays * 1e9, "box_tests_per_ray": float(nb.mean()),
+               "tri_tests_per_ray": float(nt.mean()), "hit_fraction": float((tri >= 0).mean()),
+               "nodes": int(len(m.bvh.child)), "depth": m.bvh.depth}
+        rows.append(row)
+        print(f"{n:>9} {build:8.3f} s {row['bytes_per_triangle']:7.1f} B/tri "
+              f"{row['ns_per_ray']:8.1f} ns/ray  boxes {row['box_tests_per_ray']:6.1f}"
+              f"  tris {row['tri_tests_per_ray']:5.1f}  hits {row['hit_fraction']:.3f}", flush=True)
+    rows[-1]["ns_per_ray_growth_1e3_to_1e6"] = rows[-1]["ns_per_ray"] / rows[0]["ns_per_ray"]
+    return rows
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--json", metavar="PATH", help="write every figure here")
+    ap.add_argument("--threads", default="1,2", help="comma-separated thread counts")
+    ap.add_argument("--rays", type=int, default=10 ** 6)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--peers", default="rtpy,embreex,mitsuba")
+    ap.add_argument("--no-scaling", action="store_true", help="skip the 1e3..1e6 sweep")
+    ap.add_argument("--no-throughput", action="store_true")
+    args = ap.parse_args(argv)
+    args.threads = [int(x) for x in args.threads.split(",")]
+    args.peers = args.peers.split(",")
+    if "DRJIT_LIBLLVM_PATH" not in os.environ:
+        for cand in ("/usr/lib/x86_64-linux-gnu/libLLVM-19.so", "/usr/lib/llvm-19/lib/libLLVM.so"):
+            if os.path.exists(cand):
+                os.environ["DRJIT_LIBLLVM_PATH"] = cand
+                break
+    notes = []
+    out = {"machine": platform.processor() or platform.machine(), "python": sys.version.split()[0],
+           "numba": numba.__version__, "threads": args.threads, "repeats": args.repeats,
+           "width": B.WIDTH, "max_leaf": B.MAX_LEAF}
+    if not args.no_throughput:
+        hdr = f"{'scene':>9} {'rays':>10}" + "".join(
+            f" {n[:5] + '/' + str(t):>8}" for n in ("rtpy", "embreex", "mitsuba") for t in args.threads)
+        print("Mrays/s closest hit; ratios rtpy/peer at", args.threads[0], "thread(s); hit/miss agreement")
+        print(hdr + " r/embr r/mits  agree_em  agree_mi")
+        out["throughput"] = throughput(args, notes)
+        for row in out["throughput"]:
+            for peer in ("embreex", "mitsuba"):
+                if row.get(f"agree_{peer}", 1.0) < 0.9999:
+                    notes.append(f"hit/miss agreement with {peer} below 99.99% on "
+                                 f"{row['scene']} {row['rays']}: {row[f'agree_{peer}']:.6f}")
+    if not args.no_scaling:
+        print("\nscaling: soups of n triangles (n * size^2 fixed), 2e5 incoherent rays, 1 thread")
+        out["scaling"] = scaling(args)
+        print(f"time per ray 1e6 / 1e3: {out['scaling'][-1]['ns_per_ray_growth_1e3_to_1e6']:.2f}x")
+    out["notes"] = notes
+    for n in notes:
+        print("note:", n)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(out, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()
