@@ -7,6 +7,8 @@ in the unit cube. Rays: coherent (1000 x 1000 pinhole camera) and incoherent (or
 a sphere around the bounds, aimed at a random point inside them). Every figure is the
 median of 3 timed runs after a warm-up; Mrays/s = rays / seconds. Also: build time and
 bytes per triangle for soups of 10^3..10^6 triangles, and time per ray across sizes.
+rtpy's incoherent figures sort the rays by entry point first (`intersect_closest_sorted`,
+sorting time included); the unsorted figure is reported beside it.
 A peer that cannot be imported is reported as unavailable; rtpy's figures still run.
 """
 import argparse
@@ -57,6 +59,23 @@ def triangle_soup(n, size, seed=1):
     c = rng.random((n, 1, 3))
     v = (c + size * (rng.random((n, 3, 3)) - 0.5)).reshape(-1, 3)
     return v, np.arange(3 * n, dtype=np.int32).reshape(-1, 3)
+
+
+def uv_sphere(n_triangles):
+    """A unit UV sphere of about n_triangles triangles (vectorised, for the size sweep)."""
+    rows = max(2, int(round((n_triangles / 4) ** 0.5)))
+    cols = 2 * rows
+    th = np.linspace(0, np.pi, rows + 1)
+    ph = np.linspace(0, 2 * np.pi, cols + 1)[:-1]
+    T, P = np.meshgrid(th, ph, indexing="ij")
+    v = np.stack([np.sin(T) * np.cos(P), np.sin(T) * np.sin(P), np.cos(T)], -1).reshape(-1, 3)
+    i, j = np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij")
+    a = i * cols + j
+    b = i * cols + (j + 1) % cols
+    c = (i + 1) * cols + (j + 1) % cols
+    d = (i + 1) * cols + j
+    f = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)])
+    return v, f.astype(np.int32)
 
 
 def coherent_rays(lo, hi, res=1000, fov_deg=40.0):
@@ -115,10 +134,12 @@ class Rtpy:
     def prepare(self, o, d):
         return (np.ascontiguousarray(o), np.ascontiguousarray(d), np.full(len(o), np.inf))
 
-    def run(self, rays, threads):
+    def run(self, rays, threads, sort=False):
+        """Incoherent batches are sorted by entry point first (sorting time included)."""
         numba.set_num_threads(threads)
         o, d, tm = rays
-        t, tri, nb, nt = B.intersect_closest_batch(o, d, tm, *self.packed.arrays, 0)
+        trace = B.intersect_closest_sorted if sort else B.intersect_closest_batch
+        t, tri, nb, nt = trace(o, d, tm, *self.packed.arrays, 0)
         return tri >= 0
 
 
@@ -214,6 +235,12 @@ def throughput(args, notes):
                 prepared = tr.prepare(o, d)
                 row[f"{tr.name}_build_s"] = tr.build_s
                 for th in args.threads:
+                    if tr.name == "rtpy" and rname == "incoherent":
+                        sec = median_time(lambda: tr.run(prepared, th, sort=True), args.repeats)
+                        row[f"rtpy_{th}t_mrays"] = len(o) / sec / 1e6
+                        sec = median_time(lambda: tr.run(prepared, th), args.repeats)
+                        row[f"rtpy_unsorted_{th}t_mrays"] = len(o) / sec / 1e6
+                        continue
                     sec = median_time(lambda: tr.run(prepared, th), args.repeats)
                     row[f"{tr.name}_{th}t_mrays"] = len(o) / sec / 1e6
                 hits[tr.name] = tr.run(prepared, args.threads[0])
@@ -238,6 +265,9 @@ def print_row(row, threads):
         for th in threads:
             k = f"{name}_{th}t_mrays"
             s += f" {row[k]:8.2f}" if k in row else "      --"
+    for th in threads:
+        k = f"rtpy_unsorted_{th}t_mrays"
+        s += f" {row[k]:8.2f}" if k in row else "      --"
     for peer in ("embreex", "mitsuba"):
         k = f"ratio_{peer}_{threads[0]}t"
         s += f" {row[k]:6.2f}" if k in row else "     --"
@@ -250,9 +280,11 @@ def print_row(row, threads):
 def scaling(args):
     rows = []
     n_rays = 200_000
-    for n in (10 ** 3, 10 ** 4, 10 ** 5, 10 ** 6):
-        v, f = triangle_soup(n, 0.01 * (10 ** 6 / n) ** 0.5)  # n * size^2 fixed: same depth
-        B.build_mesh_bvh(v[:30], f[:10])  # compiled already; keeps timings fair
+    cases = [("soup", n, triangle_soup(n, 0.01 * (10 ** 6 / n) ** 0.5))  # n size^2 fixed
+             for n in (10 ** 3, 10 ** 4, 10 ** 5, 10 ** 6)]
+    cases += [("uv-sphere", n, uv_sphere(n)) for n in (10 ** 3, 10 ** 4, 10 ** 5, 10 ** 6)]
+    for kind, n, (v, f) in cases:
+        B.build_mesh_bvh(v, f[:10])  # warm the JIT so the timing is the build alone
         t0 = time.perf_counter()
         m = B.build_mesh_bvh(v, f)
         build = time.perf_counter() - t0
@@ -261,18 +293,25 @@ def scaling(args):
         o, d = incoherent_rays(lo, hi, n_rays)
         tm = np.full(n_rays, np.inf)
         numba.set_num_threads(1)
-        sec = median_time(lambda: B.intersect_closest_batch(o, d, tm, *p.arrays, 0), args.repeats)
+        sec = median_time(lambda: B.intersect_closest_sorted(o, d, tm, *p.arrays, 0), args.repeats)
+        sec_plain = median_time(lambda: B.intersect_closest_batch(o, d, tm, *p.arrays, 0),
+                                args.repeats)
         _, tri, nb, nt = B.intersect_closest_batch(o, d, tm, *p.arrays, 0)
-        row = {"triangles": n, "build_s": build, "bytes_per_triangle": m.nbytes / n,
-               "ns_per_ray": sec / n_rays * 1e9, "box_tests_per_ray": float(nb.mean()),
+        row = {"scene": kind, "triangles": n, "build_s": build, "bytes_per_triangle": m.nbytes / n,
+               "ns_per_ray": sec / n_rays * 1e9, "ns_per_ray_unsorted": sec_plain / n_rays * 1e9,
+               "box_tests_per_ray": float(nb.mean()),
                "tri_tests_per_ray": float(nt.mean()), "hit_fraction": float((tri >= 0).mean()),
                "nodes": int(len(m.bvh.child)), "depth": m.bvh.depth}
         rows.append(row)
-        print(f"{n:>9} {build:8.3f} s {row['bytes_per_triangle']:7.1f} B/tri "
-              f"{row['ns_per_ray']:8.1f} ns/ray  boxes {row['box_tests_per_ray']:6.1f}"
+        print(f"{kind:>9} {n:>9} {build:8.3f} s {row['bytes_per_triangle']:7.1f} B/tri "
+              f"{row['ns_per_ray']:8.1f} ns/ray (unsorted {row['ns_per_ray_unsorted']:7.1f})  boxes {row['box_tests_per_ray']:6.1f}"
               f"  tris {row['tri_tests_per_ray']:5.1f}  hits {row['hit_fraction']:.3f}", flush=True)
-    rows[-1]["ns_per_ray_growth_1e3_to_1e6"] = rows[-1]["ns_per_ray"] / rows[0]["ns_per_ray"]
-    return rows
+    growth = {}
+    for kind in ("soup", "uv-sphere"):
+        r = [x for x in rows if x["scene"] == kind]
+        growth[kind] = {"sorted": r[-1]["ns_per_ray"] / r[0]["ns_per_ray"],
+                        "unsorted": r[-1]["ns_per_ray_unsorted"] / r[0]["ns_per_ray_unsorted"]}
+    return rows, growth
 
 
 def main(argv=None):
@@ -300,6 +339,7 @@ def main(argv=None):
         hdr = f"{'scene':>9} {'rays':>10}" + "".join(
             f" {n[:5] + '/' + str(t):>8}" for n in ("rtpy", "embreex", "mitsuba") for t in args.threads)
         print("Mrays/s closest hit; ratios rtpy/peer at", args.threads[0], "thread(s); hit/miss agreement")
+        hdr += "".join(f" {'unsort/' + str(t):>8}" for t in args.threads)
         print(hdr + " r/embr r/mits  agree_em  agree_mi")
         out["throughput"] = throughput(args, notes)
         for row in out["throughput"]:
@@ -308,9 +348,12 @@ def main(argv=None):
                     notes.append(f"hit/miss agreement with {peer} below 99.99% on "
                                  f"{row['scene']} {row['rays']}: {row[f'agree_{peer}']:.6f}")
     if not args.no_scaling:
-        print("\nscaling: soups of n triangles (n * size^2 fixed), 2e5 incoherent rays, 1 thread")
-        out["scaling"] = scaling(args)
-        print(f"time per ray 1e6 / 1e3: {out['scaling'][-1]['ns_per_ray_growth_1e3_to_1e6']:.2f}x")
+        print("\nscaling: soups (n * size^2 fixed) and UV spheres of n triangles, "
+              "2e5 incoherent rays (sorted), 1 thread")
+        out["scaling"], out["time_per_ray_growth_1e3_to_1e6"] = scaling(args)
+        for kind, g in out["time_per_ray_growth_1e3_to_1e6"].items():
+            print(f"time per ray 1e6 / 1e3, {kind}: {g['sorted']:.2f}x sorted, "
+                  f"{g['unsorted']:.2f}x unsorted")
     out["notes"] = notes
     for n in notes:
         print("note:", n)

@@ -28,7 +28,7 @@ from numba.extending import intrinsic
 
 from rtpy.jit import kernel, scalar
 
-# `scalar` with IR-level inlining, for the traversal entry points: inlined into the
+# `scalar` with IR-level inlining, for helpers that take arrays: inlined into the
 # caller's loop, numba's refcount pruning drops the per-call NRT incref/decref of the
 # array arguments (atomic operations that cost as much as a whole node visit)
 scalar_inline = numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
@@ -125,6 +125,10 @@ def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect):
     order[first[i] : first[i] + count[i]], else children first[i], second[i]."""
     n = lo.shape[0]
     order = np.arange(n).astype(np.int32)
+    # boxes and centroids are permuted along with `order`, so every scan below reads
+    # memory sequentially (random gathers made the 1e6 build 3x slower)
+    lo = lo.copy()
+    hi = hi.copy()
     cen = 0.5 * (lo + hi)
     cap = max(2 * n - 1, 1)
     b_lo = np.empty((cap, 3))
@@ -160,7 +164,7 @@ def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect):
         cx0 = cy0 = cz0 = INF
         cx1 = cy1 = cz1 = -INF
         for i in range(s, e):
-            p = order[i]
+            p = i
             x0 = min(x0, lo[p, 0])
             y0 = min(y0, lo[p, 1])
             z0 = min(z0, lo[p, 2])
@@ -199,7 +203,7 @@ def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect):
             bin_box[a, :, 3:6] = -INF
             scale = n_bins * (1.0 - 1e-9) / c_ext[a]
             for i in range(s, e):
-                p = order[i]
+                p = i
                 b = int((cen[p, a] - c_min[a]) * scale)
                 if b >= n_bins:
                     b = n_bins - 1
@@ -255,7 +259,7 @@ def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect):
             i = s
             j = e - 1
             while i <= j:
-                b = int((cen[order[i], a] - c_min[a]) * scale)
+                b = int((cen[i, a] - c_min[a]) * scale)
                 if b >= n_bins:
                     b = n_bins - 1
                 if b < best_bin:
@@ -264,6 +268,16 @@ def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect):
                     tmp = order[i]
                     order[i] = order[j]
                     order[j] = tmp
+                    for k in range(3):
+                        x = lo[i, k]
+                        lo[i, k] = lo[j, k]
+                        lo[j, k] = x
+                        x = hi[i, k]
+                        hi[i, k] = hi[j, k]
+                        hi[j, k] = x
+                        x = cen[i, k]
+                        cen[i, k] = cen[j, k]
+                        cen[j, k] = x
                     j -= 1
             mid = i
         left = n_nodes
@@ -362,11 +376,12 @@ def _round_outward(bounds, dtype):
 
 
 def build_bvh(lo, hi, *, width=WIDTH, max_leaf=MAX_LEAF, n_bins=N_BINS,
-              c_trav=C_TRAV, c_isect=C_ISECT, bounds_dtype=np.float32):
+              c_trav=C_TRAV, c_isect=C_ISECT):
     """Binned-SAH BVH over the boxes [lo[i], hi[i]] (arrays (n, 3) float64).
 
-    Node boxes are stored as `bounds_dtype` (float32 by default: half the memory
-    traffic), rounded outward so that every stored box contains the exact one."""
+    Node boxes are stored as float32 (half the memory traffic of float64, and four
+    children load as one SIMD vector), rounded outward so every stored box contains
+    the exact one."""
     lo = np.ascontiguousarray(lo, dtype=np.float64).reshape(-1, 3)
     hi = np.ascontiguousarray(hi, dtype=np.float64).reshape(-1, 3)
     if lo.shape != hi.shape:
@@ -378,7 +393,7 @@ def build_bvh(lo, hi, *, width=WIDTH, max_leaf=MAX_LEAF, n_bins=N_BINS,
     b_lo, b_hi, first, second, count, order, n_nodes = _build_binary(
         lo, hi, max_leaf, n_bins, c_trav, c_isect)
     bounds, child, depth = _collapse(b_lo, b_hi, first, second, count, max(n_nodes, 1), width)
-    bounds = _round_outward(bounds, bounds_dtype)
+    bounds = _round_outward(bounds, np.float32)
     if (width - 1) * depth + 2 > STACK_SIZE:  # the last entry is a scratch slot
         raise ValueError(f"BVH too deep ({depth} levels) for the traversal stack")
     return BVH(bounds=bounds, child=child, prim_order=order, depth=int(depth))
@@ -516,7 +531,7 @@ def _safe_inverse(d):
     return 1.0 / d
 
 
-@scalar
+@scalar_inline
 def _slab(bounds, node, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_far_max):
     """Entry distance of the ray into child box j of `node`, or inf if it misses.
 
@@ -543,6 +558,76 @@ def _slab(bounds, node, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_far
     return tn if tn <= tf else INF
 
 
+def _box4_python(bounds, node, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_far_max):
+    """Entry distances into the 4 child boxes of `node` (inf for a miss)."""
+    return (_slab(bounds, node, 0, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_far_max),
+            _slab(bounds, node, 1, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_far_max),
+            _slab(bounds, node, 2, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_far_max),
+            _slab(bounds, node, 3, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_far_max))
+
+
+if numba.config.DISABLE_JIT:
+    _box4 = _box4_python
+else:
+    @intrinsic
+    def _box4(typingctx, bounds, node, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, tmax):
+        """`_box4_python` as one SIMD sequence: each of the six planes is a <4 x float>
+        load widened to <4 x double>; the comparisons are the same ordered selects as
+        `_slab` (so a NaN slab is ignored). Needs float32 C-contiguous (m, 6, 4) bounds."""
+        if not (isinstance(bounds, numba.types.Array) and bounds.dtype == numba.types.float32
+                and bounds.ndim == 3 and bounds.layout == "C"):
+            return None
+        f64 = numba.types.float64
+        sig = numba.types.UniTuple(f64, 4)(bounds, node, nx, ny, nz, fx, fy, fz,
+                                           ox, oy, oz, ix, iy, iz, tmax)
+
+        def codegen(context, builder, signature, args):
+            ary = context.make_array(signature.args[0])(context, builder, value=args[0])
+            i64 = ir.IntType(64)
+            v4f = ir.VectorType(ir.FloatType(), 4)
+            v4d = ir.VectorType(ir.DoubleType(), 4)
+            argtys = signature.args
+
+            def as_i64(k):
+                return context.cast(builder, args[k], argtys[k], numba.types.int64)
+
+            def as_f64(k):
+                return context.cast(builder, args[k], argtys[k], f64)
+
+            def splat(x):
+                v = ir.Constant(v4d, ir.Undefined)
+                for lane in range(4):
+                    v = builder.insert_element(v, x, ir.Constant(ir.IntType(32), lane))
+                return v
+
+            base = builder.mul(as_i64(1), ir.Constant(i64, 24))
+
+            def plane(k):
+                off = builder.add(base, builder.mul(as_i64(k), ir.Constant(i64, 4)))
+                ptr = builder.gep(ary.data, [off])
+                vec = builder.load(builder.bitcast(ptr, v4f.as_pointer()), align=4)
+                return builder.fpext(vec, v4d)
+
+            tn = splat(ir.Constant(ir.DoubleType(), 0.0))
+            tf = splat(ir.Constant(ir.DoubleType(), float("inf")))
+            for a in range(3):
+                o = splat(as_f64(8 + a))
+                inv = splat(as_f64(11 + a))
+                t = builder.fmul(builder.fsub(plane(2 + a), o), inv)
+                tn = builder.select(builder.fcmp_ordered(">", t, tn), t, tn)
+                t = builder.fmul(builder.fsub(plane(5 + a), o), inv)
+                tf = builder.select(builder.fcmp_ordered("<", t, tf), t, tf)
+            tf = builder.fmul(tf, splat(ir.Constant(ir.DoubleType(), T_FAR_WIDEN)))
+            tm = splat(as_f64(14))
+            tf = builder.select(builder.fcmp_ordered("<", tf, tm), tf, tm)
+            res = builder.select(builder.fcmp_ordered("<=", tn, tf), tn,
+                                 splat(ir.Constant(ir.DoubleType(), float("inf"))))
+            lanes = [builder.extract_element(res, ir.Constant(ir.IntType(32), lane))
+                     for lane in range(4)]
+            return context.make_tuple(builder, signature.return_type, lanes)
+        return sig, codegen
+
+
 @scalar
 def _cswap(ta, ra, tb, rb):
     """Compare-exchange of two (t, ref) pairs: the smaller t first, branch-free."""
@@ -550,7 +635,7 @@ def _cswap(ta, ra, tb, rb):
     return (tb if c else ta), (rb if c else ra), (ta if c else tb), (ra if c else rb)
 
 
-@scalar
+@scalar_inline
 def _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max):
     return watertight_core(
         tri_verts[i, kx] - okx, tri_verts[i, ky] - oky, tri_verts[i, kz] - okz,
@@ -610,10 +695,8 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
             # all four boxes, a sorting network, then push the h hit children
             # nearest on top; misses go to the scratch slot (no unpredictable branches)
             n_box += 4
-            t0 = _slab(node_bounds, ref, 0, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, best_t)
-            t1 = _slab(node_bounds, ref, 1, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, best_t)
-            t2 = _slab(node_bounds, ref, 2, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, best_t)
-            t3 = _slab(node_bounds, ref, 3, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, best_t)
+            t0, t1, t2, t3 = _box4(node_bounds, ref, nx, ny, nz, fx, fy, fz,
+                                   ox, oy, oz, ix, iy, iz, best_t)
             r0 = node_child[ref, 0]
             r1 = node_child[ref, 1]
             r2 = node_child[ref, 2]
@@ -698,10 +781,12 @@ def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_off
         ref = st_ref[sp]
         if ref >= 0 and width == 4:
             n_box += 4
-            h0 = _slab(node_bounds, ref, 0, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_max) < INF
-            h1 = _slab(node_bounds, ref, 1, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_max) < INF
-            h2 = _slab(node_bounds, ref, 2, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_max) < INF
-            h3 = _slab(node_bounds, ref, 3, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_max) < INF
+            t0, t1, t2, t3 = _box4(node_bounds, ref, nx, ny, nz, fx, fy, fz,
+                                   ox, oy, oz, ix, iy, iz, t_max)
+            h0 = t0 < INF
+            h1 = t1 < INF
+            h2 = t2 < INF
+            h3 = t3 < INF
             p = sp
             st_ref[p if h0 else scratch] = node_child[ref, 0]
             p += int(h0)

@@ -35,7 +35,13 @@ of t (Pharr et al., PBR 4e §6.8.4), so a ray that starts on the triangle does n
 """
 import math
 
+import numba
+
 from rtpy.jit import scalar
+
+# `scalar` with IR-level inlining for the hot core, so that traversal loops do not pay a
+# call with 13 float arguments per triangle (LLVM alone judged it too big to inline)
+scalar_inline = numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
 
 INF = math.inf
 U_ROUND = 2.0 ** -53
@@ -62,12 +68,17 @@ def _two_product_err(a, b):
 
 
 @scalar
+def _exact_difference(a, b, c, d):
+    """a b - c d when fl(a b) == fl(c d): the difference of the rounding errors."""
+    return _two_product_err(a, b) - _two_product_err(c, d)
+
+
+@scalar
 def difference_of_products(a, b, c, d):
     """a b - c d with the correct sign even when fl(a b) == fl(c d)."""
     r = a * b - c * d
     if r == 0.0:
-        # fl(ab) == fl(cd): the exact difference is err(ab) - err(cd)
-        r = _two_product_err(a, b) - _two_product_err(c, d)
+        r = _exact_difference(a, b, c, d)
     return r
 
 
@@ -106,6 +117,21 @@ def _pick(x, y, z, k):
 
 
 @scalar
+def t_above_error_bound(t, inv_det, e0, e1, e2, axs, ays, azs, bxs, bys, bzs, cxs, cys, czs):
+    """pbrt-v4's conservative t > 0 test: t exceeds the bound on its rounding error."""
+    max_zt = max(abs(azs), abs(bzs), abs(czs))
+    delta_z = gamma(3) * max_zt
+    max_xt = max(abs(axs), abs(bxs), abs(cxs))
+    max_yt = max(abs(ays), abs(bys), abs(cys))
+    delta_x = gamma(5) * (max_xt + max_zt)
+    delta_y = gamma(5) * (max_yt + max_zt)
+    delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt)
+    max_e = max(abs(e0), abs(e1), abs(e2))
+    delta_t = 3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * abs(inv_det)
+    return t > delta_t
+
+
+@scalar_inline
 def watertight_core(ax, ay, az, bx, by, bz, cx, cy, cz, sx, sy, sz, t_max):
     """The 2-D part of the test on permuted, translated vertices (a_kx - o_kx, ...).
 
@@ -119,11 +145,16 @@ def watertight_core(ax, ay, az, bx, by, bz, cx, cy, cz, sx, sy, sz, t_max):
     bys = by - sy * bz
     cxs = cx - sx * cz
     cys = cy - sy * cz
-    # edge functions
-    e0 = difference_of_products(cxs, bys, cys, bxs)  # U: weight of a
-    e1 = difference_of_products(axs, cys, ays, cxs)  # V: weight of b
-    e2 = difference_of_products(bxs, ays, bys, axs)  # W: weight of c
-    if (e0 < 0.0 or e1 < 0.0 or e2 < 0.0) and (e0 > 0.0 or e1 > 0.0 or e2 > 0.0):
+    # edge functions; an exact 0 is re-done exactly (rare, out of line)
+    e0 = cxs * bys - cys * bxs  # U: weight of a
+    e1 = axs * cys - ays * cxs  # V: weight of b
+    e2 = bxs * ays - bys * axs  # W: weight of c
+    # (bitwise | and & on the comparisons: one branch instead of six hard-to-predict ones)
+    if (e0 == 0.0) | (e1 == 0.0) | (e2 == 0.0):
+        e0 = difference_of_products(cxs, bys, cys, bxs)
+        e1 = difference_of_products(axs, cys, ays, cxs)
+        e2 = difference_of_products(bxs, ays, bys, axs)
+    if ((e0 < 0.0) | (e1 < 0.0) | (e2 < 0.0)) & ((e0 > 0.0) | (e1 > 0.0) | (e2 > 0.0)):
         return INF, 0.0, 0.0
     det = e0 + e1 + e2
     if not (det > 0.0 or det < 0.0):  # 0 or NaN
@@ -141,17 +172,8 @@ def watertight_core(ax, ay, az, bx, by, bz, cx, cy, cz, sx, sy, sz, t_max):
             return INF, 0.0, 0.0
     inv_det = 1.0 / det
     t = tsc * inv_det
-    # conservative t > 0 (pbrt-v4 Triangle::Intersect)
-    max_zt = max(abs(azs), abs(bzs), abs(czs))
-    delta_z = gamma(3) * max_zt
-    max_xt = max(abs(axs), abs(bxs), abs(cxs))
-    max_yt = max(abs(ays), abs(bys), abs(cys))
-    delta_x = gamma(5) * (max_xt + max_zt)
-    delta_y = gamma(5) * (max_yt + max_zt)
-    delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt)
-    max_e = max(abs(e0), abs(e1), abs(e2))
-    delta_t = 3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * abs(inv_det)
-    if not (t > delta_t):
+    if not t_above_error_bound(t, inv_det, e0, e1, e2, axs, ays, azs, bxs, bys, bzs,
+                               cxs, cys, czs):
         return INF, 0.0, 0.0
     return t, e1 * inv_det, e2 * inv_det
 
