@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..bvh import BVH, build_bvh
 from ..scene.job import RenderJob
 from ..scene.nodes import BOX, MESH, SPHERE, PlaneLight
 from .meshes import MeshTable, pack_meshes
@@ -38,6 +39,7 @@ class World:
     object_from_world (n, 3, 4)     affine inverse of the instance matrix
     normal_from_object (n, 3, 3)    inverse transpose of its linear part
     inst_lo, inst_hi (n, 3)         world-space bounds
+    top                             bvh.BVH over those bounds (the top level)
     mat_kd, mat_ks (m, 3), mat_shininess (m,)
     mat_reflective, mat_refractive, mat_ior (m,)
     light_position (L, 3)           point light position; plane light centre
@@ -55,6 +57,7 @@ class World:
     normal_from_object: np.ndarray
     inst_lo: np.ndarray
     inst_hi: np.ndarray
+    top: BVH
     mat_kd: np.ndarray
     mat_ks: np.ndarray
     mat_shininess: np.ndarray
@@ -77,7 +80,7 @@ class World:
     def geometry(self) -> tuple:
         """What intersection kernels take: instances, then the mesh table."""
         return (self.inst_type, self.inst_mesh, self.object_from_world,
-                self.inst_lo, self.inst_hi) + self.meshes.arrays
+                self.top.bounds, self.top.child, self.top.prim_order) + self.meshes.arrays
 
     @property
     def n_lights(self) -> int:
@@ -126,7 +129,7 @@ def build_world(job: RenderJob) -> World:
     refractive = np.array([mt.refractive for mt in materials], float)
     return World(
         inst_type, inst_mesh, inst_material, object_from_world, normal_from_object,
-        inst_lo, inst_hi,
+        inst_lo, inst_hi, build_bvh(inst_lo, inst_hi),
         np.array([mt.kd for mt in materials], float).reshape(-1, 3),
         np.array([mt.ks for mt in materials], float).reshape(-1, 3),
         np.array([mt.shininess for mt in materials], float),

@@ -1,8 +1,8 @@
 """Intersection stages: the closest hit of each ray, and any hit for shadow rays.
 
-Each ray visits every instance whose world bounds it crosses (all of them with
--n), moves into the instance's object space, and meets its canonical primitive
-there. t is the same in both spaces because the direction is transformed
+Two levels of BVH: each ray walks a BVH over the instances' world bounds (all
+instances, one by one, with -n); at a leaf it moves into the instance's object
+space and meets its canonical primitive there, a mesh through its own BVH. t is the same in both spaces because the direction is transformed
 without normalising. Counters per ray feed the statistics.
 """
 import math
@@ -12,9 +12,10 @@ from numba import prange
 
 from ..jit import kernel, scalar
 from ..scene.nodes import BOX, MESH, SPHERE
-from ..shapes.box import hit_bounds, intersect_box
+from ..shapes.box import intersect_box
 from ..shapes.sphere import intersect_sphere
-from ..bvh import mesh_any, mesh_any_brute, mesh_closest, mesh_closest_brute
+from ..bvh import (LEAF_BITS, _new_stack_f64, _new_stack_i32, _slab, mesh_any, mesh_any_brute,
+                   mesh_closest, mesh_closest_brute)
 from .records import HitBatch, RayBatch
 
 INF = math.inf
@@ -38,7 +39,7 @@ def intersect_instance(geometry, use_bounds, i, ox, oy, oz, dx, dy, dz, t_max):
     (t, prim, b1, b2, box tests, primitive tests). A mesh walks its own BVH
     (every triangle with -n)."""
     inst_type, inst_mesh, ofw = geometry[0], geometry[1], geometry[2]
-    node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[5:]
+    node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[6:]
     px, py, pz, qx, qy, qz = to_object(ofw, i, ox, oy, oz, dx, dy, dz)
     kind = inst_type[i]
     if kind == SPHERE:
@@ -58,7 +59,7 @@ def instance_occludes(geometry, use_bounds, i, ox, oy, oz, dx, dy, dz, t_max):
     """Does instance i block the ray before t_max? (hit, box tests, primitive tests)
     Meshes stop at their first hit triangle instead of finding the nearest."""
     inst_type, inst_mesh, ofw = geometry[0], geometry[1], geometry[2]
-    node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[5:]
+    node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[6:]
     if inst_type[i] != MESH:
         t, prim, b1, b2, boxes, tests = intersect_instance(geometry, use_bounds, i,
                                                            ox, oy, oz, dx, dy, dz, t_max)
@@ -72,24 +73,66 @@ def instance_occludes(geometry, use_bounds, i, ox, oy, oz, dx, dy, dz, t_max):
 
 
 @scalar
+def _push_children(bounds, child, node, nx, ny, nz, ox, oy, oz, ix, iy, iz, t_max,
+                   stack_ref, stack_t, sp):
+    """Push the children of a wide node that the ray enters before t_max, the
+    nearest last (so it is popped first). Returns the new stack size."""
+    base = sp
+    for j in range(bounds.shape[2]):
+        tn = _slab(bounds, node, j, nx, ny, nz, 3 - nx, 5 - ny, 7 - nz, ox, oy, oz, ix, iy, iz, t_max)
+        if tn < INF:
+            p = sp
+            while p > base and stack_t[p - 1] < tn:  # insertion: farther entries below
+                stack_t[p] = stack_t[p - 1]
+                stack_ref[p] = stack_ref[p - 1]
+                p -= 1
+            stack_t[p] = tn
+            stack_ref[p] = child[node, j]
+            sp += 1
+    return sp
+
+
+@scalar
 def closest_hit(geometry, use_bounds, ox, oy, oz, dx, dy, dz, t_max):
-    """(t, instance, prim, b1, b2, box tests, primitive tests) for one ray."""
-    inst_type, inst_mesh, ofw, lo, hi = geometry[0], geometry[1], geometry[2], geometry[3], geometry[4]
-    ix, iy, iz = 1.0 / dx, 1.0 / dy, 1.0 / dz
+    """(t, instance, prim, b1, b2, box tests, primitive tests) for one ray.
+
+    With bounds, the ray walks the top-level BVH over the instances' world
+    bounds (near child first, subtrees beyond the closest hit skipped); with -n
+    it tries every instance."""
+    inst_type, top_bounds, top_child, top_order = geometry[0], geometry[3], geometry[4], geometry[5]
     best_t, best_i, best_prim, best_b1, best_b2 = t_max, -1, -1, 0.0, 0.0
     box_tests, prim_tests = 0, 0
-    for i in range(inst_type.shape[0]):
-        if use_bounds:
-            box_tests += 1
-            if not hit_bounds(ox, oy, oz, ix, iy, iz, lo[i, 0], lo[i, 1], lo[i, 2],
-                              hi[i, 0], hi[i, 1], hi[i, 2], best_t):
+    if not use_bounds:
+        for i in range(inst_type.shape[0]):
+            t, prim, b1, b2, boxes, tests = intersect_instance(geometry, False, i,
+                                                               ox, oy, oz, dx, dy, dz, best_t)
+            prim_tests += tests
+            if t < best_t:
+                best_t, best_i, best_prim, best_b1, best_b2 = t, i, prim, b1, b2
+    elif inst_type.shape[0] > 0:
+        ix, iy, iz = 1.0 / dx, 1.0 / dy, 1.0 / dz
+        nx, ny, nz = (0 if ix >= 0.0 else 3), (1 if iy >= 0.0 else 4), (2 if iz >= 0.0 else 5)
+        stack_ref, stack_t = _new_stack_i32(), _new_stack_f64()
+        stack_ref[0], stack_t[0], sp = 0, 0.0, 1
+        while sp > 0:
+            sp -= 1
+            if stack_t[sp] >= best_t:
                 continue
-        t, prim, b1, b2, boxes, tests = intersect_instance(geometry, use_bounds, i,
-                                                           ox, oy, oz, dx, dy, dz, best_t)
-        box_tests += boxes
-        prim_tests += tests
-        if t < best_t:
-            best_t, best_i, best_prim, best_b1, best_b2 = t, i, prim, b1, b2
+            ref = stack_ref[sp]
+            if ref >= 0:
+                box_tests += top_bounds.shape[2]
+                sp = _push_children(top_bounds, top_child, ref, nx, ny, nz, ox, oy, oz,
+                                    ix, iy, iz, best_t, stack_ref, stack_t, sp)
+                continue
+            start, count = (~ref) >> LEAF_BITS, ((~ref) & ((1 << LEAF_BITS) - 1)) + 1
+            for k in range(start, start + count):
+                i = top_order[k]
+                t, prim, b1, b2, boxes, tests = intersect_instance(geometry, True, i,
+                                                                   ox, oy, oz, dx, dy, dz, best_t)
+                box_tests += boxes
+                prim_tests += tests
+                if t < best_t:
+                    best_t, best_i, best_prim, best_b1, best_b2 = t, i, prim, b1, b2
     if best_i < 0:
         best_t = INF
     return best_t, best_i, best_prim, best_b1, best_b2, box_tests, prim_tests
@@ -98,20 +141,37 @@ def closest_hit(geometry, use_bounds, ox, oy, oz, dx, dy, dz, t_max):
 @scalar
 def any_hit(geometry, use_bounds, ox, oy, oz, dx, dy, dz, t_max):
     """(occluded, box tests, primitive tests): stops at the first hit below t_max."""
-    inst_type, lo, hi = geometry[0], geometry[3], geometry[4]
-    ix, iy, iz = 1.0 / dx, 1.0 / dy, 1.0 / dz
+    inst_type, top_bounds, top_child, top_order = geometry[0], geometry[3], geometry[4], geometry[5]
     box_tests, prim_tests = 0, 0
-    for i in range(inst_type.shape[0]):
-        if use_bounds:
-            box_tests += 1
-            if not hit_bounds(ox, oy, oz, ix, iy, iz, lo[i, 0], lo[i, 1], lo[i, 2],
-                              hi[i, 0], hi[i, 1], hi[i, 2], t_max):
-                continue
-        hit, boxes, tests = instance_occludes(geometry, use_bounds, i, ox, oy, oz, dx, dy, dz, t_max)
-        box_tests += boxes
-        prim_tests += tests
-        if hit:
-            return True, box_tests, prim_tests
+    if not use_bounds:
+        for i in range(inst_type.shape[0]):
+            hit, boxes, tests = instance_occludes(geometry, False, i, ox, oy, oz, dx, dy, dz, t_max)
+            prim_tests += tests
+            if hit:
+                return True, box_tests, prim_tests
+        return False, box_tests, prim_tests
+    if inst_type.shape[0] == 0:
+        return False, 0, 0
+    ix, iy, iz = 1.0 / dx, 1.0 / dy, 1.0 / dz
+    nx, ny, nz = (0 if ix >= 0.0 else 3), (1 if iy >= 0.0 else 4), (2 if iz >= 0.0 else 5)
+    stack_ref, stack_t = _new_stack_i32(), _new_stack_f64()
+    stack_ref[0], stack_t[0], sp = 0, 0.0, 1
+    while sp > 0:
+        sp -= 1
+        ref = stack_ref[sp]
+        if ref >= 0:
+            box_tests += top_bounds.shape[2]
+            sp = _push_children(top_bounds, top_child, ref, nx, ny, nz, ox, oy, oz,
+                                ix, iy, iz, t_max, stack_ref, stack_t, sp)
+            continue
+        start, count = (~ref) >> LEAF_BITS, ((~ref) & ((1 << LEAF_BITS) - 1)) + 1
+        for k in range(start, start + count):
+            hit, boxes, tests = instance_occludes(geometry, True, top_order[k],
+                                                  ox, oy, oz, dx, dy, dz, t_max)
+            box_tests += boxes
+            prim_tests += tests
+            if hit:
+                return True, box_tests, prim_tests
     return False, box_tests, prim_tests
 
 

@@ -49,25 +49,3 @@ def intersect_box(ox, oy, oz, dx, dy, dz, t_max):
         return t_out, face_out
     return INF, -1
 
-
-@scalar
-def hit_bounds(ox, oy, oz, ix, iy, iz, lx, ly, lz, hx, hy, hz, t_max):
-    """Does the ray (origin o, reciprocal direction 1/d) cross the box [l, h]
-    within (0, t_max)? NaN slabs (origin on a plane, d_i = 0) are ignored, and
-    t_out is widened by 2 ulps (Ize, NUMERICS.md §5) so no hit is lost to rounding."""
-    t_in, t_out = 0.0, t_max
-    for axis in range(3):
-        o = ox if axis == 0 else (oy if axis == 1 else oz)
-        inv = ix if axis == 0 else (iy if axis == 1 else iz)
-        lo = lx if axis == 0 else (ly if axis == 1 else lz)
-        hi = hx if axis == 0 else (hy if axis == 1 else hz)
-        t_a = (lo - o) * inv
-        t_b = (hi - o) * inv
-        if t_a > t_b:
-            t_a, t_b = t_b, t_a
-        t_b *= 1.0 + 4.0 * 2.0 ** -53
-        if t_a > t_in:  # NaN compares false: it never narrows the interval
-            t_in = t_a
-        if t_b < t_out:
-            t_out = t_b
-    return t_in <= t_out

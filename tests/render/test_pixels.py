@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from rtpy.bvh import WIDTH
 from rtpy.lua.runtime import load_scene
 from rtpy.render.loop import render
 from rtpy.render.options import RenderOptions
@@ -140,7 +141,8 @@ def test_statistics_count_rays_and_tests(tmp_path):
               for x in range(SIZE) for y in range(SIZE))
     assert 0 < stats.shadow_rays <= lit
     assert stats.total_rays == stats.primary_rays + stats.shadow_rays
-    assert stats.box_tests == stats.total_rays  # one instance: one bounds test per ray
+    # one instance: every ray tests the top-level root node's WIDTH child boxes once
+    assert stats.box_tests == WIDTH * stats.total_rays
     _, brute = render_text(tmp_path, ONE_SPHERE, use_bounds=False)
     assert brute.box_tests == 0 and brute.primitive_tests == brute.total_rays
 
