@@ -153,7 +153,8 @@ def is_real(z):
 def check_roots(coeffs, result, lo=-INF, hi=INF, isolation=4.0):
     """Compare a solver's (n, r0, ...) with the reference, inside [lo, hi].
 
-    - every returned root is within tolerance of a reference root;
+    - every returned root is within tolerance of a reference root (or of a
+      grazing complex pair);
     - every real reference root that is isolated (no other root within
       `isolation` times the two tolerances) is found;
     - when every root in the interval is isolated, the count is exact.
@@ -163,10 +164,15 @@ def check_roots(coeffs, result, lo=-INF, hi=INF, isolation=4.0):
     assert list(result[1 + n:]) == [INF] * (len(result) - 1 - n), result
     ref = Reference(coeffs)
     refs, tols = ref.roots, ref.tols
+    # tangency band (NUMERICS 1.4, 2.3, 9): a complex pair within sqrt(u) S of the
+    # real axis is a grazing ray, where a double hit and a miss are both acceptable
+    band = math.sqrt(U) * max([1.0] + [float(abs(z)) for z in refs])
     for g in got:
         assert lo <= g <= hi, (g, result)
         errs = [abs(g - z) - ref.tolerance(i, abs(g)) for i, z in enumerate(refs)]
-        assert min(errs) <= 0.0, (g, refs, result, coeffs)
+        grazing = [abs(g - z) - 2 * band for z in refs
+                   if not is_real(z) and abs(mpmath.im(z)) <= band]
+        assert min(errs + grazing) <= 0.0, (g, refs, result, coeffs)
     ambiguous = False
     expected = 0
     for i, z in enumerate(refs):
@@ -174,7 +180,7 @@ def check_roots(coeffs, result, lo=-INF, hi=INF, isolation=4.0):
                 if j != i and abs(w - z) <= isolation * (tols[i] + tols[j])]
         inside = lo <= float(mpmath.re(z)) <= hi
         margin = isolation * tols[i]
-        if near or (not is_real(z) and abs(mpmath.im(z)) <= margin) or \
+        if near or (not is_real(z) and abs(mpmath.im(z)) <= max(margin, band)) or \
                 abs(float(mpmath.re(z)) - lo) <= margin or abs(float(mpmath.re(z)) - hi) <= margin:
             ambiguous = ambiguous or inside
             continue
