@@ -7,7 +7,14 @@ exception (numba #1256). fastmath stays off: it deletes NaN/inf checks that the
 geometry relies on (NUMERICS.md §8). With NUMBA_DISABLE_JIT=1 everything runs as
 plain Python, so a reader can step through a kernel in a debugger.
 """
-import numba
+import os
+
+# OpenMP threads that spin between parallel regions steal the core the other
+# thread needs whenever the machine has any other load: measured 2.6 s instead of
+# 0.33 s for a 256² render. Sleeping threads cost a few µs per stage instead.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numba  # noqa: E402  (after the environment it reads)
 
 scalar = numba.njit(cache=True, error_model="numpy", nogil=True)
 kernel = numba.njit(cache=True, error_model="numpy", parallel=True, nogil=True)

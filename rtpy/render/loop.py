@@ -105,6 +105,7 @@ def trace(rays: RayBatch, world: World, stages: Stages, options: RenderOptions,
     reflected and refracted rays wave by wave up to the depth limit."""
     radiance = np.zeros((rays.size, 3))
     for bounce in range(options.depth + 1):
+        stats.count_wave(bounce, rays.size)
         with stats.stage("intersect_closest"):
             hits, box_tests, prim_tests = intersect_closest(rays, world.geometry, options.use_bounds)
         stats.count_tests(box_tests, prim_tests)

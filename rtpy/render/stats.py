@@ -19,6 +19,7 @@ class RenderStats:
     box_tests: int = 0
     render_seconds: float = 0.0
     stage_seconds: dict = field(default_factory=dict)  # stage name → seconds, in order run
+    wave_rays: list = field(default_factory=list)  # rays traced at bounce 0, 1, 2 ... (all bands)
 
     @property
     def total_rays(self) -> int:
@@ -37,6 +38,11 @@ class RenderStats:
         finally:
             self.stage_seconds[name] = self.stage_seconds.get(name, 0.0) + time.perf_counter() - start
 
+    def count_wave(self, bounce: int, rays: int) -> None:
+        if bounce == len(self.wave_rays):
+            self.wave_rays.append(0)
+        self.wave_rays[bounce] += rays
+
     def count_tests(self, box_tests: int, primitive_tests: int) -> None:
         self.box_tests += box_tests
         self.primitive_tests += primitive_tests
@@ -54,7 +60,9 @@ class RenderStats:
             f"  per ray:                   {self.primitive_tests / per_ray:.2f}",
             f"Bounding box tests:          {self.box_tests:,}",
             f"  per ray:                   {self.box_tests / per_ray:.2f}",
-            "Stages (seconds):",
         ]
+        if len(self.wave_rays) > 1:
+            lines.append("Rays per bounce:             " + " → ".join(f"{n:,}" for n in self.wave_rays))
+        lines += ["Stages (seconds):"]
         lines += [f"  {name:<26} {seconds:.3f}" for name, seconds in self.stage_seconds.items()]
         return "\n".join(lines)
