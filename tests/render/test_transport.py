@@ -253,3 +253,33 @@ def test_plane_light_grid_sets_the_shadow_ray_count(tmp_path):
         _, stats = render(job, RenderOptions(shadow_grid=grid))
         counts[grid] = stats.shadow_rays
     assert counts[3] > 8 * counts[1] > 0
+
+
+SCENES = __import__("pathlib").Path(__file__).resolve().parents[2] / "scenes"
+
+
+@pytest.mark.parametrize("scene, options", [
+    ("glass.lua", {"depth": 3}), ("mirrors.lua", {"depth": 3}), ("room.lua", {"shadow_grid": 3})])
+def test_antialiasing_smooths_reflected_refracted_and_soft_shadow_edges(scene, options):
+    job = load_scene(SCENES / scene, echo=lambda *a: None)[0]
+    size = (48, 36)
+    plain, _ = render(job, RenderOptions(size=size, **options))
+    smooth, stats = render(job, RenderOptions(size=size, antialias=2, **options))
+    again, _ = render(job, RenderOptions(size=size, antialias=2, **options))
+    assert np.array_equal(smooth, again)  # deterministic jitter
+    assert np.isfinite(smooth).all()
+    assert abs(smooth.mean() - plain.mean()) < 0.02  # the same picture on average
+    # closer to a 64-sample reference than one ray per pixel is: edges blended
+    reference, _ = render(job, RenderOptions(size=size, antialias=3, **options))
+    assert np.abs(smooth - reference).mean() < 0.6 * np.abs(plain - reference).mean()
+    assert stats.primary_rays == 16 * size[0] * size[1]
+
+
+def test_rays_per_bounce_shrink_as_rays_die():
+    job = load_scene(SCENES / "mirrors.lua", echo=lambda *a: None)[0]
+    _, stats = render(job, RenderOptions(size=(40, 30), depth=10))
+    waves = stats.wave_rays
+    assert waves[0] == stats.primary_rays
+    assert all(b <= a for a, b in zip(waves, waves[1:]))
+    assert sum(waves[1:]) == stats.reflected_rays
+    assert len(waves) <= 11
