@@ -365,14 +365,22 @@ def _collapse(b_lo, b_hi, first, second, count, n_nodes, width):
     return bounds[:n_wide].copy(), child[:n_wide].copy(), max_depth
 
 
-def _round_outward(bounds, dtype):
-    """Store boxes in `dtype`, rounding lo down and hi up so they only grow."""
-    out = bounds.astype(dtype)
-    if out.dtype != bounds.dtype:
-        lo, hi = out[:, 0:3], out[:, 3:6]
-        lo[...] = np.where(lo > bounds[:, 0:3], np.nextafter(lo, dtype(-np.inf)), lo)
-        hi[...] = np.where(hi < bounds[:, 3:6], np.nextafter(hi, dtype(np.inf)), hi)
-    return np.ascontiguousarray(out)
+@scalar
+def _round_outward(bounds):
+    """float32 copy of the boxes, lo rounded down and hi up, so they only grow."""
+    m, six, w = bounds.shape
+    out = np.empty((m, six, w), np.float32)
+    for i in range(m):
+        for k in range(6):
+            for j in range(w):
+                x = bounds[i, k, j]
+                y = np.float32(x)
+                if k < 3 and y > x:
+                    y = np.nextafter(y, np.float32(-np.inf))
+                elif k >= 3 and y < x:
+                    y = np.nextafter(y, np.float32(np.inf))
+                out[i, k, j] = y
+    return out
 
 
 def build_bvh(lo, hi, *, width=WIDTH, max_leaf=MAX_LEAF, n_bins=N_BINS,
@@ -393,7 +401,7 @@ def build_bvh(lo, hi, *, width=WIDTH, max_leaf=MAX_LEAF, n_bins=N_BINS,
     b_lo, b_hi, first, second, count, order, n_nodes = _build_binary(
         lo, hi, max_leaf, n_bins, c_trav, c_isect)
     bounds, child, depth = _collapse(b_lo, b_hi, first, second, count, max(n_nodes, 1), width)
-    bounds = _round_outward(bounds, np.float32)
+    bounds = _round_outward(bounds)
     if (width - 1) * depth + 2 > STACK_SIZE:  # the last entry is a scratch slot
         raise ValueError(f"BVH too deep ({depth} levels) for the traversal stack")
     return BVH(bounds=bounds, child=child, prim_order=order, depth=int(depth))
