@@ -691,44 +691,43 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
     scratch = STACK_SIZE - 1
     if tri_offset[mesh_id + 1] == tri_offset[mesh_id]:
         return INF, -1, 0.0, 0.0, 0, 0
-    st_ref[0] = node_offset[mesh_id]
-    st_t[0] = 0.0
-    sp = 1
-    while sp > 0:
-        sp -= 1
-        if st_t[sp] >= best_t:
-            continue
-        ref = st_ref[sp]
+    sp = 0
+    ref = node_offset[mesh_id]
+    while True:
         if ref >= 0 and width == 4:
-            # all four boxes, a sorting network, then push the h hit children
-            # nearest on top; misses go to the scratch slot (no unpredictable branches)
+            # all four boxes at once; the nearest hit child is visited next without a
+            # trip through the stack, the other hits are pushed far-to-near after a
+            # sorting network (misses go to the scratch slot: no unpredictable branches)
             n_box += 4
             t0, t1, t2, t3 = _box4(node_bounds, ref, nx, ny, nz, fx, fy, fz,
                                    ox, oy, oz, ix, iy, iz, best_t)
-            r0 = node_child[ref, 0]
-            r1 = node_child[ref, 1]
-            r2 = node_child[ref, 2]
-            r3 = node_child[ref, 3]
-            t0, r0, t1, r1 = _cswap(t0, r0, t1, r1)
-            t2, r2, t3, r3 = _cswap(t2, r2, t3, r3)
-            t0, r0, t2, r2 = _cswap(t0, r0, t2, r2)
-            t1, r1, t3, r3 = _cswap(t1, r1, t3, r3)
-            t1, r1, t2, r2 = _cswap(t1, r1, t2, r2)
             h = int(t0 < INF) + int(t1 < INF) + int(t2 < INF) + int(t3 < INF)
-            top = sp + h - 1
-            p3 = top - 3 if h > 3 else scratch
-            p2 = top - 2 if h > 2 else scratch
-            p1 = top - 1 if h > 1 else scratch
-            p0 = top if h > 0 else scratch
-            st_t[p3] = t3
-            st_ref[p3] = r3
-            st_t[p2] = t2
-            st_ref[p2] = r2
-            st_t[p1] = t1
-            st_ref[p1] = r1
-            st_t[p0] = t0
-            st_ref[p0] = r0
-            sp += h
+            if h == 1:
+                j = 0 if t0 < INF else (1 if t1 < INF else (2 if t2 < INF else 3))
+                ref = node_child[ref, j]
+                continue
+            if h > 1:
+                r0 = node_child[ref, 0]
+                r1 = node_child[ref, 1]
+                r2 = node_child[ref, 2]
+                r3 = node_child[ref, 3]
+                t0, r0, t1, r1 = _cswap(t0, r0, t1, r1)
+                t2, r2, t3, r3 = _cswap(t2, r2, t3, r3)
+                t0, r0, t2, r2 = _cswap(t0, r0, t2, r2)
+                t1, r1, t3, r3 = _cswap(t1, r1, t3, r3)
+                t1, r1, t2, r2 = _cswap(t1, r1, t2, r2)
+                top = sp + h - 2
+                p3 = top - 2 if h > 3 else scratch
+                p2 = top - 1 if h > 2 else scratch
+                st_t[p3] = t3
+                st_ref[p3] = r3
+                st_t[p2] = t2
+                st_ref[p2] = r2
+                st_t[top] = t1
+                st_ref[top] = r1
+                sp += h - 1
+                ref = r0
+                continue
         elif ref >= 0:
             base = sp
             n_box += width
@@ -744,7 +743,7 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
                     st_t[p] = tn
                     st_ref[p] = node_child[ref, j]
                     sp += 1
-        else:
+        elif ref < 0:
             r = ~ref
             start = r >> LEAF_BITS
             cnt = (r & ((1 << LEAF_BITS) - 1)) + 1
@@ -756,6 +755,16 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
                     best_slot = i
                     best_b1 = b1
                     best_b2 = b2
+        # pop the nearest entry that may still hold a closer hit
+        found = False
+        while sp > 0:
+            sp -= 1
+            if st_t[sp] < best_t:
+                found = True
+                break
+        if not found:
+            break
+        ref = st_ref[sp]
     if best_slot < 0:
         return INF, -1, 0.0, 0.0, n_box, n_tri
     return best_t, tri_index[best_slot], best_b1, best_b2, n_box, n_tri
