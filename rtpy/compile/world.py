@@ -10,12 +10,25 @@ import numpy as np
 
 from ..bvh import BVH, build_bvh
 from ..scene.job import RenderJob
-from ..scene.nodes import BOX, MESH, SPHERE, PlaneLight
+from ..scene.nodes import BOX, CONE, CYLINDER, MESH, PLANE, SPHERE, TORUS, PlaneLight, shape_params
+from ..shapes.box import BOX_BOUNDS
+from ..shapes.cone import CONE_BOUNDS
+from ..shapes.cylinder import CYLINDER_BOUNDS
+from ..shapes.plane import PLANE_BOUNDS
+from ..shapes.sphere import SPHERE_BOUNDS
+from ..shapes.torus import torus_bounds
 from .meshes import MeshTable, pack_meshes
 
-# object-space bounds of the canonical primitives
-CANONICAL_BOUNDS = {SPHERE: ((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)),
-                    BOX: ((0.0, 0.0, 0.0), (1.0, 1.0, 1.0))}
+# object-space bounds of the canonical primitives (the torus's depend on its tube)
+CANONICAL_BOUNDS = {SPHERE: SPHERE_BOUNDS, BOX: BOX_BOUNDS, CYLINDER: CYLINDER_BOUNDS,
+                    CONE: CONE_BOUNDS, PLANE: PLANE_BOUNDS}
+
+
+def canonical_bounds(primitive, params) -> tuple:
+    """Object-space (lo, hi) of a non-mesh primitive with its shape parameters."""
+    if primitive == TORUS:
+        return torus_bounds(params[0])
+    return CANONICAL_BOUNDS[primitive]
 
 
 @dataclass(frozen=True)
@@ -33,12 +46,15 @@ class Features:
 class World:
     """Arrays of a compiled scene (n instances, m materials, L lights).
 
-    inst_type (n,) int32            SPHERE, BOX or MESH
+    inst_type (n,) int32            SPHERE, BOX, MESH, CYLINDER, CONE, TORUS or PLANE
     inst_mesh (n,) int32            mesh id for MESH instances, else -1
     inst_material (n,) int32
     object_from_world (n, 3, 4)     affine inverse of the instance matrix
     normal_from_object (n, 3, 3)    inverse transpose of its linear part
     inst_lo, inst_hi (n, 3)         world-space bounds
+    inst_params (n, 4)              shape parameters in object space (scene/nodes.py
+                                    Shape): cylinder (base, top radius over the larger),
+                                    torus (tube over major radius); zeros otherwise
     top                             bvh.BVH over those bounds (the top level)
     mat_kd, mat_ks (m, 3), mat_shininess (m,)
     mat_reflective, mat_refractive, mat_ior (m,)
@@ -75,12 +91,15 @@ class World:
     meshes: MeshTable
     features: Features
     names: tuple
+    inst_params: np.ndarray
 
     @property
     def geometry(self) -> tuple:
-        """What intersection kernels take: instances, then the mesh table."""
-        return (self.inst_type, self.inst_mesh, self.object_from_world,
-                self.top.bounds, self.top.child, self.top.prim_order) + self.meshes.arrays
+        """What intersection kernels take: instances, the mesh table (6 arrays), then
+        the instances' shape parameters (index 12)."""
+        return ((self.inst_type, self.inst_mesh, self.object_from_world,
+                 self.top.bounds, self.top.child, self.top.prim_order) + self.meshes.arrays
+                + (self.inst_params,))
 
     @property
     def n_lights(self) -> int:
@@ -98,8 +117,10 @@ def build_world(job: RenderJob) -> World:
     object_from_world = np.zeros((n, 3, 4))
     normal_from_object = np.zeros((n, 3, 3))
     inst_lo, inst_hi = np.zeros((n, 3)), np.zeros((n, 3))
+    inst_params = np.zeros((n, 4))
     for i, inst in enumerate(instances):
         inst_type[i] = inst.primitive
+        inst_params[i] = shape_params(inst.primitive)
         if inst.material not in material_ids:  # materials are shared by identity
             material_ids[inst.material] = len(materials)
             materials.append(inst.material)
@@ -116,7 +137,7 @@ def build_world(job: RenderJob) -> World:
             lo = inst.mesh.vertices.min(axis=0)
             hi = inst.mesh.vertices.max(axis=0)
         else:
-            lo, hi = map(np.array, CANONICAL_BOUNDS[inst.primitive])
+            lo, hi = map(np.array, canonical_bounds(inst.primitive, inst_params[i]))
         inst_lo[i], inst_hi[i] = transform_bounds(m, lo, hi)
     lights = job.lights
     area = [isinstance(lt, PlaneLight) for lt in lights]
@@ -145,6 +166,7 @@ def build_world(job: RenderJob) -> World:
                  has_refraction=bool((refractive > 0).any()),
                  has_area_lights=any(area), n_lights=len(lights)),
         tuple(inst.name for inst in instances),
+        inst_params,
     )
 
 

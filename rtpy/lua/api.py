@@ -10,7 +10,8 @@ from ..compile.flatten import flatten
 from ..scene import transforms
 from ..scene.camera import Camera
 from ..scene.job import RenderJob
-from ..scene.nodes import BOX, MESH, SPHERE, Material, MeshData, Node, PlaneLight, PointLight
+from ..scene.nodes import (BOX, CONE, CYLINDER, MESH, PLANE, SPHERE, TORUS, Material, MeshData,
+                           Node, PlaneLight, PointLight, Shape)
 from ..scene.obj import ObjError, read_obj, triangulate
 from . import args as a
 from .args import ArgError
@@ -27,7 +28,8 @@ class GrApi:
         self.jobs: list[RenderJob] = []
 
     FUNCTIONS = ("node", "joint", "sphere", "cube", "nh_sphere", "nh_box", "mesh",
-                 "material", "light", "render", "rr_material", "planelight")
+                 "material", "light", "render", "rr_material", "planelight",
+                 "cylinder", "cone", "torus", "plane")
     METHODS = {
         "node": ("add_child", "set_material", "translate", "scale", "rotate", "render"),
         "material": (),
@@ -69,6 +71,45 @@ class GrApi:
         size = a.positive(args[2], a.label(3, "size"))
         m = transforms.translation(*corner) @ transforms.scaling(size, size, size)
         return "node", Node(name, primitive=BOX, primitive_matrix=m)
+
+    def cylinder(self, where, *args):
+        """Along +z from 0 to height; the radius runs linearly from base to top. The
+        height and the larger radius become the shape's matrix (a z and an x-y scale);
+        the radii over the larger one are its parameters (shapes/cylinder.py)."""
+        a.count(args, ["name", "base_radius", "top_radius", "height"], "gr.cylinder")
+        name = a.string(args[0], a.label(1, "name"))
+        r0 = a.non_negative(args[1], a.label(2, "base_radius"))
+        r1 = a.non_negative(args[2], a.label(3, "top_radius"))
+        height = a.positive(args[3], a.label(4, "height"))
+        rm = max(r0, r1)
+        if rm == 0.0:
+            raise ArgError("argument 2 (base_radius) and argument 3 (top_radius) "
+                           "are both 0: the cylinder would be a line")
+        m = transforms.scaling(rm, rm, height)
+        return "node", Node(name, primitive=Shape(CYLINDER, (r0 / rm, r1 / rm)),
+                            primitive_matrix=m)
+
+    def cone(self, where, *args):
+        a.count(args, ["name"], "gr.cone")
+        return "node", Node(a.string(args[0], a.label(1, "name")), primitive=CONE)
+
+    def torus(self, where, *args):
+        """In the x-y plane around z. The major radius becomes the shape's matrix (a
+        uniform scale); tube/major is its parameter (shapes/torus.py)."""
+        a.count(args, ["name", "tube_radius", "major_radius"], "gr.torus")
+        name = a.string(args[0], a.label(1, "name"))
+        tube = a.positive(args[1], a.label(2, "tube_radius"))
+        major = a.positive(args[2], a.label(3, "major_radius"))
+        if tube > major:
+            raise ArgError(f"argument 2 (tube_radius) must not exceed argument 3 "
+                           f"(major_radius), got {tube:g} > {major:g} (a spindle torus "
+                           f"is not supported)")
+        m = transforms.scaling(major, major, major)
+        return "node", Node(name, primitive=Shape(TORUS, (tube / major,)), primitive_matrix=m)
+
+    def plane(self, where, *args):
+        a.count(args, ["name"], "gr.plane")
+        return "node", Node(a.string(args[0], a.label(1, "name")), primitive=PLANE)
 
     def mesh(self, where, *args):
         if len(args) == 2:

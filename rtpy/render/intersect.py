@@ -11,9 +11,13 @@ import numpy as np
 from numba import prange
 
 from ..jit import kernel, scalar
-from ..scene.nodes import BOX, MESH, SPHERE
+from ..scene.nodes import BOX, CONE, CYLINDER, MESH, PLANE, SPHERE, TORUS
 from ..shapes.box import intersect_box
+from ..shapes.cone import intersect_cone
+from ..shapes.cylinder import intersect_cylinder
+from ..shapes.plane import intersect_plane
 from ..shapes.sphere import intersect_sphere
+from ..shapes.torus import intersect_torus
 from ..bvh import (LEAF_BITS, _new_stack_f64, _new_stack_i32, _slab, mesh_any, mesh_any_brute,
                    mesh_closest, mesh_closest_brute)
 from .records import HitBatch, RayBatch
@@ -36,16 +40,30 @@ def to_object(ofw, i, ox, oy, oz, dx, dy, dz):
 @scalar
 def intersect_instance(geometry, use_bounds, i, ox, oy, oz, dx, dy, dz, t_max):
     """Nearest hit of instance i in (0, t_max):
-    (t, prim, b1, b2, box tests, primitive tests). A mesh walks its own BVH
-    (every triangle with -n)."""
+    (t, prim, b1, b2, box tests, primitive tests). prim is the part hit (box
+    face; cylinder side/cap; plane face), so the normal needs no recomputation.
+    A mesh walks its own BVH (every triangle with -n)."""
     inst_type, inst_mesh, ofw = geometry[0], geometry[1], geometry[2]
-    node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[6:]
+    node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[6:12]
+    params = geometry[12]
     px, py, pz, qx, qy, qz = to_object(ofw, i, ox, oy, oz, dx, dy, dz)
     kind = inst_type[i]
     if kind == SPHERE:
         return intersect_sphere(px, py, pz, qx, qy, qz, t_max), 0, 0.0, 0.0, 0, 1
     if kind == BOX:
         t, face = intersect_box(px, py, pz, qx, qy, qz, t_max)
+        return t, face, 0.0, 0.0, 0, 1
+    if kind == CYLINDER:
+        t, part = intersect_cylinder(px, py, pz, qx, qy, qz, params[i, 0], params[i, 1], t_max)
+        return t, part, 0.0, 0.0, 0, 1
+    if kind == CONE:
+        t, part = intersect_cone(px, py, pz, qx, qy, qz, t_max)
+        return t, part, 0.0, 0.0, 0, 1
+    if kind == TORUS:
+        t, part = intersect_torus(px, py, pz, qx, qy, qz, params[i, 0], t_max)
+        return t, part, 0.0, 0.0, 0, 1
+    if kind == PLANE:
+        t, face = intersect_plane(px, py, pz, qx, qy, qz, t_max)
         return t, face, 0.0, 0.0, 0, 1
     if use_bounds:
         return mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset,
@@ -59,7 +77,7 @@ def instance_occludes(geometry, use_bounds, i, ox, oy, oz, dx, dy, dz, t_max):
     """Does instance i block the ray before t_max? (hit, box tests, primitive tests)
     Meshes stop at their first hit triangle instead of finding the nearest."""
     inst_type, inst_mesh, ofw = geometry[0], geometry[1], geometry[2]
-    node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[6:]
+    node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[6:12]
     if inst_type[i] != MESH:
         t, prim, b1, b2, boxes, tests = intersect_instance(geometry, use_bounds, i,
                                                            ox, oy, oz, dx, dy, dz, t_max)

@@ -8,8 +8,37 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-SPHERE, BOX, MESH = 0, 1, 2
-PRIMITIVE_NAMES = {SPHERE: "sphere", BOX: "box", MESH: "mesh"}
+SPHERE, BOX, MESH, CYLINDER, CONE, TORUS, PLANE = 0, 1, 2, 3, 4, 5, 6
+PRIMITIVE_NAMES = {SPHERE: "sphere", BOX: "box", MESH: "mesh", CYLINDER: "cylinder",
+                   CONE: "cone", TORUS: "torus", PLANE: "plane"}
+NO_PARAMS = (0.0, 0.0, 0.0, 0.0)
+
+
+class Shape(int):
+    """A primitive id that also carries the shape's parameters (what the instance
+    matrix cannot hold): World.inst_params gets them, one row of 4 per instance.
+
+    It is an int (== CYLINDER etc., a dict key, storable in an int32 array), so it
+    travels through flatten and Instance.primitive unchanged. Parameters are in
+    object space after what could be folded into the instance matrix:
+      CYLINDER (base radius, top radius, 0, 0) over the larger radius (x, y scale)
+               and the height (z scale): max of the two is 1, z runs 0..1;
+      TORUS    (tube radius / major radius, 0, 0, 0); the major radius is a scale.
+    """
+    params: tuple
+
+    def __new__(cls, kind: int, params=NO_PARAMS):
+        obj = super().__new__(cls, kind)
+        obj.params = tuple(float(x) for x in params) + (0.0,) * (4 - len(params))
+        return obj
+
+    def __repr__(self):
+        return f"Shape({PRIMITIVE_NAMES.get(int(self), int(self))}, {self.params})"
+
+
+def shape_params(primitive) -> tuple:
+    """The 4 shape parameters of a primitive id (zeros for a plain int)."""
+    return getattr(primitive, "params", NO_PARAMS)
 
 
 @dataclass(eq=False)

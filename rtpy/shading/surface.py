@@ -11,7 +11,12 @@ import numpy as np
 from numba import prange
 
 from ..jit import kernel, scalar
-from ..scene.nodes import BOX, MESH, SPHERE
+from ..scene.nodes import BOX, CONE, CYLINDER, MESH, PLANE, SPHERE, TORUS
+from ..shapes.box import box_normal
+from ..shapes.cone import cone_normal
+from ..shapes.cylinder import cylinder_normal
+from ..shapes.plane import plane_normal
+from ..shapes.torus import torus_normal
 from ..render.records import HitBatch, RayBatch, SurfaceBatch
 
 # Spawned rays start this far off the surface, relative to the size of the
@@ -30,19 +35,28 @@ def _normalise(x, y, z):
 
 @scalar
 def object_normal(kind, ofw, i, prim, b1, b2, vertices, triangles, tri_offset, mesh,
-                  corner_normals, smooth, px, py, pz):
-    """(geometric, shading) normals in object space at world point p."""
-    if kind == SPHERE:
+                  corner_normals, smooth, px, py, pz, params):
+    """(geometric, shading) normals in object space at world point p. prim is the
+    part the intersection reported (box and plane face, cylinder/cone side or cap);
+    params the instances' shape parameters (World.inst_params)."""
+    if kind == BOX:
+        x, y, z = box_normal(prim)
+        return x, y, z, x, y, z
+    if kind == PLANE:
+        x, y, z = plane_normal(prim)
+        return x, y, z, x, y, z
+    if kind != MESH:
         m = ofw[i]
         x = m[0, 0] * px + m[0, 1] * py + m[0, 2] * pz + m[0, 3]
         y = m[1, 0] * px + m[1, 1] * py + m[1, 2] * pz + m[1, 3]
         z = m[2, 0] * px + m[2, 1] * py + m[2, 2] * pz + m[2, 3]
-        return x, y, z, x, y, z
-    if kind == BOX:
-        axis, sign = prim // 2, (1.0 if prim % 2 == 1 else -1.0)
-        x = sign if axis == 0 else 0.0
-        y = sign if axis == 1 else 0.0
-        z = sign if axis == 2 else 0.0
+        if kind == CYLINDER:
+            x, y, z = cylinder_normal(prim, x, y, z, params[i, 0], params[i, 1])
+        elif kind == CONE:
+            x, y, z = cone_normal(prim, x, y, z)
+        elif kind == TORUS:
+            x, y, z = torus_normal(x, y, z)
+        # SPHERE: the object point is the normal
         return x, y, z, x, y, z
     k = tri_offset[mesh] + prim
     a, b, c = triangles[k, 0], triangles[k, 1], triangles[k, 2]
@@ -63,7 +77,7 @@ def object_normal(kind, ofw, i, prim, b1, b2, vertices, triangles, tri_offset, m
 @kernel
 def _frame_kernel(index, origin, direction, t, inst, prim, b1, b2,
                   inst_type, inst_mesh, inst_material, ofw, nfo,
-                  vertices, triangles, tri_offset, corner_normals, smooth,
+                  vertices, triangles, tri_offset, corner_normals, smooth, params,
                   p, n, ng, wo, material, scale, entering):
     for s in prange(index.shape[0]):
         r = index[s]
@@ -74,7 +88,7 @@ def _frame_kernel(index, origin, direction, t, inst, prim, b1, b2,
         pz = origin[r, 2] + t[r] * dz
         gx, gy, gz, sx, sy, sz = object_normal(
             inst_type[i], ofw, i, prim[r], b1[r], b2[r], vertices, triangles, tri_offset,
-            inst_mesh[i], corner_normals, smooth, px, py, pz)
+            inst_mesh[i], corner_normals, smooth, px, py, pz, params)
         m = nfo[i]
         gx, gy, gz = _normalise(m[0, 0] * gx + m[0, 1] * gy + m[0, 2] * gz,
                                 m[1, 0] * gx + m[1, 1] * gy + m[1, 2] * gz,
@@ -107,6 +121,6 @@ def surface_frames(rays: RayBatch, hits: HitBatch, world, smooth: bool) -> Surfa
                   hits.b1, hits.b2, world.inst_type, world.inst_mesh, world.inst_material,
                   world.object_from_world, world.normal_from_object,
                   mt.vertices, mt.triangles, mt.tri_offset, mt.corner_normals, smooth,
-                  frames.p, frames.n, frames.ng, frames.wo, frames.material, frames.scale,
+                  world.inst_params, frames.p, frames.n, frames.ng, frames.wo, frames.material, frames.scale,
                   frames.entering)
     return frames

@@ -23,8 +23,10 @@ def slab(o, inv_d):
 
 
 @scalar
-def intersect_box(ox, oy, oz, dx, dy, dz, t_max):
-    """Nearest t in (0, t_max) and the face hit (0..5), else (inf, -1)."""
+def box_hits(ox, oy, oz, dx, dy, dz):
+    """Entry and exit of the whole line through the cube: (n, t_in, t_out, inf, inf,
+    face_in, face_out, -1, -1) with n = 2, or n = 0 when it misses. A line in a
+    face's plane counts as inside (closed cube)."""
     t_in, t_out = -INF, INF
     face_in, face_out = -1, -1
     for axis in range(3):
@@ -32,7 +34,7 @@ def intersect_box(ox, oy, oz, dx, dy, dz, t_max):
         d = dx if axis == 0 else (dy if axis == 1 else dz)
         if d == 0.0:
             if o < 0.0 or o > 1.0:
-                return INF, -1
+                return 0, INF, INF, INF, INF, -1, -1, -1, -1
             continue
         t_a, t_b = slab(o, 1.0 / d)
         if t_a > t_in:
@@ -41,7 +43,16 @@ def intersect_box(ox, oy, oz, dx, dy, dz, t_max):
         if t_b < t_out:
             t_out = t_b
             face_out = 2 * axis + (0 if d < 0.0 else 1)
-    if t_in > t_out:
+    if not t_in <= t_out:
+        return 0, INF, INF, INF, INF, -1, -1, -1, -1
+    return 2, t_in, t_out, INF, INF, face_in, face_out, -1, -1
+
+
+@scalar
+def intersect_box(ox, oy, oz, dx, dy, dz, t_max):
+    """Nearest t in (0, t_max) and the face hit (0..5), else (inf, -1)."""
+    n, t_in, t_out, _, _, face_in, face_out, _, _ = box_hits(ox, oy, oz, dx, dy, dz)
+    if n == 0:
         return INF, -1
     if 0.0 < t_in < t_max:
         return t_in, face_in
@@ -49,3 +60,45 @@ def intersect_box(ox, oy, oz, dx, dy, dz, t_max):
         return t_out, face_out
     return INF, -1
 
+
+BOX_BOUNDS = ((0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
+
+
+@scalar
+def box_normal(face):
+    """Outward axis of face 0..5 = -x, +x, -y, +y, -z, +z."""
+    axis, sign = face // 2, (1.0 if face % 2 == 1 else -1.0)
+    return (sign if axis == 0 else 0.0), (sign if axis == 1 else 0.0), (sign if axis == 2 else 0.0)
+
+
+@scalar
+def box_uv(face, x, y, z):
+    """Each face is a unit square seen from outside: u to the right, v up (up = +y
+    on the four sides, -z on top, +z underneath), so ∂p/∂u × ∂p/∂v is outward."""
+    if face == 0:
+        return z, y
+    if face == 1:
+        return 1.0 - z, y
+    if face == 2:
+        return x, z
+    if face == 3:
+        return x, 1.0 - z
+    if face == 4:
+        return 1.0 - x, y
+    return x, y
+
+
+@scalar
+def box_tangents(face):
+    """∂p/∂u, ∂p/∂v of box_uv's mapping (constant per face)."""
+    if face == 0:
+        return 0.0, 0.0, 1.0, 0.0, 1.0, 0.0
+    if face == 1:
+        return 0.0, 0.0, -1.0, 0.0, 1.0, 0.0
+    if face == 2:
+        return 1.0, 0.0, 0.0, 0.0, 0.0, 1.0
+    if face == 3:
+        return 1.0, 0.0, 0.0, 0.0, 0.0, -1.0
+    if face == 4:
+        return -1.0, 0.0, 0.0, 0.0, 1.0, 0.0
+    return 1.0, 0.0, 0.0, 0.0, 1.0, 0.0

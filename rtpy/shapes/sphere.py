@@ -47,3 +47,66 @@ def intersect_sphere(ox, oy, oz, dx, dy, dz, t_max):
     if 0.0 < t1 < t_max:
         return t1
     return INF
+
+
+# ----------------------------------------------------------------- CSG, shading, textures
+# Every primitive module offers the same set (docs/shapes.md):
+#   *_hits(o, d, ...)   -> (n, t0, t1, t2, t3, k0, k1, k2, k3): every crossing of the
+#                          whole line, ascending, unused slots inf / -1; k is the part
+#                          hit, so *_normal needs no recomputation. Entering or leaving
+#                          is sign(d · normal): negative enters.
+#   *_normal(...)       -> outward normal in object space (not normalised)
+#   *_uv(...)           -> the manual's (u, v) (§3.6)
+#   *_tangents(...)     -> ∂p/∂u and ∂p/∂v in object space (6 numbers)
+
+SPHERE_BOUNDS = ((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0))
+TWO_PI = 2.0 * math.pi
+
+
+@scalar
+def sphere_hits(ox, oy, oz, dx, dy, dz):
+    """Both crossings of the line (a tangent line: the double root twice), or none."""
+    t0, t1 = sphere_roots(ox, oy, oz, dx, dy, dz)
+    if t0 == INF:
+        return 0, INF, INF, INF, INF, -1, -1, -1, -1
+    return 2, t0, t1, INF, INF, 0, 0, -1, -1
+
+
+@scalar
+def sphere_normal(x, y, z):
+    return x, y, z
+
+
+@scalar
+def angle_fraction(y, x):
+    """atan2(y, x) / 2π in [0, 1): the manual's 'add 2π if negative'."""
+    f = math.atan2(y, x) / TWO_PI
+    if f < 0.0:
+        f += 1.0
+    if f >= 1.0:  # -tiny + 1 rounds to 1
+        f = 0.0
+    return f
+
+
+@scalar
+def sphere_uv(x, y, z):
+    """u = φ/2π, φ = atan2(y, x) in [0, 2π); v = (π − θ)/π, θ = arccos(z) (the point
+    re-projected onto the sphere first)."""
+    r = math.sqrt(x * x + y * y + z * z)
+    c = min(1.0, max(-1.0, z / r))
+    return angle_fraction(y, x), (math.pi - math.acos(c)) / math.pi
+
+
+@scalar
+def sphere_tangents(x, y, z):
+    """p(u, v) = (sin θ cos φ, sin θ sin φ, cos θ), φ = 2πu, θ = π(1 − v):
+    ∂p/∂u = 2π(−y, x, 0), ∂p/∂v = π(−z cos φ, −z sin φ, sin θ)."""
+    r = math.sqrt(x * x + y * y + z * z)
+    x, y, z = x / r, y / r, z / r
+    rho = math.sqrt(x * x + y * y)
+    if rho > 0.0:
+        c, s = x / rho, y / rho
+    else:  # at a pole φ = atan2(0, 0) = 0
+        c, s = 1.0, 0.0
+    return (-TWO_PI * y, TWO_PI * x, 0.0,
+            -math.pi * z * c, -math.pi * z * s, math.pi * rho)
