@@ -19,7 +19,9 @@ is outside the slab) intersected with the slab 0 <= z <= 1. Its ends are the hit
 0 or 2 of them, never 1, and a rim hit (wall and cap at the same t) is one end, not
 two. The end's part says which constraint bound it: SIDE, BOTTOM or TOP.
 
-Roots: rtpy.roots.solve_quadratic (the q-form). When A·C > B²/2 the discriminant
+Roots: rtpy.roots.solve_quadratic (the q-form), with the origin first moved to the
+line's point nearest the centre (so no coefficient is a difference of huge numbers:
+for a far ray near a cone's generator B cancels otherwise). When A·C > B²/2 the discriminant
 B² − AC cancels (a thin cylinder far away, NUMERICS.md §1.2); the origin is then moved
 first to the line's vertex t* = −B/A, where B vanishes and C = F(t*) is evaluated
 directly as (l − ρ)(l + ρ), and t* is added back to the roots.
@@ -33,6 +35,7 @@ from .sphere import TWO_PI, angle_fraction
 INF = math.inf
 SIDE, BOTTOM, TOP = 0, 1, 2
 CYLINDER_BOUNDS = ((-1.0, -1.0, 0.0), (1.0, 1.0, 1.0))
+FAR = 4.0  # origins beyond this distance from the centre are moved closer first
 
 
 @scalar
@@ -78,7 +81,22 @@ def _slab_z(oz, dz):
 @scalar
 def cylinder_hits(ox, oy, oz, dx, dy, dz, a, b):
     """Entry and exit of the line through the capped (truncated-cone) cylinder:
-    (2, t_in, t_out, inf, inf, part_in, part_out, -1, -1), or n = 0."""
+    (2, t_in, t_out, inf, inf, part_in, part_out, -1, -1), or n = 0.
+
+    An origin farther than FAR from the centre (0, 0, ½) is first moved along the
+    line to its point nearest the centre: from far away, B = o·d − ρ0ρd is a difference of two numbers of size
+    |o||d| (for a cone they nearly cancel), and C = |o|² − ρ0² of two of size |o|².
+    After the move every coefficient is computed from O(1) numbers; the move itself
+    costs one rounding of the origin, u·|o|, the error any hit point has anyway.
+    A near origin is left alone: rounding it would move a hit seen at a grazing
+    angle θ by u/cos θ, while the coefficients of a near origin are accurate."""
+    dd = dx * dx + dy * dy + dz * dz
+    ts = 0.0
+    if ox * ox + oy * oy + (oz - 0.5) * (oz - 0.5) > FAR * FAR and dd > 0.0:
+        ts = -(ox * dx + oy * dy + (oz - 0.5) * dz) / dd
+        if not math.isfinite(ts):
+            ts = 0.0
+    ox, oy, oz = ox + ts * dx, oy + ts * dy, oz + ts * dz
     A, B, C, n, r0, r1 = wall_roots(ox, oy, oz, dx, dy, dz, a, b)
     # the pieces of the line where F <= 0 (up to two)
     lo0, hi0, lo1, hi1 = INF, -INF, INF, -INF
@@ -116,7 +134,7 @@ def cylinder_hits(ox, oy, oz, dx, dy, dz, a, b):
         return 0, INF, INF, INF, INF, -1, -1, -1, -1
     part_lo = SIDE if side_lo else (BOTTOM if dz > 0.0 else TOP)
     part_hi = SIDE if side_hi else (TOP if dz > 0.0 else BOTTOM)
-    return 2, best_lo, best_hi, INF, INF, part_lo, part_hi, -1, -1
+    return 2, best_lo + ts, best_hi + ts, INF, INF, part_lo, part_hi, -1, -1
 
 
 @scalar
@@ -141,7 +159,7 @@ def cylinder_normal(part, x, y, z, a, b):
         return 0.0, 0.0, -1.0
     if part == TOP:
         return 0.0, 0.0, 1.0
-    r = math.sqrt(x * x + y * y)
+    r = math.hypot(x, y)
     if r == 0.0:
         return 0.0, 0.0, (-1.0 if a <= b else 1.0)
     return x / r, y / r, -(b - a)
@@ -156,7 +174,7 @@ def cylinder_uv(part, x, y, z, a, b):
     if part == SIDE:
         return theta, z
     radius = a if part == BOTTOM else b
-    r = math.sqrt(x * x + y * y)
+    r = math.hypot(x, y)
     return (r / radius if radius > 0.0 else 0.0), theta
 
 
@@ -166,7 +184,7 @@ def cylinder_tangents(part, x, y, z, a, b):
     Wall p = (ρ(v) cos 2πu, ρ(v) sin 2πu, v): ∂p/∂u = 2π(−y, x, 0),
     ∂p/∂v = ((b − a) cos θ, (b − a) sin θ, 1). Cap p = (uR cos 2πv, uR sin 2πv, z_cap):
     ∂p/∂u = R(cos θ, sin θ, 0), ∂p/∂v = 2π(−y, x, 0)."""
-    r = math.sqrt(x * x + y * y)
+    r = math.hypot(x, y)
     if r > 0.0:
         c, s = x / r, y / r
     else:  # θ = atan2(0, 0) = 0

@@ -16,7 +16,11 @@ roots when the origin is far away (all lost at 1e5 units). So:
      polish, residual/parity checks, Sturm fallback); the constant term is F at the
      shifted origin, evaluated as [(ρ − 1)² + z² − r²]·[|p|² + 1 − r² + 2ρ] so that an
      origin on the surface (a spawned ray) gives a constant accurate to u, not u·|p|⁴;
-  4. add the shift back and undo the normalisation.
+  4. polish each root with one Newton step on the tube distance
+     √((ρ − 1)² + z²) − r (slope d·n: the quartic's close root pairs of a thin tube
+     cost it digits, NUMERICS.md §2.2; the distance does not), kept only if it
+     lowers |distance| and stays between the neighbours;
+  5. add the shift back and undo the normalisation.
 An odd count (a tangency whose double root came out once) is made even by listing
 the most grazing root twice: hits come in pairs.
 """
@@ -78,6 +82,33 @@ def _grazing(ox, oy, oz, ux, uy, uz, t):
 
 
 @scalar
+def _tube_distance(px, py, pz, r):
+    """Signed distance from the tube surface: √((ρ − 1)² + z²) − r."""
+    return math.hypot(math.hypot(px, py) - 1.0, pz) - r
+
+
+@scalar
+def _polish(px, py, pz, ux, uy, uz, r, t, lo, hi):
+    """One Newton step on the tube distance (slope d·n, well conditioned away from
+    tangency), kept only if it lowers |distance| and stays in (lo, hi). The quartic
+    pairs a thin tube's roots 2r apart, which costs it digits (NUMERICS.md §2.2);
+    the distance function does not."""
+    f = _tube_distance(px + t * ux, py + t * uy, pz + t * uz, r)
+    nx, ny, nz = torus_normal(px + t * ux, py + t * uy, pz + t * uz)
+    m = math.sqrt(nx * nx + ny * ny + nz * nz)
+    if m == 0.0:
+        return t
+    slope = (nx * ux + ny * uy + nz * uz) / m
+    if abs(slope) < 1e-8:  # at tangency: leave it to the solver
+        return t
+    t2 = t - f / slope
+    if not lo < t2 < hi:
+        return t
+    f2 = _tube_distance(px + t2 * ux, py + t2 * uy, pz + t2 * uz, r)
+    return t2 if abs(f2) < abs(f) else t
+
+
+@scalar
 def torus_roots(ox, oy, oz, dx, dy, dz, r, t_from):
     """Every crossing of o + t d with the torus (R = 1, tube r) at t >= t_from:
     (n, t0..t3) ascending, unused slots inf, n even."""
@@ -110,6 +141,18 @@ def torus_roots(ox, oy, oz, dx, dy, dz, r, t_from):
             if c < best_c:
                 best, best_c = t, c
         n, t0, t1, t2, t3 = _insert(n, t0, t1, t2, t3, best)
+    # polish each root on the distance function, never past half-way to a neighbour
+    if n > 0:
+        q0 = _polish(px, py, pz, ux, uy, uz, r, t0, t0 - 0.5 * (t1 - t0) if n > 1 else -INF,
+                     0.5 * (t0 + t1) if n > 1 else INF)
+        q1, q2, q3 = t1, t2, t3
+        if n > 1:
+            q1 = _polish(px, py, pz, ux, uy, uz, r, t1, 0.5 * (t0 + t1),
+                         0.5 * (t1 + t2) if n > 2 else INF)
+        if n > 2:
+            q2 = _polish(px, py, pz, ux, uy, uz, r, t2, 0.5 * (t1 + t2), 0.5 * (t2 + t3))
+            q3 = _polish(px, py, pz, ux, uy, uz, r, t3, 0.5 * (t2 + t3), INF)
+        t0, t1, t2, t3 = q0, q1, q2, q3
     t0 = (s + t0) / dl if n > 0 else INF
     t1 = (s + t1) / dl if n > 1 else INF
     t2 = (s + t2) / dl if n > 2 else INF
