@@ -31,6 +31,6 @@ def _walk(node: Node, parent: np.ndarray, material, era, out, depth):
     material = node.material or material
     if node.is_geometry:
         out.append(Instance(node.name, node.primitive, m @ node.primitive_matrix,
-                            material or DEFAULT_MATERIAL, node.mesh))
+                            material or DEFAULT_MATERIAL, node.mesh, node.params))
     for child in node.children:
         _walk(child, m, material, era, out, depth + 1)

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..bvh import BVH, build_bvh
 from ..scene.job import RenderJob
-from ..scene.nodes import BOX, CONE, CYLINDER, MESH, PLANE, SPHERE, TORUS, PlaneLight, shape_params
+from ..scene.nodes import BOX, CONE, CYLINDER, MESH, PLANE, SPHERE, TORUS, PlaneLight
 from ..shapes.box import BOX_BOUNDS
 from ..shapes.cone import CONE_BOUNDS
 from ..shapes.cylinder import CYLINDER_BOUNDS
@@ -53,7 +53,7 @@ class World:
     normal_from_object (n, 3, 3)    inverse transpose of its linear part
     inst_lo, inst_hi (n, 3)         world-space bounds
     inst_params (n, 4)              shape parameters in object space (scene/nodes.py
-                                    Shape): cylinder (base, top radius over the larger),
+                                    Node.params): cylinder (base, top radius over the larger),
                                     torus (tube over major radius); zeros otherwise
     top                             bvh.BVH over those bounds (the top level)
     mat_kd, mat_ks (m, 3), mat_shininess (m,)
@@ -120,7 +120,7 @@ def build_world(job: RenderJob) -> World:
     inst_params = np.zeros((n, 4))
     for i, inst in enumerate(instances):
         inst_type[i] = inst.primitive
-        inst_params[i] = shape_params(inst.primitive)
+        inst_params[i] = inst.params
         if inst.material not in material_ids:  # materials are shared by identity
             material_ids[inst.material] = len(materials)
             materials.append(inst.material)

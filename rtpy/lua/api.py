@@ -11,7 +11,7 @@ from ..scene import transforms
 from ..scene.camera import Camera
 from ..scene.job import RenderJob
 from ..scene.nodes import (BOX, CONE, CYLINDER, MESH, PLANE, SPHERE, TORUS, Material, MeshData,
-                           Node, PlaneLight, PointLight, Shape)
+                           Node, PlaneLight, PointLight)
 from ..scene.obj import ObjError, read_obj, triangulate
 from . import args as a
 from .args import ArgError
@@ -86,7 +86,7 @@ class GrApi:
             raise ArgError("argument 2 (base_radius) and argument 3 (top_radius) "
                            "are both 0: the cylinder would be a line")
         m = transforms.scaling(rm, rm, height)
-        return "node", Node(name, primitive=Shape(CYLINDER, (r0 / rm, r1 / rm)),
+        return "node", Node(name, primitive=CYLINDER, params=(r0 / rm, r1 / rm, 0.0, 0.0),
                             primitive_matrix=m)
 
     def cone(self, where, *args):
@@ -105,7 +105,8 @@ class GrApi:
                            f"(major_radius), got {tube:g} > {major:g} (a spindle torus "
                            f"is not supported)")
         m = transforms.scaling(major, major, major)
-        return "node", Node(name, primitive=Shape(TORUS, (tube / major,)), primitive_matrix=m)
+        return "node", Node(name, primitive=TORUS, params=(tube / major, 0.0, 0.0, 0.0),
+                            primitive_matrix=m)
 
     def plane(self, where, *args):
         a.count(args, ["name"], "gr.plane")

@@ -11,13 +11,15 @@ from .nodes import Material, MeshData, PointLight
 class Instance:
     """One primitive placed in the world (a path from the root to a geometry node).
 
-    world_from_object (4, 4); mesh is set only for primitive == MESH.
+    world_from_object (4, 4); params: the shape's 4 parameters (nodes.Node.params);
+    mesh is set only for primitive == MESH.
     """
     name: str
     primitive: int
     world_from_object: np.ndarray
     material: Material
     mesh: MeshData | None
+    params: tuple
 
 
 @dataclass(frozen=True)

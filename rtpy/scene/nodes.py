@@ -14,33 +14,6 @@ PRIMITIVE_NAMES = {SPHERE: "sphere", BOX: "box", MESH: "mesh", CYLINDER: "cylind
 NO_PARAMS = (0.0, 0.0, 0.0, 0.0)
 
 
-class Shape(int):
-    """A primitive id that also carries the shape's parameters (what the instance
-    matrix cannot hold): World.inst_params gets them, one row of 4 per instance.
-
-    It is an int (== CYLINDER etc., a dict key, storable in an int32 array), so it
-    travels through flatten and Instance.primitive unchanged. Parameters are in
-    object space after what could be folded into the instance matrix:
-      CYLINDER (base radius, top radius, 0, 0) over the larger radius (x, y scale)
-               and the height (z scale): max of the two is 1, z runs 0..1;
-      TORUS    (tube radius / major radius, 0, 0, 0); the major radius is a scale.
-    """
-    params: tuple
-
-    def __new__(cls, kind: int, params=NO_PARAMS):
-        obj = super().__new__(cls, kind)
-        obj.params = tuple(float(x) for x in params) + (0.0,) * (4 - len(params))
-        return obj
-
-    def __repr__(self):
-        return f"Shape({PRIMITIVE_NAMES.get(int(self), int(self))}, {self.params})"
-
-
-def shape_params(primitive) -> tuple:
-    """The 4 shape parameters of a primitive id (zeros for a plain int)."""
-    return getattr(primitive, "params", NO_PARAMS)
-
-
 @dataclass(eq=False)
 class Material:
     """Phong material: ambient·kd + Σ (kd·(n·l) + ks·(r·v)^shininess)·I/falloff.
@@ -96,6 +69,11 @@ class Node:
     primitive: int | None = None
     # object space of the primitive inside this node (nh_sphere centre/radius ...)
     primitive_matrix: np.ndarray = field(default_factory=lambda: np.eye(4))
+    # what the matrix cannot hold, in object space (World.inst_params):
+    #   CYLINDER (base radius, top radius) over the larger one, which is an x-y
+    #            scale in primitive_matrix, as the height is a z scale;
+    #   TORUS    (tube radius / major radius,); the major radius is a scale.
+    params: tuple = NO_PARAMS
     mesh: MeshData | None = None
 
     @property
