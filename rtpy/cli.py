@@ -1,5 +1,6 @@
 """The command line: `rtpy render SCENE.lua [options]` (SPEC.md "Command line")."""
 import argparse
+import os
 import sys
 import time
 
@@ -63,6 +64,17 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("-q", "--quiet", action="store_true", help="no progress or statistics")
     r.add_argument("--debug", action="store_true", help="show a traceback on errors")
     return p
+
+
+def run() -> None:
+    """The console script: main(), then leave without interpreter teardown.
+
+    Everything is written by then (the PNG atomically, the report flushed);
+    tearing down numba and LLVM would add ~0.1 s to every render's wall time."""
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 def main(argv: list[str] | None = None) -> int:

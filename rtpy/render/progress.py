@@ -1,8 +1,6 @@
 """Progress at every 5%: a tqdm bar on a terminal, plain lines otherwise."""
 import sys
 
-from tqdm import tqdm
-
 
 class Progress:
     def __init__(self, label: str, quiet: bool = False, stream=None):
@@ -10,6 +8,7 @@ class Progress:
         self.quiet = quiet
         self.bar = None
         if not quiet and self.stream.isatty():
+            from tqdm import tqdm  # only a terminal needs it
             self.bar = tqdm(total=100, desc=label, unit="%", file=self.stream,
                             bar_format="{desc} {bar} {n:.0f}% [{elapsed}<{remaining}]")
         self.percent = 0
