@@ -26,12 +26,8 @@ import numpy as np
 from llvmlite import ir
 from numba.extending import intrinsic
 
-from rtpy.jit import kernel, scalar
+from rtpy.jit import inline_scalar, kernel, scalar
 
-# `scalar` with IR-level inlining, for helpers that take arrays: inlined into the
-# caller's loop, numba's refcount pruning drops the per-call NRT incref/decref of the
-# array arguments (atomic operations that cost as much as a whole node visit)
-scalar_inline = numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
 from rtpy.shapes.triangle import INF, triangle_is_degenerate, watertight_core
 from rtpy.shapes.triangle import _pick as _pick3
 from rtpy.shapes.triangle import ray_shear as _shear
@@ -539,7 +535,7 @@ def _safe_inverse(d):
     return 1.0 / d
 
 
-@scalar_inline
+@inline_scalar
 def _slab(bounds, node, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_far_max):
     """Entry distance of the ray into child box j of `node`, or inf if it misses.
 
@@ -643,7 +639,7 @@ def _cswap(ta, ra, tb, rb):
     return (tb if c else ta), (rb if c else ra), (ta if c else tb), (ra if c else rb)
 
 
-@scalar_inline
+@inline_scalar
 def _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max):
     return watertight_core(
         tri_verts[i, kx] - okx, tri_verts[i, ky] - oky, tri_verts[i, kz] - okz,
@@ -661,7 +657,7 @@ def _ray_setup(ox, oy, oz, dx, dy, dz):
     return kx, ky, kz, sx, sy, sz, okx, oky, okz
 
 
-@scalar_inline
+@inline_scalar
 def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
                  mesh_id, ox, oy, oz, dx, dy, dz, t_max):
     """Closest hit of a ray with mesh `mesh_id` of the packed arrays.
@@ -770,7 +766,7 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
     return best_t, tri_index[best_slot], best_b1, best_b2, n_box, n_tri
 
 
-@scalar_inline
+@inline_scalar
 def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
              mesh_id, ox, oy, oz, dx, dy, dz, t_max):
     """Does the ray hit mesh `mesh_id` with 0 < t < t_max? (hit, n_box_tests, n_tri_tests)"""

@@ -17,4 +17,9 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 import numba  # noqa: E402  (after the environment it reads)
 
 scalar = numba.njit(cache=True, error_model="numpy", nogil=True)
+# `scalar` inlined at numba-IR level, for small hot helpers that take arrays: inside
+# the caller's loop numba's refcount pruning then drops the per-call reference-count
+# increments and decrements of the array arguments (atomic operations that cost as
+# much as a whole BVH node visit).
+inline_scalar = numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
 kernel = numba.njit(cache=True, error_model="numpy", parallel=True, nogil=True)

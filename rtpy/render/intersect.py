@@ -10,7 +10,7 @@ import math
 import numpy as np
 from numba import prange
 
-from ..jit import kernel, scalar
+from ..jit import inline_scalar, kernel, scalar
 from ..scene.nodes import BOX, CONE, CYLINDER, MESH, PLANE, SPHERE, TORUS
 from ..shapes.box import intersect_box
 from ..shapes.cone import intersect_cone
@@ -25,7 +25,7 @@ from .records import HitBatch, RayBatch
 INF = math.inf
 
 
-@scalar
+@inline_scalar
 def to_object(ofw, i, ox, oy, oz, dx, dy, dz):
     """The ray in instance i's object space (direction not normalised, so t is kept)."""
     m = ofw[i]
@@ -37,7 +37,7 @@ def to_object(ofw, i, ox, oy, oz, dx, dy, dz):
             m[2, 0] * dx + m[2, 1] * dy + m[2, 2] * dz)
 
 
-@scalar
+@inline_scalar
 def intersect_instance(geometry, use_bounds, i, ox, oy, oz, dx, dy, dz, t_max):
     """Nearest hit of instance i in (0, t_max):
     (t, prim, b1, b2, box tests, primitive tests). prim is the part hit (box
@@ -72,7 +72,7 @@ def intersect_instance(geometry, use_bounds, i, ox, oy, oz, dx, dy, dz, t_max):
                               tri_offset, inst_mesh[i], px, py, pz, qx, qy, qz, t_max)
 
 
-@scalar
+@inline_scalar
 def instance_occludes(geometry, use_bounds, i, ox, oy, oz, dx, dy, dz, t_max):
     """Does instance i block the ray before t_max? (hit, box tests, primitive tests)
     Meshes stop at their first hit triangle instead of finding the nearest."""
@@ -90,7 +90,7 @@ def instance_occludes(geometry, use_bounds, i, ox, oy, oz, dx, dy, dz, t_max):
                           tri_offset, inst_mesh[i], px, py, pz, qx, qy, qz, t_max)
 
 
-@scalar
+@inline_scalar
 def _push_children(bounds, child, node, nx, ny, nz, ox, oy, oz, ix, iy, iz, t_max,
                    stack_ref, stack_t, sp):
     """Push the children of a wide node that the ray enters before t_max, the

@@ -30,6 +30,7 @@ import math
 
 from ..jit import scalar
 from ..roots import solve_quadratic
+from .direction import unit
 from .sphere import TWO_PI, angle_fraction
 
 INF = math.inf
@@ -80,6 +81,16 @@ def _slab_z(oz, dz):
 
 @scalar
 def cylinder_hits(ox, oy, oz, dx, dy, dz, a, b):
+    """`_unit_cylinder_hits` for any length of d (see direction.py)."""
+    ux, uy, uz, length = unit(dx, dy, dz)
+    if length == 0.0:
+        return _unit_cylinder_hits(ox, oy, oz, dx, dy, dz, a, b)
+    n, t0, t1, t2, t3, k0, k1, k2, k3 = _unit_cylinder_hits(ox, oy, oz, ux, uy, uz, a, b)
+    return n, t0 / length, t1 / length, t2, t3, k0, k1, k2, k3
+
+
+@scalar
+def _unit_cylinder_hits(ox, oy, oz, dx, dy, dz, a, b):
     """Entry and exit of the line through the capped (truncated-cone) cylinder:
     (2, t_in, t_out, inf, inf, part_in, part_out, -1, -1), or n = 0.
 

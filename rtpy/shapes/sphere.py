@@ -12,6 +12,7 @@ of NUMERICS.md §1:
 import math
 
 from ..jit import scalar
+from .direction import unit
 
 INF = math.inf
 
@@ -19,8 +20,12 @@ INF = math.inf
 @scalar
 def sphere_roots(ox, oy, oz, dx, dy, dz):
     """Both parameters where the line o + t d meets the unit sphere, t0 <= t1,
-    or (inf, inf) when it misses. A tangent line gives a double root twice."""
-    a = dx * dx + dy * dy + dz * dz
+    or (inf, inf) when it misses. A tangent line gives a double root twice.
+    Solved with the unit direction (direction.py), so a = 1."""
+    dx, dy, dz, length = unit(dx, dy, dz)
+    if length == 0.0:
+        return INF, INF
+    a = 1.0
     b = ox * dx + oy * dy + oz * dz  # half of the usual b
     c = ox * ox + oy * oy + oz * oz - 1.0
     s = b / a
@@ -32,7 +37,7 @@ def sphere_roots(ox, oy, oz, dx, dy, dz):
     q = -(b + math.copysign(math.sqrt(disc), b))
     if q == 0.0:  # origin at the centre's tangent point with b = 0 and c = 0
         return 0.0, 0.0
-    t0, t1 = q / a, c / q
+    t0, t1 = q / a / length, c / q / length
     if t0 > t1:
         t0, t1 = t1, t0
     return t0, t1

@@ -35,13 +35,7 @@ of t (Pharr et al., PBR 4e §6.8.4), so a ray that starts on the triangle does n
 """
 import math
 
-import numba
-
-from rtpy.jit import scalar
-
-# `scalar` with IR-level inlining for the hot core, so that traversal loops do not pay a
-# call with 13 float arguments per triangle (LLVM alone judged it too big to inline)
-scalar_inline = numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
+from rtpy.jit import inline_scalar, scalar
 
 INF = math.inf
 U_ROUND = 2.0 ** -53
@@ -131,7 +125,7 @@ def t_above_error_bound(t, inv_det, e0, e1, e2, axs, ays, azs, bxs, bys, bzs, cx
     return t > delta_t
 
 
-@scalar_inline
+@inline_scalar
 def watertight_core(ax, ay, az, bx, by, bz, cx, cy, cz, sx, sy, sz, t_max):
     """The 2-D part of the test on permuted, translated vertices (a_kx - o_kx, ...).
 

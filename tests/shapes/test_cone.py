@@ -55,7 +55,10 @@ def test_hits_lie_on_the_upper_nappe_or_the_cap(k, o, target):
             assert abs(z - 1) <= 16 * U * scale and x * x + y * y <= 1 + 32 * U * scale
         else:
             g = 2 * mpmath.sqrt(x * x + y * y + z * z)
-            assert g == 0 or abs(x * x + y * y - z * z) / g <= 16 * U * scale
+            # NUMERICS §9: the quadratic's t is good to 16·u·S/|cos θ| (θ from the normal)
+            grad = np.array([float(2 * x), float(2 * y), float(-2 * z)])
+            cos = abs(grad @ d) / max(np.linalg.norm(grad) * np.linalg.norm(d), 1e-300)
+            assert g == 0 or abs(x * x + y * y - z * z) / g <= 16 * U * scale / max(cos, U ** 0.5)
             assert z >= -16 * U * scale  # never the mirror nappe z < 0
         assert z <= 1 + 16 * U * scale
 
