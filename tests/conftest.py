@@ -1,10 +1,19 @@
 """Shared fixtures: the course corpus, scene files in tmp_path, the CLI in-process."""
 import contextlib
 import io
+import os
 import traceback
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
+
+# CI replays the same hypothesis examples every run (derandomize), so a landing
+# never depends on luck; developers' runs explore new examples and keep failures
+# in the local example database for @example pins.
+settings.register_profile("ci", derandomize=True, database=None, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 CORPUS = (Path(__file__).resolve().parents[1] / ".." / "shared" / "corpus").resolve()
 A4 = CORPUS / "a4"

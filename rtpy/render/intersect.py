@@ -2,8 +2,10 @@
 
 Two levels of BVH: each ray walks a BVH over the instances' world bounds (all
 instances, one by one, with -n); at a leaf it moves into the instance's object
-space and meets its canonical primitive there, a mesh through its own BVH. t is the same in both spaces because the direction is transformed
-without normalising. Counters per ray feed the statistics.
+space and meets its canonical primitive there, a mesh through its own BVH. t is
+the same in both spaces because the direction is transformed without
+normalising. Closest hit and shadow rays share one traversal (`trace_ray`);
+shadow rays stop at their first hit. Counters per ray feed the statistics.
 """
 import math
 
@@ -38,7 +40,7 @@ def to_object(ofw, i, ox, oy, oz, dx, dy, dz):
 
 
 @inline_scalar
-def intersect_instance(geometry, use_bounds, i, ox, oy, oz, dx, dy, dz, t_max):
+def intersect_instance(geometry, use_bounds, first_hit, i, ox, oy, oz, dx, dy, dz, t_max):
     """Nearest hit of instance i in (0, t_max):
     (t, prim, b1, b2, box tests, primitive tests). prim is the part hit (box
     face; cylinder side/cap; plane face), so the normal needs no recomputation.
@@ -65,29 +67,24 @@ def intersect_instance(geometry, use_bounds, i, ox, oy, oz, dx, dy, dz, t_max):
     if kind == PLANE:
         t, face = intersect_plane(px, py, pz, qx, qy, qz, t_max)
         return t, face, 0.0, 0.0, 0, 1
+    mesh = inst_mesh[i]
+    if first_hit:  # any triangle will do; t = 0 stands for "somewhere before t_max"
+        if use_bounds:
+            hit, boxes, tests = mesh_any(node_bounds, node_child, tri_verts, tri_index,
+                                         node_offset, tri_offset, mesh, px, py, pz, qx, qy, qz, t_max)
+        else:
+            hit, boxes, tests = mesh_any_brute(node_bounds, node_child, tri_verts, tri_index,
+                                               node_offset, tri_offset, mesh, px, py, pz, qx, qy, qz,
+                                               t_max)
+        return (0.0 if hit else INF), -1, 0.0, 0.0, boxes, tests
     if use_bounds:
         return mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset,
-                            tri_offset, inst_mesh[i], px, py, pz, qx, qy, qz, t_max)
+                            tri_offset, mesh, px, py, pz, qx, qy, qz, t_max)
     return mesh_closest_brute(node_bounds, node_child, tri_verts, tri_index, node_offset,
-                              tri_offset, inst_mesh[i], px, py, pz, qx, qy, qz, t_max)
+                              tri_offset, mesh, px, py, pz, qx, qy, qz, t_max)
 
 
-@inline_scalar
-def instance_occludes(geometry, use_bounds, i, ox, oy, oz, dx, dy, dz, t_max):
-    """Does instance i block the ray before t_max? (hit, box tests, primitive tests)
-    Meshes stop at their first hit triangle instead of finding the nearest."""
-    inst_type, inst_mesh, ofw = geometry[0], geometry[1], geometry[2]
-    node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[6:12]
-    if inst_type[i] != MESH:
-        t, prim, b1, b2, boxes, tests = intersect_instance(geometry, use_bounds, i,
-                                                           ox, oy, oz, dx, dy, dz, t_max)
-        return t < t_max, boxes, tests
-    px, py, pz, qx, qy, qz = to_object(ofw, i, ox, oy, oz, dx, dy, dz)
-    if use_bounds:
-        return mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset,
-                        tri_offset, inst_mesh[i], px, py, pz, qx, qy, qz, t_max)
-    return mesh_any_brute(node_bounds, node_child, tri_verts, tri_index, node_offset,
-                          tri_offset, inst_mesh[i], px, py, pz, qx, qy, qz, t_max)
+
 
 
 @inline_scalar
@@ -111,8 +108,10 @@ def _push_children(bounds, child, node, nx, ny, nz, ox, oy, oz, ix, iy, iz, t_ma
 
 
 @scalar
-def closest_hit(geometry, use_bounds, ox, oy, oz, dx, dy, dz, t_max):
-    """(t, instance, prim, b1, b2, box tests, primitive tests) for one ray.
+def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
+    """(t, instance, prim, b1, b2, box tests, primitive tests) of the closest hit
+    in (0, t_max), or with `first_hit` of any hit (shadow rays: t is then only
+    known to be below t_max). instance = -1 on a miss.
 
     With bounds, the ray walks the top-level BVH over the instances' world
     bounds (near child first, subtrees beyond the closest hit skipped); with -n
@@ -120,19 +119,29 @@ def closest_hit(geometry, use_bounds, ox, oy, oz, dx, dy, dz, t_max):
     inst_type, top_bounds, top_child, top_order = geometry[0], geometry[3], geometry[4], geometry[5]
     best_t, best_i, best_prim, best_b1, best_b2 = t_max, -1, -1, 0.0, 0.0
     box_tests, prim_tests = 0, 0
-    if not use_bounds:
-        for i in range(inst_type.shape[0]):
-            t, prim, b1, b2, boxes, tests = intersect_instance(geometry, False, i,
+    n = inst_type.shape[0]
+    ix, iy, iz = 1.0 / dx, 1.0 / dy, 1.0 / dz
+    nx, ny, nz = (0 if ix >= 0.0 else 3), (1 if iy >= 0.0 else 4), (2 if iz >= 0.0 else 5)
+    stack_ref, stack_t = _new_stack_i32(), _new_stack_f64()
+    sp, first, count = 0, 0, 0
+    if not use_bounds:  # -n: one pass over all instances, as if they were one leaf
+        count = n
+    elif n > 0:  # the root of the top-level BVH
+        stack_ref[0], stack_t[0], sp = 0, 0.0, 1
+    while True:
+        for k in range(first, first + count):
+            i = top_order[k] if use_bounds else k
+            t, prim, b1, b2, boxes, tests = intersect_instance(geometry, use_bounds, first_hit, i,
                                                                ox, oy, oz, dx, dy, dz, best_t)
+            box_tests += boxes
             prim_tests += tests
             if t < best_t:
                 best_t, best_i, best_prim, best_b1, best_b2 = t, i, prim, b1, b2
-    elif inst_type.shape[0] > 0:
-        ix, iy, iz = 1.0 / dx, 1.0 / dy, 1.0 / dz
-        nx, ny, nz = (0 if ix >= 0.0 else 3), (1 if iy >= 0.0 else 4), (2 if iz >= 0.0 else 5)
-        stack_ref, stack_t = _new_stack_i32(), _new_stack_f64()
-        stack_ref[0], stack_t[0], sp = 0, 0.0, 1
-        while sp > 0:
+                if first_hit:
+                    return best_t, best_i, best_prim, best_b1, best_b2, box_tests, prim_tests
+        count = 0
+        # the next leaf: pop until one comes up, opening inner nodes on the way
+        while sp > 0 and count == 0:
             sp -= 1
             if stack_t[sp] >= best_t:
                 continue
@@ -141,64 +150,21 @@ def closest_hit(geometry, use_bounds, ox, oy, oz, dx, dy, dz, t_max):
                 box_tests += top_bounds.shape[2]
                 sp = _push_children(top_bounds, top_child, ref, nx, ny, nz, ox, oy, oz,
                                     ix, iy, iz, best_t, stack_ref, stack_t, sp)
-                continue
-            start, count = (~ref) >> LEAF_BITS, ((~ref) & ((1 << LEAF_BITS) - 1)) + 1
-            for k in range(start, start + count):
-                i = top_order[k]
-                t, prim, b1, b2, boxes, tests = intersect_instance(geometry, True, i,
-                                                                   ox, oy, oz, dx, dy, dz, best_t)
-                box_tests += boxes
-                prim_tests += tests
-                if t < best_t:
-                    best_t, best_i, best_prim, best_b1, best_b2 = t, i, prim, b1, b2
+            else:
+                first, count = (~ref) >> LEAF_BITS, ((~ref) & ((1 << LEAF_BITS) - 1)) + 1
+        if count == 0:
+            break
     if best_i < 0:
         best_t = INF
     return best_t, best_i, best_prim, best_b1, best_b2, box_tests, prim_tests
-
-
-@scalar
-def any_hit(geometry, use_bounds, ox, oy, oz, dx, dy, dz, t_max):
-    """(occluded, box tests, primitive tests): stops at the first hit below t_max."""
-    inst_type, top_bounds, top_child, top_order = geometry[0], geometry[3], geometry[4], geometry[5]
-    box_tests, prim_tests = 0, 0
-    if not use_bounds:
-        for i in range(inst_type.shape[0]):
-            hit, boxes, tests = instance_occludes(geometry, False, i, ox, oy, oz, dx, dy, dz, t_max)
-            prim_tests += tests
-            if hit:
-                return True, box_tests, prim_tests
-        return False, box_tests, prim_tests
-    if inst_type.shape[0] == 0:
-        return False, 0, 0
-    ix, iy, iz = 1.0 / dx, 1.0 / dy, 1.0 / dz
-    nx, ny, nz = (0 if ix >= 0.0 else 3), (1 if iy >= 0.0 else 4), (2 if iz >= 0.0 else 5)
-    stack_ref, stack_t = _new_stack_i32(), _new_stack_f64()
-    stack_ref[0], stack_t[0], sp = 0, 0.0, 1
-    while sp > 0:
-        sp -= 1
-        ref = stack_ref[sp]
-        if ref >= 0:
-            box_tests += top_bounds.shape[2]
-            sp = _push_children(top_bounds, top_child, ref, nx, ny, nz, ox, oy, oz,
-                                ix, iy, iz, t_max, stack_ref, stack_t, sp)
-            continue
-        start, count = (~ref) >> LEAF_BITS, ((~ref) & ((1 << LEAF_BITS) - 1)) + 1
-        for k in range(start, start + count):
-            hit, boxes, tests = instance_occludes(geometry, True, top_order[k],
-                                                  ox, oy, oz, dx, dy, dz, t_max)
-            box_tests += boxes
-            prim_tests += tests
-            if hit:
-                return True, box_tests, prim_tests
-    return False, box_tests, prim_tests
 
 
 @kernel
 def _closest_kernel(origin, direction, t_max, geometry, use_bounds,
                     t, inst, prim, b1, b2, box_tests, prim_tests):
     for r in prange(origin.shape[0]):
-        (t[r], inst[r], prim[r], b1[r], b2[r], box_tests[r], prim_tests[r]) = closest_hit(
-            geometry, use_bounds, origin[r, 0], origin[r, 1], origin[r, 2],
+        (t[r], inst[r], prim[r], b1[r], b2[r], box_tests[r], prim_tests[r]) = trace_ray(
+            geometry, use_bounds, False, origin[r, 0], origin[r, 1], origin[r, 2],
             direction[r, 0], direction[r, 1], direction[r, 2], t_max[r])
 
 
@@ -206,9 +172,10 @@ def _closest_kernel(origin, direction, t_max, geometry, use_bounds,
 def _any_kernel(origin, direction, t_max, geometry, use_bounds,
                 occluded, box_tests, prim_tests):
     for r in prange(origin.shape[0]):
-        occluded[r], box_tests[r], prim_tests[r] = any_hit(
-            geometry, use_bounds, origin[r, 0], origin[r, 1], origin[r, 2],
+        _, i, _, _, _, box_tests[r], prim_tests[r] = trace_ray(
+            geometry, use_bounds, True, origin[r, 0], origin[r, 1], origin[r, 2],
             direction[r, 0], direction[r, 1], direction[r, 2], t_max[r])
+        occluded[r] = i >= 0
 
 
 def intersect_closest(rays: RayBatch, geometry: tuple, use_bounds: bool) -> tuple[HitBatch, int, int]:

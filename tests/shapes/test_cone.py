@@ -58,7 +58,9 @@ def test_hits_lie_on_the_upper_nappe_or_the_cap(k, o, target):
             # NUMERICS §9: the quadratic's t is good to 16·u·S/|cos θ| (θ from the normal)
             grad = np.array([float(2 * x), float(2 * y), float(-2 * z)])
             cos = abs(grad @ d) / max(np.linalg.norm(grad) * np.linalg.norm(d), 1e-300)
-            assert g == 0 or abs(x * x + y * y - z * z) / g <= 16 * U * scale / max(cos, U ** 0.5)
+            # ... grown by S/|∇F| near the apex, where the gradient vanishes
+            apex = max(1.0, scale / max(float(g), 1e-300))
+            assert g == 0 or abs(x * x + y * y - z * z) / g <= 16 * U * scale / max(cos, U ** 0.5) * apex
             assert z >= -16 * U * scale  # never the mirror nappe z < 0
         assert z <= 1 + 16 * U * scale
 
