@@ -1,0 +1,93 @@
+"""Scene graph → World: instancing, bounds, materials, features, the top level."""
+import numpy as np
+
+from rtpy.bvh import WIDTH
+from rtpy.compile.world import build_world, transform_bounds
+from rtpy.lua.runtime import load_scene
+
+SCENE = """
+plain = gr.material({0.5, 0.5, 0.5}, {0, 0, 0}, 0)
+mirror = gr.rr_material({0, 0, 0}, {1, 1, 1}, 10, REFLECT, REFRACT, 1.5)
+root = gr.node('root')
+tri = gr.mesh('tri', 'tri.obj')
+tri:set_material(plain)
+for i = 1, 3 do
+  local n = gr.node('copy' .. i)
+  n:translate(3 * i, 0, 0)
+  n:add_child(tri)
+  root:add_child(n)
+end
+s = gr.nh_sphere('s', {0, 5, 0}, 2)
+s:set_material(mirror)
+root:add_child(s)
+c = gr.cube('c')
+c:scale(1, 2, 3)
+c:rotate('z', 90)
+c:set_material(plain)
+root:add_child(c)
+gr.render(root, 'out.png', 4, 4, {0, 0, 20}, {0, 0, -1}, {0, 1, 0}, 50, {0, 0, 0}, {LIGHTS})
+"""
+
+
+def world_of(tmp_path, reflect="0", refract="0", lights=""):
+    (tmp_path / "tri.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    text = SCENE.replace("REFLECT", reflect).replace("REFRACT", refract).replace("LIGHTS", lights)
+    (tmp_path / "scene.lua").write_text(text)
+    return build_world(load_scene(tmp_path / "scene.lua", echo=lambda *a: None)[0])
+
+
+def test_instanced_mesh_is_packed_once_and_placed_three_times(tmp_path):
+    w = world_of(tmp_path)
+    assert w.inst_type.shape == (5,)
+    meshes = w.inst_mesh[w.inst_mesh >= 0]
+    assert meshes.tolist() == [0, 0, 0] and w.meshes.n_triangles == 1
+    np.testing.assert_allclose(w.inst_lo[:3, 0], [3, 6, 9], atol=1e-9)
+
+
+def test_world_bounds_contain_the_transformed_primitive(tmp_path):
+    w = world_of(tmp_path)
+    sphere = list(w.names).index("s")
+    np.testing.assert_allclose(w.inst_lo[sphere], [-2, 3, -2], atol=1e-9)
+    np.testing.assert_allclose(w.inst_hi[sphere], [2, 7, 2], atol=1e-9)
+    cube = list(w.names).index("c")  # scale (1,2,3) then rotate 90° about z: x ∈ [-2, 0]
+    np.testing.assert_allclose(w.inst_lo[cube], [-2, 0, 0], atol=1e-9)
+    np.testing.assert_allclose(w.inst_hi[cube], [0, 1, 3], atol=1e-9)
+    assert (w.inst_lo[cube] <= [-2, 0, 0]).all() and (w.inst_hi[cube] >= [0, 1, 3]).all()
+
+
+def test_transform_bounds_never_shrink_an_object():
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        m = np.eye(4)
+        m[:3, :3] = rng.normal(size=(3, 3))
+        m[:3, 3] = rng.normal(size=3) * 1e6
+        lo, hi = transform_bounds(m, np.zeros(3), np.ones(3))
+        corners = np.array([[x, y, z, 1] for x in (0, 1) for y in (0, 1) for z in (0, 1)]) @ m[:3].T
+        assert (corners >= lo).all() and (corners <= hi).all()
+
+
+def test_materials_are_shared_and_features_follow_them(tmp_path):
+    w = world_of(tmp_path)
+    assert w.mat_kd.shape == (2, 3)
+    f = w.features
+    assert not (f.has_reflection or f.has_refraction or f.has_area_lights) and f.n_lights == 0
+    f = world_of(tmp_path, reflect="0.5").features
+    assert f.has_reflection and not f.has_refraction
+    f = world_of(tmp_path, refract="0.5",
+                 lights="gr.planelight({0,9,0}, {1,9,0}, {0,9,1}, {1,1,1}, {1,0,0})").features
+    assert f.has_refraction and f.has_area_lights and f.n_lights == 1
+
+
+def test_plane_light_is_stored_as_corner_edges_and_centre(tmp_path):
+    w = world_of(tmp_path, lights="gr.planelight({0,9,0}, {2,9,0}, {0,9,4}, {1,1,1}, {1,0,0}),"
+                                   " gr.light({1,2,3}, {1,1,1}, {1,0,0})")
+    assert w.light_is_area.tolist() == [True, False]
+    np.testing.assert_allclose(w.light_edge1[0], [2, 0, 0])
+    np.testing.assert_allclose(w.light_edge2[0], [0, 0, 4])
+    np.testing.assert_allclose(w.light_position, [[1, 9, 2], [1, 2, 3]])
+
+
+def test_top_level_bvh_covers_every_instance(tmp_path):
+    w = world_of(tmp_path)
+    assert sorted(w.top.prim_order.tolist()) == list(range(5))
+    assert w.top.bounds.shape[1:] == (6, WIDTH)
