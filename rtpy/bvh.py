@@ -39,6 +39,7 @@ C_TRAV = 1.0       # SAH cost of one node visit, relative to
 C_ISECT = 1.0      # one primitive test
 STACK_SIZE = 128   # traversal stack entries, the last a scratch slot (checked at build)
 LEAF_BITS = 4
+LANES = 4          # triangles per leaf packet (tested as one SIMD batch)
 # Ize 2013: widen t_far by (1 + 2 gamma_3) so rounding never culls a box the ray touches
 T_FAR_WIDEN = 1.0 + 2.0 * (3 * 2.0 ** -53 / (1 - 3 * 2.0 ** -53))
 
@@ -116,7 +117,7 @@ def _half_area(x0, y0, z0, x1, y1, z1):
 
 
 @scalar
-def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect):
+def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect, block):
     """Binned-SAH binary BVH. Node i: box (b_lo[i], b_hi[i]); count[i] > 0 is a leaf over
     order[first[i] : first[i] + count[i]], else children first[i], second[i]."""
     n = lo.shape[0]
@@ -233,8 +234,8 @@ def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect):
                 n_right = cnt - n_left
                 if n_left == 0 or n_right == 0:
                     continue
-                cost = (_half_area(lx0, ly0, lz0, lx1, ly1, lz1) * n_left
-                        + right_area[b] * n_right)
+                cost = (_half_area(lx0, ly0, lz0, lx1, ly1, lz1) * ((n_left + block - 1) // block)
+                        + right_area[b] * ((n_right + block - 1) // block))
                 if cost < best_cost:
                     best_cost = cost
                     best_axis = a
@@ -246,7 +247,7 @@ def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect):
             mid = (s + e) // 2
         else:
             split_cost = c_trav * area + c_isect * best_cost
-            leaf_cost = c_isect * cnt * area
+            leaf_cost = c_isect * ((cnt + block - 1) // block) * area
             if cnt <= max_leaf and leaf_cost <= split_cost:
                 continue
             # partition order[s:e] by bin
@@ -380,7 +381,7 @@ def _round_outward(bounds):
 
 
 def build_bvh(lo, hi, *, width=WIDTH, max_leaf=MAX_LEAF, n_bins=N_BINS,
-              c_trav=C_TRAV, c_isect=C_ISECT):
+              c_trav=C_TRAV, c_isect=C_ISECT, block=1):
     """Binned-SAH BVH over the boxes [lo[i], hi[i]] (arrays (n, 3) float64).
 
     Node boxes are stored as float32 (half the memory traffic of float64, and four
@@ -395,7 +396,7 @@ def build_bvh(lo, hi, *, width=WIDTH, max_leaf=MAX_LEAF, n_bins=N_BINS,
     if lo.shape[0] >= 1 << (31 - LEAF_BITS):
         raise ValueError("too many primitives for the leaf encoding")
     b_lo, b_hi, first, second, count, order, n_nodes = _build_binary(
-        lo, hi, max_leaf, n_bins, c_trav, c_isect)
+        lo, hi, max_leaf, n_bins, c_trav, c_isect, block)
     bounds, child, depth = _collapse(b_lo, b_hi, first, second, count, max(n_nodes, 1), width)
     bounds = _round_outward(bounds)
     if (width - 1) * depth + 2 > STACK_SIZE:  # the last entry is a scratch slot
@@ -427,29 +428,66 @@ def _triangle_boxes(vertices, triangles):
 
 
 @scalar
-def _gather_triangles(vertices, triangles, faces):
-    f = faces.shape[0]
-    out = np.empty((f, 9))
-    for i in range(f):
-        for v in range(3):
-            idx = triangles[faces[i], v]
-            for k in range(3):
-                out[i, 3 * v + k] = vertices[idx, k]
-    return out
+def _packetize(child, faces, vertices, triangles, lanes):
+    """Triangles in leaf order as SoA packets of `lanes` (docs/bvh.md, "Leaves").
+
+    Every leaf starts a new packet; a leaf of n triangles takes ceil(n / lanes) packets,
+    the unused lanes of its last packet repeat its last triangle (same result, so the
+    packet test needs no lane mask) and have index -1. Returns the packets
+    (P, 9, lanes) float64 (row 3 v + k: coordinate k of vertex v), the face index per
+    slot (P * lanes,) int32 and `child` with leaf starts rewritten to slots."""
+    m, width = child.shape
+    n_packets = 0
+    for w in range(m):
+        for j in range(width):
+            c = child[w, j]
+            if c < 0:
+                cnt = ((~c) & ((1 << LEAF_BITS) - 1)) + 1
+                n_packets += (cnt + lanes - 1) // lanes
+    packets = np.empty((n_packets, 9, lanes))
+    index = np.full(n_packets * lanes, -1, np.int32)
+    out = child.copy()
+    p = 0
+    for w in range(m):
+        for j in range(width):
+            c = child[w, j]
+            if c >= 0:
+                continue
+            r = ~c
+            s = r >> LEAF_BITS
+            cnt = (r & ((1 << LEAF_BITS) - 1)) + 1
+            n_p = (cnt + lanes - 1) // lanes
+            for q in range(n_p * lanes):
+                face = faces[s + min(q, cnt - 1)]
+                slot = p * lanes + q
+                if q < cnt:
+                    index[slot] = face
+                for v in range(3):
+                    idx = triangles[face, v]
+                    for k in range(3):
+                        packets[slot // lanes, 3 * v + k, slot % lanes] = vertices[idx, k]
+            out[w, j] = ~(((p * lanes) << LEAF_BITS) | (cnt - 1))
+            p += n_p
+    return packets, index, out
 
 
 def build_mesh_bvh(vertices, triangles, **build_options):
-    """BVH over a triangle mesh: vertices (V, 3) float64, triangles (F, 3) int32."""
+    """BVH over a triangle mesh: vertices (V, 3) float64, triangles (F, 3) int32.
+
+    The SAH prices a leaf by its packets of 4 triangles (`block`=4), and the leaves'
+    triangles are stored as those packets (`_packetize`)."""
     vertices = np.ascontiguousarray(vertices, dtype=np.float64).reshape(-1, 3)
     triangles = np.ascontiguousarray(triangles, dtype=np.int32).reshape(-1, 3)
     if triangles.size and (triangles.min() < 0 or triangles.max() >= len(vertices)):
         raise ValueError("triangle index out of range")
     lo, hi, ok = _triangle_boxes(vertices, triangles)
     keep = np.flatnonzero(ok).astype(np.int32)
+    build_options.setdefault("block", LANES)
     bvh = build_bvh(lo[keep], hi[keep], **build_options)
     faces = keep[bvh.prim_order]
-    return MeshBVH(bvh=bvh, tri_verts=_gather_triangles(vertices, triangles, faces),
-                   tri_index=faces.astype(np.int32), n_faces=len(triangles))
+    packets, index, child = _packetize(bvh.child, faces, vertices, triangles, LANES)
+    bvh = BVH(bounds=bvh.bounds, child=child, prim_order=bvh.prim_order, depth=bvh.depth)
+    return MeshBVH(bvh=bvh, tri_verts=packets, tri_index=index, n_faces=len(triangles))
 
 
 def pack_meshes(meshes):
@@ -480,7 +518,7 @@ def pack_meshes(meshes):
     else:
         bounds = np.empty((0, 6, width), np.float32)
         child = np.empty((0, width), np.int32)
-        verts = np.empty((0, 9))
+        verts = np.empty((0, 9, LANES))
         index = np.empty(0, np.int32)
     return PackedMeshes(
         node_bounds=np.ascontiguousarray(bounds), node_child=np.ascontiguousarray(child),
@@ -641,11 +679,104 @@ def _cswap(ta, ra, tb, rb):
 
 @inline_scalar
 def _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max):
+    """Watertight test of triangle slot i (packet i >> 2, lane i & 3)."""
+    p = i >> 2
+    q = i & 3
     return watertight_core(
-        tri_verts[i, kx] - okx, tri_verts[i, ky] - oky, tri_verts[i, kz] - okz,
-        tri_verts[i, 3 + kx] - okx, tri_verts[i, 3 + ky] - oky, tri_verts[i, 3 + kz] - okz,
-        tri_verts[i, 6 + kx] - okx, tri_verts[i, 6 + ky] - oky, tri_verts[i, 6 + kz] - okz,
+        tri_verts[p, kx, q] - okx, tri_verts[p, ky, q] - oky, tri_verts[p, kz, q] - okz,
+        tri_verts[p, 3 + kx, q] - okx, tri_verts[p, 3 + ky, q] - oky, tri_verts[p, 3 + kz, q] - okz,
+        tri_verts[p, 6 + kx, q] - okx, tri_verts[p, 6 + ky, q] - oky, tri_verts[p, 6 + kz, q] - okz,
         sx, sy, sz, t_max)
+
+
+def _tri4_python(tri_verts, p, kx, ky, kz, okx, oky, okz, sx, sy, sz):
+    """Bit mask of the lanes of packet p that may hit: the edge functions of
+    `watertight_core` (same operations, same order), a lane is dropped only when they
+    are all non-zero and of mixed signs, which `watertight_core` rejects too."""
+    m = 0
+    for q in range(4):
+        az = tri_verts[p, kz, q] - okz
+        bz = tri_verts[p, 3 + kz, q] - okz
+        cz = tri_verts[p, 6 + kz, q] - okz
+        axs = (tri_verts[p, kx, q] - okx) - sx * az
+        ays = (tri_verts[p, ky, q] - oky) - sy * az
+        bxs = (tri_verts[p, 3 + kx, q] - okx) - sx * bz
+        bys = (tri_verts[p, 3 + ky, q] - oky) - sy * bz
+        cxs = (tri_verts[p, 6 + kx, q] - okx) - sx * cz
+        cys = (tri_verts[p, 6 + ky, q] - oky) - sy * cz
+        e0 = cxs * bys - cys * bxs
+        e1 = axs * cys - ays * cxs
+        e2 = bxs * ays - bys * axs
+        rej = (((e0 < 0.0) | (e1 < 0.0) | (e2 < 0.0)) & ((e0 > 0.0) | (e1 > 0.0) | (e2 > 0.0))
+               & (e0 != 0.0) & (e1 != 0.0) & (e2 != 0.0))
+        if not rej:
+            m |= 1 << q
+    return m
+
+
+if numba.config.DISABLE_JIT:
+    _tri4 = _tri4_python
+else:
+    @intrinsic
+    def _tri4(typingctx, tri_verts, p, kx, ky, kz, okx, oky, okz, sx, sy, sz):
+        """`_tri4_python` as one SIMD sequence over the 4 lanes (<4 x double>).
+        Needs float64 C-contiguous (P, 9, 4) packets."""
+        if not (isinstance(tri_verts, numba.types.Array) and tri_verts.dtype == numba.types.float64
+                and tri_verts.ndim == 3 and tri_verts.layout == "C"):
+            return None
+        sig = numba.types.int64(tri_verts, p, kx, ky, kz, okx, oky, okz, sx, sy, sz)
+
+        def codegen(context, builder, signature, args):
+            ary = context.make_array(signature.args[0])(context, builder, value=args[0])
+            i64 = ir.IntType(64)
+            v4d = ir.VectorType(ir.DoubleType(), 4)
+            argtys = signature.args
+
+            def as_i64(k):
+                return context.cast(builder, args[k], argtys[k], numba.types.int64)
+
+            def splat(k):
+                x = context.cast(builder, args[k], argtys[k], numba.types.float64)
+                v = ir.Constant(v4d, ir.Undefined)
+                for lane in range(4):
+                    v = builder.insert_element(v, x, ir.Constant(ir.IntType(32), lane))
+                return v
+
+            base = builder.mul(as_i64(1), ir.Constant(i64, 36))
+
+            def row(k, extra):
+                r = builder.add(as_i64(k), ir.Constant(i64, extra))
+                off = builder.add(base, builder.mul(r, ir.Constant(i64, 4)))
+                ptr = builder.gep(ary.data, [off])
+                return builder.load(builder.bitcast(ptr, v4d.as_pointer()), align=8)
+
+            okx, oky, okz = splat(5), splat(6), splat(7)
+            sx, sy = splat(8), splat(9)
+            sh = []
+            for v in range(3):
+                z = builder.fsub(row(4, 3 * v), okz)
+                x = builder.fsub(builder.fsub(row(2, 3 * v), okx), builder.fmul(sx, z))
+                y = builder.fsub(builder.fsub(row(3, 3 * v), oky), builder.fmul(sy, z))
+                sh.append((x, y))
+            (axs, ays), (bxs, bys), (cxs, cys) = sh
+            e0 = builder.fsub(builder.fmul(cxs, bys), builder.fmul(cys, bxs))
+            e1 = builder.fsub(builder.fmul(axs, cys), builder.fmul(ays, cxs))
+            e2 = builder.fsub(builder.fmul(bxs, ays), builder.fmul(bys, axs))
+            zero = ir.Constant(v4d, [0.0] * 4)
+            neg = builder.or_(builder.or_(builder.fcmp_ordered("<", e0, zero),
+                                          builder.fcmp_ordered("<", e1, zero)),
+                              builder.fcmp_ordered("<", e2, zero))
+            pos = builder.or_(builder.or_(builder.fcmp_ordered(">", e0, zero),
+                                          builder.fcmp_ordered(">", e1, zero)),
+                              builder.fcmp_ordered(">", e2, zero))
+            nz = builder.and_(builder.and_(builder.fcmp_unordered("!=", e0, zero),
+                                           builder.fcmp_unordered("!=", e1, zero)),
+                              builder.fcmp_unordered("!=", e2, zero))
+            rej = builder.and_(builder.and_(neg, pos), nz)
+            bits = builder.bitcast(rej, ir.IntType(4))
+            keep = builder.xor(bits, ir.Constant(ir.IntType(4), 15))
+            return builder.zext(keep, i64)
+        return sig, codegen
 
 
 @scalar
@@ -744,13 +875,18 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
             start = r >> LEAF_BITS
             cnt = (r & ((1 << LEAF_BITS) - 1)) + 1
             n_tri += cnt
-            for i in range(start, start + cnt):
-                t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, best_t)
-                if t < best_t:
-                    best_t = t
-                    best_slot = i
-                    best_b1 = b1
-                    best_b2 = b2
+            for p in range(start >> 2, (start + cnt + 3) >> 2):
+                m = _tri4(tri_verts, p, kx, ky, kz, okx, oky, okz, sx, sy, sz)
+                for q in range(4):
+                    if (m >> q) & 1:
+                        i = 4 * p + q
+                        t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz,
+                                              sx, sy, sz, best_t)
+                        if t < best_t:
+                            best_t = t
+                            best_slot = i
+                            best_b1 = b1
+                            best_b2 = b2
         # pop the nearest entry that may still hold a closer hit
         found = False
         while sp > 0:
@@ -820,11 +956,15 @@ def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_off
             r = ~ref
             start = r >> LEAF_BITS
             cnt = (r & ((1 << LEAF_BITS) - 1)) + 1
-            for i in range(start, start + cnt):
-                n_tri += 1
-                t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max)
-                if t < t_max:
-                    return True, n_box, n_tri
+            n_tri += cnt
+            for p in range(start >> 2, (start + cnt + 3) >> 2):
+                m = _tri4(tri_verts, p, kx, ky, kz, okx, oky, okz, sx, sy, sz)
+                for q in range(4):
+                    if (m >> q) & 1:
+                        t, b1, b2 = _tri_test(tri_verts, 4 * p + q, kx, ky, kz, okx, oky, okz,
+                                              sx, sy, sz, t_max)
+                        if t < t_max:
+                            return True, n_box, n_tri
     return False, n_box, n_tri
 
 
@@ -839,7 +979,11 @@ def mesh_closest_brute(node_bounds, node_child, tri_verts, tri_index, node_offse
     best_b2 = 0.0
     s = tri_offset[mesh_id]
     e = tri_offset[mesh_id + 1]
+    n = 0
     for i in range(s, e):
+        if tri_index[i] < 0:  # a packet's padding lane
+            continue
+        n += 1
         t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, best_t)
         if t < best_t:
             best_t = t
@@ -847,8 +991,8 @@ def mesh_closest_brute(node_bounds, node_child, tri_verts, tri_index, node_offse
             best_b1 = b1
             best_b2 = b2
     if best_slot < 0:
-        return INF, -1, 0.0, 0.0, 0, e - s
-    return best_t, tri_index[best_slot], best_b1, best_b2, 0, e - s
+        return INF, -1, 0.0, 0.0, 0, n
+    return best_t, tri_index[best_slot], best_b1, best_b2, 0, n
 
 
 @scalar
@@ -858,11 +1002,15 @@ def mesh_any_brute(node_bounds, node_child, tri_verts, tri_index, node_offset, t
     kx, ky, kz, sx, sy, sz, okx, oky, okz = _ray_setup(ox, oy, oz, dx, dy, dz)
     s = tri_offset[mesh_id]
     e = tri_offset[mesh_id + 1]
+    n = 0
     for i in range(s, e):
+        if tri_index[i] < 0:  # a packet's padding lane
+            continue
+        n += 1
         t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max)
         if t < t_max:
-            return True, 0, i - s + 1
-    return False, 0, e - s
+            return True, 0, n
+    return False, 0, n
 
 
 # ---------------------------------------------------------------- batch kernels

@@ -183,7 +183,7 @@ def test_degenerate_triangles_are_dropped_and_never_hit():
     v = np.array([(0, 0, 0), (1, 0, 0), (2, 0, 0), (0, 1, 0), (1, 1, 1)], float)
     f = np.array([(0, 1, 2), (0, 0, 3), (0, 1, 3), (4, 4, 4)], np.int32)
     m = B.build_mesh_bvh(v, f)
-    assert list(m.tri_index) == [2] and m.n_faces == 4
+    assert [i for i in m.tri_index if i >= 0] == [2] and m.n_faces == 4  # -1: padding lanes
     p = B.pack_meshes([m])
     o = np.array([(0.5, 0.0, 1.0), (0.2, 0.2, 1.0), (1.0, 1.0, 2.0)])
     d = np.array([(0.0, 0.0, -1.0)] * 3)
