@@ -24,6 +24,7 @@ from ..shading.phong import shade_direct
 from ..shading.secondary import spawn_reflected_rays, spawn_refracted_rays
 from ..shading.surface import surface_frames
 from .camera_rays import generate_camera_rays
+from .accumulate import accumulate
 from .film import write_png
 from .intersect import intersect_any, intersect_closest
 from .options import RenderOptions
@@ -110,8 +111,8 @@ def trace(rays: RayBatch, world: World, stages: Stages, options: RenderOptions,
             hits, box_tests, prim_tests = intersect_closest(rays, world.geometry, options.use_bounds)
         stats.count_tests(box_tests, prim_tests)
         with stats.stage("add_background"):
-            miss = hits.inst < 0
-            np.add.at(radiance, rays.slot[miss], rays.weight[miss] * background(rays.direction[miss]))
+            miss = np.flatnonzero(hits.inst < 0)
+            accumulate(radiance, rays.slot, miss, rays.weight, background(rays.direction[miss]))
         with stats.stage("surface_frames"):
             surfaces = surface_frames(rays, hits, world, options.smooth)
         visible = np.ones((surfaces.size, world.n_lights))
@@ -128,7 +129,7 @@ def trace(rays: RayBatch, world: World, stages: Stages, options: RenderOptions,
         secondary = bounce < options.depth and (stages.reflection or stages.refraction)
         with stats.stage("shade_direct"):
             colour = shade_direct(surfaces, visible, world, combine=secondary)
-            np.add.at(radiance, rays.slot[surfaces.ray], rays.weight[surfaces.ray] * colour)
+            accumulate(radiance, rays.slot, surfaces.ray, rays.weight, colour)
         if not secondary:
             break
         waves = []
