@@ -394,9 +394,8 @@ def test_diagrams_quartic_keeps_its_two_real_roots():
 
 
 def test_trap_quartic_roots_are_those_of_its_doubles_not_2_2001_2002_2003():
-    exact = mpmath.polyroots([1, mpmath.mpf("-8.006"), mpmath.mpf("24.036"),
-                              mpmath.mpf("-32.072"), mpmath.mpf("16.048")],
-                             maxsteps=400, extraprec=300)
+    exact = mpmath.polyroots([mpmath.mpf("16.048"), mpmath.mpf("-32.072"), mpmath.mpf("24.036"),
+                              mpmath.mpf("-8.006"), 1], maxsteps=400, extraprec=300, asc=True)
     assert sorted(abs(z - 2) < 1e-15 for z in exact) == [False, True, True, True]
     assert any(abs(z - mpmath.mpf("2.006")) < 1e-30 for z in exact)
     # rounded to double, the triple root splits by ~1e-4 (NUMERICS 2.4): the solvers

@@ -15,7 +15,6 @@ from rtpy.shading.surface import SPAWN_OFFSET
 mpmath.mp.dps = 50
 U = 2.0 ** -53
 SETTINGS = settings(max_examples=200, deadline=None)
-pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")  # mpmath.polyroots order
 tubes = st.sampled_from([0.25, 0.5, 1e-3, 0.9, 0.999])
 
 
@@ -41,7 +40,7 @@ def mp_roots(o, d, r):
     g0 = sum(x * x for x in o) + 1 - r * r
     c = [w * w, 4 * w * od, 4 * od * od + 2 * w * g0 - 4 * (d[0] ** 2 + d[1] ** 2),
          4 * od * g0 - 8 * (o[0] * d[0] + o[1] * d[1]), g0 * g0 - 4 * (o[0] ** 2 + o[1] ** 2)]
-    roots = mpmath.polyroots(c, maxsteps=400, extraprec=400)
+    roots = mpmath.polyroots(c[::-1], maxsteps=400, extraprec=400, asc=True)
     return sorted(mpmath.re(z) for z in roots if abs(mpmath.im(z)) < mpmath.mpf(10) ** -30)
 
 
