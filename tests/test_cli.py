@@ -8,7 +8,6 @@ import os
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
@@ -45,7 +44,7 @@ def test_lua_syntax_error_names_file_and_line(tmp_path):
 
 def test_unknown_gr_function_is_named(tmp_path):
     line = cli_error(tmp_path, "\n\ns = gr.spherez('s')\n")
-    assert f"scene.lua:3: gr.spherez is not a function rtpy knows" in line
+    assert "scene.lua:3: gr.spherez is not a function rtpy knows" in line
 
 
 def test_wrong_argument_count_names_function_and_expected_arguments(tmp_path):

@@ -13,7 +13,7 @@ import numpy as np
 from numba import prange
 
 from ..jit import inline_scalar, kernel, scalar
-from ..scene.nodes import BOX, CONE, CYLINDER, MESH, PLANE, SPHERE, TORUS
+from ..scene.nodes import BOX, CONE, CYLINDER, PLANE, SPHERE, TORUS
 from ..shapes.box import intersect_box
 from ..shapes.cone import intersect_cone
 from ..shapes.cylinder import intersect_cylinder

@@ -11,7 +11,7 @@ import numpy as np
 from numba import prange
 
 from ..jit import kernel, scalar
-from ..scene.nodes import BOX, CONE, CYLINDER, MESH, PLANE, SPHERE, TORUS
+from ..scene.nodes import BOX, CONE, CYLINDER, MESH, PLANE, TORUS
 from ..shapes.box import box_normal
 from ..shapes.cone import cone_normal
 from ..shapes.cylinder import cylinder_normal

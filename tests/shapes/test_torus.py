@@ -5,7 +5,6 @@ import math
 
 import mpmath
 import numpy as np
-import pytest
 from hypothesis import assume, example, given, settings, strategies as st
 
 from rtpy.shapes.torus import (intersect_torus, torus_hits, torus_normal, torus_tangents,
