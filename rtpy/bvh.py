@@ -570,7 +570,7 @@ else:
 @scalar
 def _safe_inverse(d):
     """1/d keeping the sign of zero: 1/+0 = +inf, 1/-0 = -inf (error_model='numpy')."""
-    return 1.0 / d
+    return np.float64(1.0) / d  # (np.float64: also inf, not an exception, without the JIT)
 
 
 @inline_scalar
@@ -877,6 +877,8 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
             n_tri += cnt
             for p in range(start >> 2, (start + cnt + 3) >> 2):
                 m = _tri4(tri_verts, p, kx, ky, kz, okx, oky, okz, sx, sy, sz)
+                if m == 0:
+                    continue
                 for q in range(4):
                     if (m >> q) & 1:
                         i = 4 * p + q
@@ -968,6 +970,183 @@ def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_off
     return False, n_box, n_tri
 
 
+PACKET = 4            # rays traced together by `_closest_packet`
+PACKET_COS = 0.995    # ... when every pair of their directions is this close (and same octant)
+
+
+@scalar
+def _coherent(origins, directions, r0):
+    """May rays r0 .. r0 + PACKET - 1 share one traversal? Same direction signs, directions
+    within PACKET_COS of the first, origins equal (a pinhole camera)."""
+    for q in range(1, PACKET):
+        r = r0 + q
+        for k in range(3):
+            if origins[r, k] != origins[r0, k]:
+                return False
+            if (directions[r, k] < 0.0) != (directions[r0, k] < 0.0):
+                return False
+        dot = (directions[r, 0] * directions[r0, 0] + directions[r, 1] * directions[r0, 1]
+               + directions[r, 2] * directions[r0, 2])
+        n2 = (directions[r, 0] ** 2 + directions[r, 1] ** 2 + directions[r, 2] ** 2) * (
+            directions[r0, 0] ** 2 + directions[r0, 1] ** 2 + directions[r0, 2] ** 2)
+        if not (dot > 0.0 and dot * dot >= PACKET_COS * PACKET_COS * n2):
+            return False
+    return True
+
+
+@inline_scalar
+def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
+                    mesh_id, origins, directions, t_max, r0, t_out, tri_out, boxes, tris):
+    """`mesh_closest` for the PACKET rays r0.. at once (docs/bvh.md, "Ray packets"): one
+    walk of the tree; a node's four boxes are tested against every ray (independent
+    chains, so the tests overlap), a child is entered when any ray hits it, at the
+    smallest entry distance; every ray tests every visited leaf, each with its own
+    closest t. Same hits as `mesh_closest` (the triangle tests are exact; only the
+    choice between two hits at exactly the same t may differ)."""
+    f = _new_stack_f64()   # per ray q: f[16 q + ...] ox oy oz ix iy iz sx sy sz okx oky okz best_t b1 b2
+    g = _new_stack_i32()   # per ray q: g[16 q + ...] nx ny nz fx fy fz kx ky kz best_slot
+    st_ref = _new_stack_i32()
+    st_t = _new_stack_f64()
+    scratch = STACK_SIZE - 1
+    for q in range(PACKET):
+        r = r0 + q
+        ox = origins[r, 0]
+        oy = origins[r, 1]
+        oz = origins[r, 2]
+        dx = directions[r, 0]
+        dy = directions[r, 1]
+        dz = directions[r, 2]
+        ix = _safe_inverse(dx)
+        iy = _safe_inverse(dy)
+        iz = _safe_inverse(dz)
+        kx, ky, kz, sx, sy, sz, okx, oky, okz = _ray_setup(ox, oy, oz, dx, dy, dz)
+        b = 16 * q
+        f[b + 0] = ox
+        f[b + 1] = oy
+        f[b + 2] = oz
+        f[b + 3] = ix
+        f[b + 4] = iy
+        f[b + 5] = iz
+        f[b + 6] = sx
+        f[b + 7] = sy
+        f[b + 8] = sz
+        f[b + 9] = okx
+        f[b + 10] = oky
+        f[b + 11] = okz
+        f[b + 12] = t_max[r]
+        f[b + 13] = 0.0
+        f[b + 14] = 0.0
+        nx = 0 if ix >= 0.0 else 3
+        ny = 1 if iy >= 0.0 else 4
+        nz = 2 if iz >= 0.0 else 5
+        g[b + 0] = nx
+        g[b + 1] = ny
+        g[b + 2] = nz
+        g[b + 3] = 3 - nx
+        g[b + 4] = 5 - ny
+        g[b + 5] = 7 - nz
+        g[b + 6] = kx
+        g[b + 7] = ky
+        g[b + 8] = kz
+        g[b + 9] = -1
+    n_box = 0
+    n_tri = 0
+    if tri_offset[mesh_id + 1] > tri_offset[mesh_id]:
+        sp = 0
+        ref = node_offset[mesh_id]
+        while True:
+            if ref >= 0:
+                n_box += 4
+                c0 = INF
+                c1 = INF
+                c2 = INF
+                c3 = INF
+                for q in range(PACKET):
+                    b = 16 * q
+                    t0, t1, t2, t3 = _box4(node_bounds, ref, g[b], g[b + 1], g[b + 2],
+                                           g[b + 3], g[b + 4], g[b + 5], f[b], f[b + 1], f[b + 2],
+                                           f[b + 3], f[b + 4], f[b + 5], f[b + 12])
+                    c0 = t0 if t0 < c0 else c0
+                    c1 = t1 if t1 < c1 else c1
+                    c2 = t2 if t2 < c2 else c2
+                    c3 = t3 if t3 < c3 else c3
+                h = int(c0 < INF) + int(c1 < INF) + int(c2 < INF) + int(c3 < INF)
+                if h == 1:
+                    j = 0 if c0 < INF else (1 if c1 < INF else (2 if c2 < INF else 3))
+                    ref = node_child[ref, j]
+                    continue
+                if h > 1:
+                    r_0 = node_child[ref, 0]
+                    r_1 = node_child[ref, 1]
+                    r_2 = node_child[ref, 2]
+                    r_3 = node_child[ref, 3]
+                    c0, r_0, c1, r_1 = _cswap(c0, r_0, c1, r_1)
+                    c2, r_2, c3, r_3 = _cswap(c2, r_2, c3, r_3)
+                    c0, r_0, c2, r_2 = _cswap(c0, r_0, c2, r_2)
+                    c1, r_1, c3, r_3 = _cswap(c1, r_1, c3, r_3)
+                    c1, r_1, c2, r_2 = _cswap(c1, r_1, c2, r_2)
+                    top = sp + h - 2
+                    p3 = top - 2 if h > 3 else scratch
+                    p2 = top - 1 if h > 2 else scratch
+                    st_t[p3] = c3
+                    st_ref[p3] = r_3
+                    st_t[p2] = c2
+                    st_ref[p2] = r_2
+                    st_t[top] = c1
+                    st_ref[top] = r_1
+                    sp += h - 1
+                    ref = r_0
+                    continue
+            else:
+                rr = ~ref
+                start = rr >> LEAF_BITS
+                cnt = (rr & ((1 << LEAF_BITS) - 1)) + 1
+                n_tri += cnt
+                for p in range(start >> 2, (start + cnt + 3) >> 2):
+                    for q in range(PACKET):
+                        b = 16 * q
+                        m = _tri4(tri_verts, p, g[b + 6], g[b + 7], g[b + 8], f[b + 9], f[b + 10],
+                                  f[b + 11], f[b + 6], f[b + 7], f[b + 8])
+                        if m == 0:
+                            continue
+                        for lane in range(4):
+                            if (m >> lane) & 1:
+                                i = 4 * p + lane
+                                t, b1, b2 = _tri_test(tri_verts, i, g[b + 6], g[b + 7], g[b + 8],
+                                                      f[b + 9], f[b + 10], f[b + 11],
+                                                      f[b + 6], f[b + 7], f[b + 8], f[b + 12])
+                                if t < f[b + 12]:
+                                    f[b + 12] = t
+                                    f[b + 13] = b1
+                                    f[b + 14] = b2
+                                    g[b + 9] = i
+            # pop the nearest entry that may still hold a closer hit for some ray
+            worst = f[12]
+            for q in range(1, PACKET):
+                worst = f[16 * q + 12] if f[16 * q + 12] > worst else worst
+            found = False
+            while sp > 0:
+                sp -= 1
+                if st_t[sp] < worst:
+                    found = True
+                    break
+            if not found:
+                break
+            ref = st_ref[sp]
+    for q in range(PACKET):
+        r = r0 + q
+        b = 16 * q
+        slot = g[b + 9]
+        if slot < 0:
+            t_out[r] = INF
+            tri_out[r] = -1
+        else:
+            t_out[r] = f[b + 12]
+            tri_out[r] = tri_index[slot]
+        boxes[r] = n_box
+        tris[r] = n_tri
+
+
 @scalar
 def mesh_closest_brute(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
                        mesh_id, ox, oy, oz, dx, dy, dz, t_max):
@@ -1025,15 +1204,23 @@ def intersect_closest_batch(origins, directions, t_max, node_bounds, node_child,
     tri_out = np.empty(n, np.int32)
     boxes = np.empty(n, np.int32)
     tris = np.empty(n, np.int32)
-    for r in numba.prange(n):
-        t, tri, b1, b2, nb, nt = mesh_closest(
-            node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id,
-            origins[r, 0], origins[r, 1], origins[r, 2],
-            directions[r, 0], directions[r, 1], directions[r, 2], t_max[r])
-        t_out[r] = t
-        tri_out[r] = tri
-        boxes[r] = nb
-        tris[r] = nt
+    n_groups = (n + PACKET - 1) // PACKET
+    for grp in numba.prange(n_groups):
+        r0 = grp * PACKET
+        if r0 + PACKET <= n and node_bounds.shape[2] == 4 and _coherent(origins, directions, r0):
+            _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset,
+                            tri_offset, mesh_id, origins, directions, t_max, r0,
+                            t_out, tri_out, boxes, tris)
+            continue
+        for r in range(r0, min(r0 + PACKET, n)):
+            t, tri, b1, b2, nb, nt = mesh_closest(
+                node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id,
+                origins[r, 0], origins[r, 1], origins[r, 2],
+                directions[r, 0], directions[r, 1], directions[r, 2], t_max[r])
+            t_out[r] = t
+            tri_out[r] = tri
+            boxes[r] = nb
+            tris[r] = nt
     return t_out, tri_out, boxes, tris
 
 

@@ -232,3 +232,25 @@ def test_sorted_batch_returns_the_same_hits_in_the_callers_order():
 def test_radix_argsort_is_a_stable_sort(keys):
     k = np.array(keys, np.uint32)
     np.testing.assert_array_equal(B.radix_argsort(k), np.argsort(k, kind="stable"))
+
+
+@pytest.mark.parametrize("kind", ["soup", "grid"])
+def test_camera_ray_packets_match_brute_force(kind):
+    # pinhole rays share an origin: intersect_closest_batch traces them as packets
+    rng = np.random.default_rng(21)
+    v, f = soup(rng, 3000, 0.05) if kind == "soup" else grid_mesh(16)
+    p = B.pack_meshes([B.build_mesh_bvh(v, f)])
+    lo, hi = v.min(0), v.max(0)
+    eye = 0.5 * (lo + hi) + np.array([0.3, 0.4, 1.0]) * 2.5 * np.abs(hi - lo).max()
+    px = np.linspace(-0.4, 0.4, 64)
+    X, Y = np.meshgrid(px, px)
+    d = np.stack([X.ravel(), Y.ravel(), np.full(X.size, -1.0)], -1) - [0.1, 0.15, 0.0]
+    o = np.broadcast_to(eye, d.shape).copy()
+    tm = np.full(len(o), np.inf)
+    tm[::3] = rng.uniform(0.5, 4.0, len(tm[::3])) * np.abs(hi - lo).max()
+    a, b = closest(p, o, d, tm), brute(p, o, d, tm)
+    assert (b[1] >= 0).sum() > 200
+    np.testing.assert_array_equal(a[0], b[0])
+    if kind == "soup":  # the grid has ties at shared edges, where either face may win
+        np.testing.assert_array_equal(a[1], b[1])
+    assert (a[3] <= b[3]).all()

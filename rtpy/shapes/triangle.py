@@ -34,6 +34,7 @@ deltaT < t < t_max, where deltaT is pbrt-v4's conservative bound on the rounding
 of t (Pharr et al., PBR 4e §6.8.4), so a ray that starts on the triangle does not hit it.
 """
 import math
+import numpy as np
 
 from rtpy.jit import inline_scalar, scalar
 
@@ -97,7 +98,7 @@ def ray_shear(dx, dy, dz):
         kx, ky = ky, kx
     dkx = _pick(dx, dy, dz, kx)
     dky = _pick(dx, dy, dz, ky)
-    sz = 1.0 / dkz
+    sz = np.float64(1.0) / dkz  # d = 0: inf (no exception without the JIT either)
     return kx, ky, kz, dkx * sz, dky * sz, sz
 
 
