@@ -9,6 +9,8 @@ median of 3 timed runs after a warm-up; Mrays/s = rays / seconds. Also: build ti
 bytes per triangle for soups of 10^3..10^6 triangles, and time per ray across sizes.
 rtpy's incoherent figures sort the rays by entry point first (`intersect_closest_sorted`,
 sorting time included); the unsorted figure is reported beside it.
+rtpy's coherent figures come from `intersect_closest_batch`, which traces camera rays
+(shared origin) as packets of 4 by itself.
 A peer that cannot be imported is reported as unavailable; rtpy's figures still run.
 """
 import argparse
