@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import prange
 
-from ..jit import kernel
+from ..jit import inline_scalar, kernel
 from ..render.records import RayBatch, SurfaceBatch
 from ..render.sampling import uniform
 
@@ -22,58 +22,91 @@ def samples_per_light(world, grid: int) -> np.ndarray:
     return np.where(world.light_is_area, grid * grid, 1).astype(np.int64)
 
 
+@inline_scalar
+def _to_sample(p, ng, scale, s, path, bounce, corner, edge1, edge2, is_area, grid, k, j):
+    """Shadow ray origin (on the lit side, off by the rounding scale) and the
+    unnormalised vector to sample j of light k."""
+    ox = p[s, 0] + scale[s] * ng[s, 0]
+    oy = p[s, 1] + scale[s] * ng[s, 1]
+    oz = p[s, 2] + scale[s] * ng[s, 2]
+    u, v = 0.0, 0.0
+    if is_area[k]:
+        if grid == 1:
+            u, v = 0.5, 0.5
+        else:
+            u = (j % grid + uniform(path[s], 1024 * bounce + k, 2 * j)) / grid
+            v = (j // grid + uniform(path[s], 1024 * bounce + k, 2 * j + 1)) / grid
+    lx = corner[k, 0] + u * edge1[k, 0] + v * edge2[k, 0] - ox
+    ly = corner[k, 1] + u * edge1[k, 1] + v * edge2[k, 1] - oy
+    lz = corner[k, 2] + u * edge1[k, 2] + v * edge2[k, 2] - oz
+    return ox, oy, oz, lx, ly, lz
+
+
+@inline_scalar
+def _faces(n, ng, s, lx, ly, lz):
+    """Is the sample in front of the surface, for both normals?"""
+    return (n[s, 0] * lx + n[s, 1] * ly + n[s, 2] * lz > 0.0
+            and ng[s, 0] * lx + ng[s, 1] * ly + ng[s, 2] * lz > 0.0)
+
+
 @kernel
-def _shadow_kernel(p, n, ng, scale, path, bounce, corner, edge1, edge2, is_area, grid,
-                   first_sample, origin, direction, t_max, wanted):
-    n_lights = corner.shape[0]
-    per_surface = first_sample[n_lights]
+def _count_kernel(p, n, ng, scale, path, bounce, corner, edge1, edge2, is_area, grid,
+                  first_sample, count):
+    """Pass 1: how many shadow rays each surface point casts."""
     for s in prange(p.shape[0]):
-        # start on the lit side of the surface, off by the rounding scale
-        ox = p[s, 0] + scale[s] * ng[s, 0]
-        oy = p[s, 1] + scale[s] * ng[s, 1]
-        oz = p[s, 2] + scale[s] * ng[s, 2]
-        for k in range(n_lights):
+        c = 0
+        for k in range(corner.shape[0]):
             for j in range(first_sample[k + 1] - first_sample[k]):
-                u, v = 0.0, 0.0
-                if is_area[k]:
-                    if grid == 1:
-                        u, v = 0.5, 0.5
-                    else:
-                        u = (j % grid + uniform(path[s], 1024 * bounce + k, 2 * j)) / grid
-                        v = (j // grid + uniform(path[s], 1024 * bounce + k, 2 * j + 1)) / grid
-                lx = corner[k, 0] + u * edge1[k, 0] + v * edge2[k, 0] - ox
-                ly = corner[k, 1] + u * edge1[k, 1] + v * edge2[k, 1] - oy
-                lz = corner[k, 2] + u * edge1[k, 2] + v * edge2[k, 2] - oz
+                ox, oy, oz, lx, ly, lz = _to_sample(p, ng, scale, s, path, bounce, corner, edge1,
+                                                    edge2, is_area, grid, k, j)
+                c += _faces(n, ng, s, lx, ly, lz)
+        count[s] = c
+
+
+@kernel
+def _fill_kernel(p, n, ng, scale, path, bounce, corner, edge1, edge2, is_area, grid,
+                 first_sample, start, origin, direction, t_max, sample):
+    """Pass 2: write surface s's rays from row start[s] on, with their dense
+    sample index s·S + first_sample[k] + j."""
+    per_surface = first_sample[corner.shape[0]]
+    for s in prange(p.shape[0]):
+        r = start[s]
+        for k in range(corner.shape[0]):
+            for j in range(first_sample[k + 1] - first_sample[k]):
+                ox, oy, oz, lx, ly, lz = _to_sample(p, ng, scale, s, path, bounce, corner, edge1,
+                                                    edge2, is_area, grid, k, j)
+                if not _faces(n, ng, s, lx, ly, lz):
+                    continue
                 d = math.sqrt(lx * lx + ly * ly + lz * lz)
-                r = s * per_surface + first_sample[k] + j
                 origin[r, 0], origin[r, 1], origin[r, 2] = ox, oy, oz
-                if d > 0.0:
-                    direction[r, 0], direction[r, 1], direction[r, 2] = lx / d, ly / d, lz / d
-                else:
-                    direction[r, 0], direction[r, 1], direction[r, 2] = 0.0, 0.0, 1.0
+                direction[r, 0], direction[r, 1], direction[r, 2] = lx / d, ly / d, lz / d
                 t_max[r] = d * (1.0 - 1e-9)  # stop short of the light itself
-                wanted[r] = (n[s, 0] * lx + n[s, 1] * ly + n[s, 2] * lz > 0.0
-                             and ng[s, 0] * lx + ng[s, 1] * ly + ng[s, 2] * lz > 0.0)
+                sample[r] = s * per_surface + first_sample[k] + j
+                r += 1
 
 
 def spawn_shadow_rays(surfaces: SurfaceBatch, paths: np.ndarray, bounce: int, world,
                       grid: int) -> tuple[RayBatch, np.ndarray, np.ndarray]:
-    """Shadow rays of every surface point to every light sample it faces.
+    """Shadow rays of every surface point to every light sample it faces, written
+    compactly in two passes (count, then fill) so no dense buffer of all the
+    samples is ever gathered.
 
     Returns the rays, the dense index (surface·S + sample) of each ray, and the
     per-light sample counts (S = their sum)."""
     counts = samples_per_light(world, grid)
     first = np.concatenate([[0], np.cumsum(counts)])
-    dense = surfaces.size * int(first[-1])
-    origin, direction = np.empty((dense, 3)), np.empty((dense, 3))
-    t_max, wanted = np.empty(dense), np.zeros(dense, np.bool_)
-    _shadow_kernel(surfaces.p, surfaces.n, surfaces.ng, surfaces.scale, paths, bounce,
-                   world.light_corner, world.light_edge1, world.light_edge2,
-                   world.light_is_area, grid, first, origin, direction, t_max, wanted)
-    index = np.flatnonzero(wanted)
-    rays = RayBatch(origin[index], direction[index], t_max[index], index,
-                    np.ones((index.size, 3)), np.zeros(index.size, np.int64))
-    return rays, index, counts
+    light = (paths, bounce, world.light_corner, world.light_edge1, world.light_edge2,
+             world.light_is_area, grid, first)
+    per_surface = np.empty(surfaces.size, np.int64)
+    _count_kernel(surfaces.p, surfaces.n, surfaces.ng, surfaces.scale, *light, per_surface)
+    start = np.concatenate([[0], np.cumsum(per_surface)])
+    total = int(start[-1])
+    origin, direction = np.empty((total, 3)), np.empty((total, 3))
+    t_max, sample = np.empty(total), np.empty(total, np.int64)
+    _fill_kernel(surfaces.p, surfaces.n, surfaces.ng, surfaces.scale, *light, start,
+                 origin, direction, t_max, sample)
+    rays = RayBatch(origin, direction, t_max, sample, np.ones((total, 3)), np.zeros(total, np.int64))
+    return rays, sample, counts
 
 
 def visible_fraction(n_surfaces: int, index: np.ndarray, occluded: np.ndarray,
