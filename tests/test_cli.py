@@ -245,3 +245,13 @@ def test_era_option_is_reported(tmp_path):
     assert "Transform order: 2005 (each transform composed on the right, M = M·T): forced by --era" in out
     assert (tmp_path / "forced.png").is_file()
     assert not (tmp_path / "out.png").exists()
+
+
+def test_public_python_api_renders_a_scene(tmp_path):
+    import rtpy
+    scene = tmp_path / "scene.lua"
+    scene.write_text(SPHERE_SCENE)
+    image, stats = rtpy.render_job(rtpy.load_scene(scene, echo=lambda *a: None)[0],
+                               rtpy.RenderOptions(size=(5, 5)))
+    assert image.shape == (5, 5, 3) and stats.primary_rays == 25
+    assert image[2, 2, 0] > image[2, 2, 1]  # the red sphere fills the centre

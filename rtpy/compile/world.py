@@ -34,8 +34,6 @@ def canonical_bounds(primitive, params) -> tuple:
 @dataclass(frozen=True)
 class Features:
     """Which effects the scene calls for; the render builds its stages from these."""
-    has_meshes: bool
-    has_smooth_normals: bool
     has_reflection: bool
     has_refraction: bool
     has_area_lights: bool
@@ -160,9 +158,7 @@ def build_world(job: RenderJob) -> World:
         np.array([lt.falloff for lt in lights], float).reshape(-1, 3),
         np.array(job.ambient, float),
         pack_meshes(meshes),
-        Features(has_meshes=bool(meshes),
-                 has_smooth_normals=any(len(m.normals) for m in meshes),
-                 has_reflection=bool((reflective > 0).any()),
+        Features(has_reflection=bool((reflective > 0).any()),
                  has_refraction=bool((refractive > 0).any()),
                  has_area_lights=any(area), n_lights=len(lights)),
         tuple(inst.name for inst in instances),

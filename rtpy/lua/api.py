@@ -38,26 +38,26 @@ class GrApi:
 
     # -- nodes ---------------------------------------------------------------
     def node(self, where, *args):
-        a.count(args, ["name"], "gr.node")
+        a.count(args, ["name"])
         return "node", Node(a.string(args[0], a.label(1, "name")))
 
     def joint(self, where, *args):
-        a.count(args, ["name", "x_range", "y_range"], "gr.joint")
+        a.count(args, ["name", "x_range", "y_range"])
         name = a.string(args[0], a.label(1, "name"))
         for i, what in ((1, "x_range"), (2, "y_range")):
             a.vec3(args[i], a.label(i + 1, what + " {min, init, max}"))
         return "node", Node(name)
 
     def sphere(self, where, *args):
-        a.count(args, ["name"], "gr.sphere")
+        a.count(args, ["name"])
         return "node", Node(a.string(args[0], a.label(1, "name")), primitive=SPHERE)
 
     def cube(self, where, *args):
-        a.count(args, ["name"], "gr.cube")
+        a.count(args, ["name"])
         return "node", Node(a.string(args[0], a.label(1, "name")), primitive=BOX)
 
     def nh_sphere(self, where, *args):
-        a.count(args, ["name", "centre", "radius"], "gr.nh_sphere")
+        a.count(args, ["name", "centre", "radius"])
         name = a.string(args[0], a.label(1, "name"))
         centre = a.vec3(args[1], a.label(2, "centre"))
         radius = a.positive(args[2], a.label(3, "radius"))
@@ -65,7 +65,7 @@ class GrApi:
         return "node", Node(name, primitive=SPHERE, primitive_matrix=m)
 
     def nh_box(self, where, *args):
-        a.count(args, ["name", "corner", "size"], "gr.nh_box")
+        a.count(args, ["name", "corner", "size"])
         name = a.string(args[0], a.label(1, "name"))
         corner = a.vec3(args[1], a.label(2, "corner"))
         size = a.positive(args[2], a.label(3, "size"))
@@ -76,7 +76,7 @@ class GrApi:
         """Along +z from 0 to height; the radius runs linearly from base to top. The
         height and the larger radius become the shape's matrix (a z and an x-y scale);
         the radii over the larger one are its parameters (shapes/cylinder.py)."""
-        a.count(args, ["name", "base_radius", "top_radius", "height"], "gr.cylinder")
+        a.count(args, ["name", "base_radius", "top_radius", "height"])
         name = a.string(args[0], a.label(1, "name"))
         r0 = a.non_negative(args[1], a.label(2, "base_radius"))
         r1 = a.non_negative(args[2], a.label(3, "top_radius"))
@@ -90,13 +90,13 @@ class GrApi:
                             primitive_matrix=m)
 
     def cone(self, where, *args):
-        a.count(args, ["name"], "gr.cone")
+        a.count(args, ["name"])
         return "node", Node(a.string(args[0], a.label(1, "name")), primitive=CONE)
 
     def torus(self, where, *args):
         """In the x-y plane around z. The major radius becomes the shape's matrix (a
         uniform scale); tube/major is its parameter (shapes/torus.py)."""
-        a.count(args, ["name", "tube_radius", "major_radius"], "gr.torus")
+        a.count(args, ["name", "tube_radius", "major_radius"])
         name = a.string(args[0], a.label(1, "name"))
         tube = a.positive(args[1], a.label(2, "tube_radius"))
         major = a.positive(args[2], a.label(3, "major_radius"))
@@ -109,7 +109,7 @@ class GrApi:
                             primitive_matrix=m)
 
     def plane(self, where, *args):
-        a.count(args, ["name"], "gr.plane")
+        a.count(args, ["name"])
         return "node", Node(a.string(args[0], a.label(1, "name")), primitive=PLANE)
 
     def mesh(self, where, *args):
@@ -151,14 +151,14 @@ class GrApi:
 
     # -- materials and lights ------------------------------------------------
     def material(self, where, *args):
-        a.count(args, ["kd", "ks", "shininess"], "gr.material")
+        a.count(args, ["kd", "ks", "shininess"])
         kd = a.vec3(args[0], a.label(1, "kd"))
         ks = a.vec3(args[1], a.label(2, "ks"))
         shininess = a.non_negative(args[2], a.label(3, "shininess"))
         return "material", Material(kd, ks, shininess)
 
     def rr_material(self, where, *args):
-        a.count(args, ["kd", "ks", "shininess", "reflective", "refractive", "ior"], "gr.rr_material")
+        a.count(args, ["kd", "ks", "shininess", "reflective", "refractive", "ior"])
         kd = a.vec3(args[0], a.label(1, "kd"))
         ks = a.vec3(args[1], a.label(2, "ks"))
         shininess = a.non_negative(args[2], a.label(3, "shininess"))
@@ -168,7 +168,7 @@ class GrApi:
         return "material", Material(kd, ks, shininess, reflective, refractive, ior)
 
     def planelight(self, where, *args):
-        a.count(args, ["p1", "p2", "p3", "colour", "falloff"], "gr.planelight")
+        a.count(args, ["p1", "p2", "p3", "colour", "falloff"])
         p1, p2, p3 = (a.vec3(args[i], a.label(i + 1, f"p{i + 1}")) for i in range(3))
         colour = a.vec3(args[3], a.label(4, "colour"))
         falloff = self._falloff(args[4], a.label(5, "falloff {c0, c1, c2}"))
@@ -185,7 +185,7 @@ class GrApi:
         return falloff
 
     def light(self, where, *args):
-        a.count(args, ["position", "colour", "falloff"], "gr.light")
+        a.count(args, ["position", "colour", "falloff"])
         position = a.vec3(args[0], a.label(1, "position"))
         colour = a.vec3(args[1], a.label(2, "colour"))
         falloff = self._falloff(args[2], a.label(3, "falloff {c0, c1, c2}"))
@@ -196,7 +196,7 @@ class GrApi:
                    "ambient", "lights"]
 
     def render(self, where, *args):
-        a.count(args, self.RENDER_ARGS, "gr.render")
+        a.count(args, self.RENDER_ARGS)
         root = a.instance_of(args[0], Node, a.label(1, "root"), "a node")
         return self._render(root, args[1:], first=2)
 
@@ -226,32 +226,32 @@ class GrApi:
 
     # -- methods -------------------------------------------------------------
     def node_add_child(self, node, *args):
-        a.count(args, ["child"], "add_child")
+        a.count(args, ["child"])
         node.children.append(a.instance_of(args[0], Node, a.label(1, "child"), "a node"))
 
     def node_set_material(self, node, *args):
-        a.count(args, ["material"], "set_material")
+        a.count(args, ["material"])
         node.material = a.instance_of(args[0], Material, a.label(1, "material"), "a material")
 
     def node_translate(self, node, *args):
-        a.count(args, ["x", "y", "z"], "translate")
+        a.count(args, ["x", "y", "z"])
         node.ops.append(transforms.translation(
             *(a.number(v, a.label(i, n)) for i, (v, n) in enumerate(zip(args, "xyz"), 1))))
 
     def node_scale(self, node, *args):
-        a.count(args, ["x", "y", "z"], "scale")
+        a.count(args, ["x", "y", "z"])
         factors = [a.number(v, a.label(i, n)) for i, (v, n) in enumerate(zip(args, "xyz"), 1)]
         if 0.0 in factors:
             raise ArgError("a scale factor of 0 flattens the node to nothing")
         node.ops.append(transforms.scaling(*factors))
 
     def node_rotate(self, node, *args):
-        a.count(args, ["axis", "degrees"], "rotate")
+        a.count(args, ["axis", "degrees"])
         axis = a.string(args[0], a.label(1, "axis"))
         if axis.lower() not in ("x", "y", "z"):
             raise ArgError(f"argument 1 (axis) must be 'x', 'y' or 'z', got {axis!r}")
         node.ops.append(transforms.rotation(axis, a.number(args[1], a.label(2, "degrees"))))
 
     def node_render(self, node, *args):
-        a.count(args, self.RENDER_ARGS[1:], "render")
+        a.count(args, self.RENDER_ARGS[1:])
         return self._render(node, args, first=1)

@@ -107,7 +107,7 @@ def instance_of(value, cls, label: str, what: str):
     return obj
 
 
-def count(args: tuple, names: list[str], function: str) -> None:
+def count(args: tuple, names: list[str]) -> None:
     if len(args) != len(names):
         raise ArgError(f"expects {len(names)} argument{'s' * (len(names) != 1)} "
                        f"({', '.join(names)}), got {len(args)}")

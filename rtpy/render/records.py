@@ -23,11 +23,6 @@ class RayBatch:
     def size(self) -> int:
         return self.origin.shape[0]
 
-    def take(self, keep: np.ndarray) -> "RayBatch":
-        """The rays where `keep` (a mask or index array) selects: compaction."""
-        return RayBatch(self.origin[keep], self.direction[keep], self.t_max[keep],
-                        self.slot[keep], self.weight[keep], self.path[keep])
-
 
 @dataclass(frozen=True)
 class HitBatch:
