@@ -12,15 +12,19 @@ sorting time included); the unsorted figure is reported beside it.
 rtpy's coherent figures come from `intersect_closest_batch`, which traces camera rays
 (shared origin) as packets of 4 by itself.
 A peer that cannot be imported is reported as unavailable; rtpy's figures still run.
+Each tracer is timed on each scene in a fresh process of its own, one at a time, because a
+peer's worker threads measurably slowed another tracer's figures in one process (embreex's
+cut rtpy's 1-thread figure from 13.6 to 10.6 Mrays/s); all processes trace the same rays.
 """
 import argparse
 import json
+import multiprocessing
 import os
 import platform
 import statistics
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
 import numba
 import numpy as np
@@ -128,6 +132,7 @@ class Rtpy:
     name = "rtpy"
 
     def __init__(self, v, f):
+        B.build_mesh_bvh(v, f[:10])  # warm the JIT so build_s is the build alone
         t0 = time.perf_counter()
         self.mesh = B.build_mesh_bvh(v, f)
         self.build_s = time.perf_counter() - t0
@@ -203,50 +208,73 @@ class Mitsuba:
         return np.isfinite(np.array(pi.t))
 
 
-def make_peers(v, f, wanted, notes):
-    out = []
-    for cls in (Rtpy, Embree, Mitsuba):
-        if cls.name not in wanted:
-            continue
-        try:
-            out.append(cls(v, f))
-        except Exception as e:  # a missing or broken peer is reported, not fatal
-            notes.append(f"{cls.name} unavailable: {type(e).__name__}: {e}")
-    return out
+TRACERS = {cls.name: cls for cls in (Rtpy, Embree, Mitsuba)}
+SCENES = {
+    "icosphere": lambda: icosphere(6),
+    "soup": lambda: triangle_soup(10 ** 6, 0.01),
+}
 
 
 # ---------------------------------------------------------------- main
 
-def throughput(args, notes):
-    scenes = {
-        "icosphere": icosphere(6),
-        "soup": triangle_soup(10 ** 6, 0.01),
+def measure(tracer, sname, n_rays, threads, repeats):
+    """Build scene `sname` and `tracer`, time both ray sets at every thread count.
+
+    Runs in a process of its own; returns the figures and the hit masks."""
+    v, f = SCENES[sname]()
+    tr = TRACERS[tracer](v, f)
+    lo, hi = v.min(0), v.max(0)
+    ray_sets = {
+        "coherent": coherent_rays(lo, hi, res=int(round(n_rays ** 0.5))),
+        "incoherent": incoherent_rays(lo, hi, n_rays),
     }
+    out = {"triangles": len(f), "build_s": tr.build_s, "rays": {}}
+    for rname, (o, d) in ray_sets.items():
+        prepared = tr.prepare(o, d)
+        fig = {}
+        for th in threads:
+            if tracer == "rtpy" and rname == "incoherent":
+                sec = median_time(lambda: tr.run(prepared, th, sort=True), repeats)
+                fig[f"rtpy_{th}t_mrays"] = len(o) / sec / 1e6
+                sec = median_time(lambda: tr.run(prepared, th), repeats)
+                fig[f"rtpy_unsorted_{th}t_mrays"] = len(o) / sec / 1e6
+                continue
+            sec = median_time(lambda: tr.run(prepared, th), repeats)
+            fig[f"{tracer}_{th}t_mrays"] = len(o) / sec / 1e6
+        out["rays"][rname] = {"n_rays": len(o), "figures": fig,
+                              "hits": tr.run(prepared, threads[0])}
+    return out
+
+
+def in_own_process(*job):
+    """measure(*job) in a fresh spawned process; the caller waits, so none overlap."""
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as ex:
+        return ex.submit(measure, *job).result()
+
+
+def throughput(args, notes):
     results = []
-    for sname, (v, f) in scenes.items():
-        lo, hi = v.min(0), v.max(0)
-        tracers = make_peers(v, f, args.peers, notes)
-        rays = {
-            "coherent": coherent_rays(lo, hi, res=int(round(args.rays ** 0.5))),
-            "incoherent": incoherent_rays(lo, hi, args.rays),
-        }
-        for rname, (o, d) in rays.items():
+    for sname in SCENES:
+        got = {}
+        for name in TRACERS:
+            if name not in args.peers:
+                continue
+            try:
+                got[name] = in_own_process(name, sname, args.rays, args.threads, args.repeats)
+            except Exception as e:  # a missing or broken peer is reported, not fatal
+                notes.append(f"{name} unavailable: {type(e).__name__}: {e}")
+        if not got:
+            continue
+        any_res = next(iter(got.values()))
+        for rname in ("coherent", "incoherent"):
+            row = {"scene": sname, "triangles": any_res["triangles"], "rays": rname,
+                   "n_rays": any_res["rays"][rname]["n_rays"]}
             hits = {}
-            row = {"scene": sname, "triangles": len(f), "rays": rname, "n_rays": len(o)}
-            for tr in tracers:
-                prepared = tr.prepare(o, d)
-                row[f"{tr.name}_build_s"] = tr.build_s
-                for th in args.threads:
-                    if tr.name == "rtpy" and rname == "incoherent":
-                        sec = median_time(lambda: tr.run(prepared, th, sort=True), args.repeats)
-                        row[f"rtpy_{th}t_mrays"] = len(o) / sec / 1e6
-                        sec = median_time(lambda: tr.run(prepared, th), args.repeats)
-                        row[f"rtpy_unsorted_{th}t_mrays"] = len(o) / sec / 1e6
-                        continue
-                    sec = median_time(lambda: tr.run(prepared, th), args.repeats)
-                    row[f"{tr.name}_{th}t_mrays"] = len(o) / sec / 1e6
-                hits[tr.name] = tr.run(prepared, args.threads[0])
-                del prepared
+            for name, res in got.items():
+                row[f"{name}_build_s"] = res["build_s"]
+                row.update(res["rays"][rname]["figures"])
+                hits[name] = res["rays"][rname]["hits"]
             for peer in ("embreex", "mitsuba"):
                 if peer in hits and "rtpy" in hits:
                     row[f"agree_{peer}"] = float(np.mean(hits[peer] == hits["rtpy"]))
@@ -257,7 +285,6 @@ def throughput(args, notes):
                 row["hit_fraction"] = float(hits["rtpy"].mean())
             results.append(row)
             print_row(row, args.threads)
-        del tracers
     return results
 
 
