@@ -536,6 +536,14 @@ if numba.config.DISABLE_JIT:
     @numba.njit
     def _new_stack_f64():
         return np.empty(STACK_SIZE, np.float64)
+
+    @numba.njit
+    def _new_lane_stacks_i32():
+        return np.empty(LANE_STACKS, np.int32)
+
+    @numba.njit
+    def _new_lane_stacks_f64():
+        return np.empty(LANE_STACKS, np.float64)
 else:
     def _alloca_intrinsic(nbty):
         @intrinsic
@@ -565,6 +573,14 @@ else:
     @numba.njit(inline="always")
     def _new_stack_f64():
         return numba.carray(_alloca_f64(STACK_SIZE), STACK_SIZE)
+
+    @numba.njit(inline="always")
+    def _new_lane_stacks_i32():
+        return numba.carray(_alloca_i32(LANE_STACKS), LANE_STACKS)
+
+    @numba.njit(inline="always")
+    def _new_lane_stacks_f64():
+        return numba.carray(_alloca_f64(LANE_STACKS), LANE_STACKS)
 
 
 @scalar
@@ -670,11 +686,83 @@ else:
         return sig, codegen
 
 
-@scalar
-def _cswap(ta, ra, tb, rb):
-    """Compare-exchange of two (t, ref) pairs: the smaller t first, branch-free."""
-    c = tb < ta
-    return (tb if c else ta), (rb if c else ra), (ta if c else tb), (ra if c else rb)
+MISS_KEY = 2.0 ** 1023  # `_order4`'s key of a missed box (finite, so its low bits stay a number)
+
+
+def _order4_python(t0, t1, t2, t3):
+    """Sort the four entry distances of `_box4` (inf = missed): returns the keys k0 <= k1 <=
+    k2 <= k3, the child index j of each, and h, the number of boxes hit. A key is t with
+    its two lowest mantissa bits replaced by j: t >= 0, so the bits of a double sort as
+    integers do, and a key is at most 3 ulp below its t (a pop may visit a node that
+    lies up to 3 ulp beyond the closest hit: harmless). Misses get MISS_KEY and sort last."""
+    ts = np.minimum(np.array([t0, t1, t2, t3], np.float64), MISS_KEY)
+    bits = (ts.view(np.int64) & ~np.int64(3)) | np.arange(4, dtype=np.int64)
+    keys = np.sort(bits.view(np.float64))
+    js = keys.view(np.int64) & 3
+    h = int(t0 < MISS_KEY) + int(t1 < MISS_KEY) + int(t2 < MISS_KEY) + int(t3 < MISS_KEY)
+    return (keys[0], keys[1], keys[2], keys[3], int(js[0]), int(js[1]), int(js[2]), int(js[3]), h)
+
+
+if numba.config.DISABLE_JIT:
+    _order4 = _order4_python
+else:
+    @intrinsic
+    def _order4(typingctx, t0, t1, t2, t3):
+        """`_order4_python` in vector registers: the keys are made with integer ops on a
+        <4 x i64>, sorted by the 5-comparator network (0,1)(2,3)(0,2)(1,3)(1,2) as
+        shuffles and min/max (keys are distinct and never NaN), so no branch depends on
+        the data: the scalar compare-exchange it replaces compiled to unpredictable jumps."""
+        f64, i64t = numba.types.float64, numba.types.int64
+        sig = numba.types.Tuple((f64,) * 4 + (i64t,) * 5)(t0, t1, t2, t3)
+
+        def codegen(context, builder, signature, args):
+            i32, i64 = ir.IntType(32), ir.IntType(64)
+            v4d, v4i = ir.VectorType(ir.DoubleType(), 4), ir.VectorType(i64, 4)
+            t = ir.Constant(v4d, ir.Undefined)
+            for lane in range(4):
+                x = context.cast(builder, args[lane], signature.args[lane], f64)
+                t = builder.insert_element(t, x, ir.Constant(i32, lane))
+            big = ir.Constant(v4d, [MISS_KEY] * 4)
+            hit = builder.fcmp_ordered("<", t, big)
+            t = builder.select(hit, t, big)
+            bits = builder.and_(builder.bitcast(t, v4i), ir.Constant(v4i, [~3] * 4))
+            keys = builder.bitcast(builder.or_(bits, ir.Constant(v4i, [0, 1, 2, 3])), v4d)
+
+            def stage(k, partner, pick):
+                other = builder.shuffle_vector(k, k, ir.Constant(v4i.__class__(i32, 4), partner))
+                lo = builder.select(builder.fcmp_ordered("<", k, other), k, other)
+                hi = builder.select(builder.fcmp_ordered("<", k, other), other, k)
+                return builder.shuffle_vector(lo, hi, ir.Constant(v4i.__class__(i32, 4), pick))
+
+            keys = stage(keys, [1, 0, 3, 2], [0, 5, 2, 7])
+            keys = stage(keys, [2, 3, 0, 1], [0, 1, 6, 7])
+            keys = stage(keys, [0, 2, 1, 3], [0, 1, 6, 3])
+            js = builder.and_(builder.bitcast(keys, v4i), ir.Constant(v4i, [3] * 4))
+            h = builder.call(builder.module.declare_intrinsic("llvm.ctpop", [ir.IntType(4)]),
+                             [builder.bitcast(hit, ir.IntType(4))])
+            out = [builder.extract_element(keys, ir.Constant(i32, k)) for k in range(4)]
+            out += [builder.extract_element(js, ir.Constant(i32, k)) for k in range(4)]
+            out.append(builder.zext(h, i64))
+            return context.make_tuple(builder, signature.return_type, out)
+        return sig, codegen
+
+
+@inline_scalar
+def _push_sorted(node_child, ref, st_t, st_ref, sp, scratch, h, k1, k2, k3, j0, j1, j2, j3):
+    """After `_order4` with h >= 1 boxes hit: push hits 2..h far to near (a miss goes to
+    the scratch slot instead, so there is no branch per child) and return the nearest
+    child, visited next without a trip through the stack, with the new stack size."""
+    top = sp + h - 2
+    p3 = top - 2 if h > 3 else scratch
+    p2 = top - 1 if h > 2 else scratch
+    p1 = top if h > 1 else scratch
+    st_t[p3] = k3
+    st_ref[p3] = node_child[ref, j3]
+    st_t[p2] = k2
+    st_ref[p2] = node_child[ref, j2]
+    st_t[p1] = k1
+    st_ref[p1] = node_child[ref, j1]
+    return node_child[ref, j0], sp + h - 1
 
 
 @inline_scalar
@@ -779,6 +867,44 @@ else:
         return sig, codegen
 
 
+@inline_scalar
+def _leaf_closest(tri_verts, leaf, kx, ky, kz, okx, oky, okz, sx, sy, sz,
+                  best_t, best_slot, best_b1, best_b2):
+    """Test the triangles of leaf ref `leaf` (< 0) against one ray: a packet of 4 through
+    the `_tri4` prefilter, the lanes it keeps through the exact watertight test. Returns
+    the closest hit so far (t, slot, b1, b2) and the number of triangles the leaf holds."""
+    r = ~leaf
+    start = r >> LEAF_BITS
+    cnt = (r & ((1 << LEAF_BITS) - 1)) + 1
+    for p in range(start >> 2, (start + cnt + 3) >> 2):
+        m = _tri4(tri_verts, p, kx, ky, kz, okx, oky, okz, sx, sy, sz)
+        if m == 0:
+            continue
+        for q in range(4):
+            if (m >> q) & 1:
+                i = 4 * p + q
+                t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, best_t)
+                if t < best_t:
+                    best_t = t
+                    best_slot = i
+                    best_b1 = b1
+                    best_b2 = b2
+    return best_t, best_slot, best_b1, best_b2, cnt
+
+
+@inline_scalar
+def _leaf_record(tri_verts, leaf, f, g, b):
+    """`_leaf_closest` for the ray whose record starts at b in f and g (`_setup_records`)."""
+    best_t, best_slot, best_b1, best_b2, cnt = _leaf_closest(
+        tri_verts, leaf, g[b + 6], g[b + 7], g[b + 8], f[b + 9], f[b + 10], f[b + 11],
+        f[b + 6], f[b + 7], f[b + 8], f[b + 12], g[b + 9], f[b + 13], f[b + 14])
+    f[b + 12] = best_t
+    f[b + 13] = best_b1
+    f[b + 14] = best_b2
+    g[b + 9] = best_slot
+    return cnt
+
+
 @scalar
 def _ray_setup(ox, oy, oz, dx, dy, dz):
     kx, ky, kz, sx, sy, sz = _shear(dx, dy, dz)
@@ -826,34 +952,11 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
             # trip through the stack, the other hits are pushed far-to-near after a
             # sorting network (misses go to the scratch slot: no unpredictable branches)
             n_box += 4
-            t0, t1, t2, t3 = _box4(node_bounds, ref, nx, ny, nz, fx, fy, fz,
-                                   ox, oy, oz, ix, iy, iz, best_t)
-            h = int(t0 < INF) + int(t1 < INF) + int(t2 < INF) + int(t3 < INF)
-            if h == 1:
-                j = 0 if t0 < INF else (1 if t1 < INF else (2 if t2 < INF else 3))
-                ref = node_child[ref, j]
-                continue
-            if h > 1:
-                r0 = node_child[ref, 0]
-                r1 = node_child[ref, 1]
-                r2 = node_child[ref, 2]
-                r3 = node_child[ref, 3]
-                t0, r0, t1, r1 = _cswap(t0, r0, t1, r1)
-                t2, r2, t3, r3 = _cswap(t2, r2, t3, r3)
-                t0, r0, t2, r2 = _cswap(t0, r0, t2, r2)
-                t1, r1, t3, r3 = _cswap(t1, r1, t3, r3)
-                t1, r1, t2, r2 = _cswap(t1, r1, t2, r2)
-                top = sp + h - 2
-                p3 = top - 2 if h > 3 else scratch
-                p2 = top - 1 if h > 2 else scratch
-                st_t[p3] = t3
-                st_ref[p3] = r3
-                st_t[p2] = t2
-                st_ref[p2] = r2
-                st_t[top] = t1
-                st_ref[top] = r1
-                sp += h - 1
-                ref = r0
+            k0, k1, k2, k3, j0, j1, j2, j3, h = _order4(*_box4(
+                node_bounds, ref, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, best_t))
+            if h > 0:
+                ref, sp = _push_sorted(node_child, ref, st_t, st_ref, sp, scratch,
+                                       h, k1, k2, k3, j0, j1, j2, j3)
                 continue
         elif ref >= 0:
             base = sp
@@ -871,24 +974,10 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
                     st_ref[p] = node_child[ref, j]
                     sp += 1
         elif ref < 0:
-            r = ~ref
-            start = r >> LEAF_BITS
-            cnt = (r & ((1 << LEAF_BITS) - 1)) + 1
+            best_t, best_slot, best_b1, best_b2, cnt = _leaf_closest(
+                tri_verts, ref, kx, ky, kz, okx, oky, okz, sx, sy, sz,
+                best_t, best_slot, best_b1, best_b2)
             n_tri += cnt
-            for p in range(start >> 2, (start + cnt + 3) >> 2):
-                m = _tri4(tri_verts, p, kx, ky, kz, okx, oky, okz, sx, sy, sz)
-                if m == 0:
-                    continue
-                for q in range(4):
-                    if (m >> q) & 1:
-                        i = 4 * p + q
-                        t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz,
-                                              sx, sy, sz, best_t)
-                        if t < best_t:
-                            best_t = t
-                            best_slot = i
-                            best_b1 = b1
-                            best_b2 = b2
         # pop the nearest entry that may still hold a closer hit
         found = False
         while sp > 0:
@@ -970,7 +1059,8 @@ def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_off
     return False, n_box, n_tri
 
 
-PACKET = 4            # rays traced together by `_closest_packet`
+PACKET = 4            # rays traced together by `_closest_packet` and `_closest_interleaved`
+LANE_STACKS = PACKET * STACK_SIZE  # one traversal stack per ray of `_closest_interleaved`
 PACKET_COS = 0.995    # ... when every pair of their directions is this close (and same octant)
 
 
@@ -995,19 +1085,9 @@ def _coherent(origins, directions, r0):
 
 
 @inline_scalar
-def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
-                    mesh_id, origins, directions, t_max, r0, t_out, tri_out, boxes, tris):
-    """`mesh_closest` for the PACKET rays r0.. at once (docs/bvh.md, "Ray packets"): one
-    walk of the tree; a node's four boxes are tested against every ray (independent
-    chains, so the tests overlap), a child is entered when any ray hits it, at the
-    smallest entry distance; every ray tests every visited leaf, each with its own
-    closest t. Same hits as `mesh_closest` (the triangle tests are exact; only the
-    choice between two hits at exactly the same t may differ)."""
-    f = _new_stack_f64()   # per ray q: f[16 q + ...] ox oy oz ix iy iz sx sy sz okx oky okz best_t b1 b2
-    g = _new_stack_i32()   # per ray q: g[16 q + ...] nx ny nz fx fy fz kx ky kz best_slot
-    st_ref = _new_stack_i32()
-    st_t = _new_stack_f64()
-    scratch = STACK_SIZE - 1
+def _setup_records(f, g, origins, directions, t_max, r0):
+    """The per-ray constants of rays r0 .. r0 + PACKET - 1 in the records f (float) and g
+    (int) of `_closest_packet` and `_closest_interleaved`, 16 entries per ray."""
     for q in range(PACKET):
         r = r0 + q
         ox = origins[r, 0]
@@ -1049,6 +1129,23 @@ def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, 
         g[b + 7] = ky
         g[b + 8] = kz
         g[b + 9] = -1
+
+
+@inline_scalar
+def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
+                    mesh_id, origins, directions, t_max, r0, t_out, tri_out, boxes, tris):
+    """`mesh_closest` for the PACKET rays r0.. at once (docs/bvh.md, "Ray packets"): one
+    walk of the tree; a node's four boxes are tested against every ray (independent
+    chains, so the tests overlap), a child is entered when any ray hits it, at the
+    smallest entry distance; every ray tests every visited leaf, each with its own
+    closest t. Same hits as `mesh_closest` (the triangle tests are exact; only the
+    choice between two hits at exactly the same t may differ)."""
+    f = _new_stack_f64()   # per ray q: f[16 q + ...] ox oy oz ix iy iz sx sy sz okx oky okz best_t b1 b2
+    g = _new_stack_i32()   # per ray q: g[16 q + ...] nx ny nz fx fy fz kx ky kz best_slot
+    _setup_records(f, g, origins, directions, t_max, r0)
+    st_ref = _new_stack_i32()
+    st_t = _new_stack_f64()
+    scratch = STACK_SIZE - 1
     n_box = 0
     n_tri = 0
     if tri_offset[mesh_id + 1] > tri_offset[mesh_id]:
@@ -1070,56 +1167,15 @@ def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, 
                     c1 = t1 if t1 < c1 else c1
                     c2 = t2 if t2 < c2 else c2
                     c3 = t3 if t3 < c3 else c3
-                h = int(c0 < INF) + int(c1 < INF) + int(c2 < INF) + int(c3 < INF)
-                if h == 1:
-                    j = 0 if c0 < INF else (1 if c1 < INF else (2 if c2 < INF else 3))
-                    ref = node_child[ref, j]
-                    continue
-                if h > 1:
-                    r_0 = node_child[ref, 0]
-                    r_1 = node_child[ref, 1]
-                    r_2 = node_child[ref, 2]
-                    r_3 = node_child[ref, 3]
-                    c0, r_0, c1, r_1 = _cswap(c0, r_0, c1, r_1)
-                    c2, r_2, c3, r_3 = _cswap(c2, r_2, c3, r_3)
-                    c0, r_0, c2, r_2 = _cswap(c0, r_0, c2, r_2)
-                    c1, r_1, c3, r_3 = _cswap(c1, r_1, c3, r_3)
-                    c1, r_1, c2, r_2 = _cswap(c1, r_1, c2, r_2)
-                    top = sp + h - 2
-                    p3 = top - 2 if h > 3 else scratch
-                    p2 = top - 1 if h > 2 else scratch
-                    st_t[p3] = c3
-                    st_ref[p3] = r_3
-                    st_t[p2] = c2
-                    st_ref[p2] = r_2
-                    st_t[top] = c1
-                    st_ref[top] = r_1
-                    sp += h - 1
-                    ref = r_0
+                k0, k1, k2, k3, j0, j1, j2, j3, h = _order4(c0, c1, c2, c3)
+                if h > 0:
+                    ref, sp = _push_sorted(node_child, ref, st_t, st_ref, sp, scratch,
+                                           h, k1, k2, k3, j0, j1, j2, j3)
                     continue
             else:
-                rr = ~ref
-                start = rr >> LEAF_BITS
-                cnt = (rr & ((1 << LEAF_BITS) - 1)) + 1
+                for q in range(PACKET):
+                    cnt = _leaf_record(tri_verts, ref, f, g, 16 * q)
                 n_tri += cnt
-                for p in range(start >> 2, (start + cnt + 3) >> 2):
-                    for q in range(PACKET):
-                        b = 16 * q
-                        m = _tri4(tri_verts, p, g[b + 6], g[b + 7], g[b + 8], f[b + 9], f[b + 10],
-                                  f[b + 11], f[b + 6], f[b + 7], f[b + 8])
-                        if m == 0:
-                            continue
-                        for lane in range(4):
-                            if (m >> lane) & 1:
-                                i = 4 * p + lane
-                                t, b1, b2 = _tri_test(tri_verts, i, g[b + 6], g[b + 7], g[b + 8],
-                                                      f[b + 9], f[b + 10], f[b + 11],
-                                                      f[b + 6], f[b + 7], f[b + 8], f[b + 12])
-                                if t < f[b + 12]:
-                                    f[b + 12] = t
-                                    f[b + 13] = b1
-                                    f[b + 14] = b2
-                                    g[b + 9] = i
             # pop the nearest entry that may still hold a closer hit for some ray
             worst = f[12]
             for q in range(1, PACKET):
@@ -1145,6 +1201,71 @@ def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, 
             tri_out[r] = tri_index[slot]
         boxes[r] = n_box
         tris[r] = n_tri
+
+
+@inline_scalar
+def _closest_interleaved(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
+                         mesh_id, origins, directions, t_max, r0, t_out, tri_out, boxes, tris):
+    """`mesh_closest` for the PACKET independent rays r0.. (docs/bvh.md, "Interleaved
+    traversal"): each ray walks the tree on its own stack, and the rays take one step
+    (a node or a leaf) in turn. One ray's walk is a chain of dependent loads and
+    compares that keeps the CPU waiting; the steps of different rays do not depend on
+    each other, so the CPU overlaps them, and their cache misses too. The hits are
+    those of `mesh_closest` (the same tests in the same order for each ray)."""
+    f = _new_stack_f64()   # per ray q: f[16 q + ...] ox oy oz ix iy iz sx sy sz okx oky okz best_t b1 b2
+    g = _new_stack_i32()   # per ray q: g[16 q + ...] nx .. kz best_slot ref sp n_box n_tri
+    _setup_records(f, g, origins, directions, t_max, r0)
+    st_ref = _new_lane_stacks_i32()  # ray q's stack: entries q STACK_SIZE ..
+    st_t = _new_lane_stacks_f64()    # .. (q + 1) STACK_SIZE - 1, the last a scratch slot
+    active = 0
+    if tri_offset[mesh_id + 1] > tri_offset[mesh_id]:
+        active = (1 << PACKET) - 1
+    for q in range(PACKET):
+        b = 16 * q
+        g[b + 10] = node_offset[mesh_id]
+        g[b + 11] = q * STACK_SIZE
+        g[b + 12] = 0
+        g[b + 13] = 0
+    while active != 0:
+        for q in range(PACKET):
+            if not (active >> q) & 1:
+                continue
+            b = 16 * q
+            ref = g[b + 10]
+            sp = g[b + 11]
+            if ref >= 0:
+                g[b + 12] += 4
+                k0, k1, k2, k3, j0, j1, j2, j3, h = _order4(*_box4(
+                    node_bounds, ref, g[b], g[b + 1], g[b + 2], g[b + 3], g[b + 4], g[b + 5],
+                    f[b], f[b + 1], f[b + 2], f[b + 3], f[b + 4], f[b + 5], f[b + 12]))
+                if h > 0:
+                    ref, sp = _push_sorted(node_child, ref, st_t, st_ref, sp,
+                                           (q + 1) * STACK_SIZE - 1, h, k1, k2, k3, j0, j1, j2, j3)
+                    g[b + 10] = ref
+                    g[b + 11] = sp
+                    continue
+            else:
+                g[b + 13] += _leaf_record(tri_verts, ref, f, g, b)
+            # pop the nearest entry that may still hold a closer hit; none: the ray is done
+            best_t = f[b + 12]
+            found = False
+            while sp > q * STACK_SIZE:
+                sp -= 1
+                if st_t[sp] < best_t:
+                    found = True
+                    break
+            g[b + 10] = st_ref[sp]
+            g[b + 11] = sp
+            if not found:
+                active &= ~(1 << q)
+    for q in range(PACKET):
+        r = r0 + q
+        b = 16 * q
+        slot = g[b + 9]
+        t_out[r] = INF if slot < 0 else f[b + 12]
+        tri_out[r] = -1 if slot < 0 else tri_index[slot]
+        boxes[r] = g[b + 12]
+        tris[r] = g[b + 13]
 
 
 @scalar
@@ -1207,10 +1328,15 @@ def intersect_closest_batch(origins, directions, t_max, node_bounds, node_child,
     n_groups = (n + PACKET - 1) // PACKET
     for grp in numba.prange(n_groups):
         r0 = grp * PACKET
-        if r0 + PACKET <= n and node_bounds.shape[2] == 4 and _coherent(origins, directions, r0):
-            _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset,
-                            tri_offset, mesh_id, origins, directions, t_max, r0,
-                            t_out, tri_out, boxes, tris)
+        if r0 + PACKET <= n and node_bounds.shape[2] == 4:
+            if _coherent(origins, directions, r0):
+                _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset,
+                                tri_offset, mesh_id, origins, directions, t_max, r0,
+                                t_out, tri_out, boxes, tris)
+            else:
+                _closest_interleaved(node_bounds, node_child, tri_verts, tri_index, node_offset,
+                                     tri_offset, mesh_id, origins, directions, t_max, r0,
+                                     t_out, tri_out, boxes, tris)
             continue
         for r in range(r0, min(r0 + PACKET, n)):
             t, tri, b1, b2, nb, nt = mesh_closest(
