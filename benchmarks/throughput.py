@@ -7,8 +7,9 @@ in the unit cube. Rays: coherent (1000 x 1000 pinhole camera) and incoherent (or
 a sphere around the bounds, aimed at a random point inside them). Every figure is the
 median of 3 timed runs after a warm-up; Mrays/s = rays / seconds. Also: build time and
 bytes per triangle for soups of 10^3..10^6 triangles, and time per ray across sizes.
-rtpy's incoherent figures sort the rays by entry point first (`intersect_closest_sorted`,
-sorting time included); the unsorted figure is reported beside it.
+rtpy's incoherent figures come from `intersect_closest_sorted`, which sorts the rays by
+entry point first when the mesh is larger than bvh.SORT_MIN_BYTES (sorting time
+included; "sorted" below); the figure without it is reported beside ("unsorted").
 rtpy's coherent figures come from `intersect_closest_batch`, which traces camera rays
 (shared origin) as packets of 4 by itself.
 A peer that cannot be imported is reported as unavailable; rtpy's figures still run.
@@ -142,7 +143,7 @@ class Rtpy:
         return (np.ascontiguousarray(o), np.ascontiguousarray(d), np.full(len(o), np.inf))
 
     def run(self, rays, threads, sort=False):
-        """Incoherent batches are sorted by entry point first (sorting time included)."""
+        """Incoherent batches go through the sorting policy (sorting time included)."""
         numba.set_num_threads(threads)
         o, d, tm = rays
         trace = B.intersect_closest_sorted if sort else B.intersect_closest_batch
@@ -378,7 +379,7 @@ def main(argv=None):
                                  f"{row['scene']} {row['rays']}: {row[f'agree_{peer}']:.6f}")
     if not args.no_scaling:
         print("\nscaling: soups (n * size^2 fixed) and UV spheres of n triangles, "
-              "2e5 incoherent rays (sorted), 1 thread")
+              "2e5 incoherent rays (sorted when > SORT_MIN_BYTES), 1 thread")
         out["scaling"], out["time_per_ray_growth_1e3_to_1e6"] = scaling(args)
         for kind, g in out["time_per_ray_growth_1e3_to_1e6"].items():
             print(f"time per ray 1e6 / 1e3, {kind}: {g['sorted']:.2f}x sorted, "

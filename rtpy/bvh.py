@@ -1495,10 +1495,23 @@ def mesh_bounds(packed, mesh_id):
     return b[0:3].min(axis=1), b[3:6].max(axis=1)
 
 
+SORT_MIN_BYTES = 8 * 2 ** 20  # smaller meshes are traced unsorted (docs/bvh.md, "Ray reordering")
+
+
 def intersect_closest_sorted(origins, directions, t_max, node_bounds, node_child, tri_verts,
-                             tri_index, node_offset, tri_offset, mesh_id):
+                             tri_index, node_offset, tri_offset, mesh_id,
+                             min_bytes=SORT_MIN_BYTES):
     """`intersect_closest_batch` for incoherent rays: sort the rays by where they enter
-    the mesh's box (`ray_sort_keys`), trace in that order, return in the caller's order."""
+    the mesh's box (`ray_sort_keys`), trace in that order, return in the caller's order.
+    A mesh whose nodes and triangles take less than `min_bytes` stays in the caches
+    without the sort, which would cost more than it saves: its rays are traced as given."""
+    nodes = node_offset[mesh_id + 1] - node_offset[mesh_id]
+    slots = tri_offset[mesh_id + 1] - tri_offset[mesh_id]
+    size = nodes * (node_bounds[0].nbytes + node_child[0].nbytes) + slots * (
+        tri_verts[0].nbytes // LANES + tri_index.itemsize)
+    if size < min_bytes:
+        return intersect_closest_batch(origins, directions, t_max, node_bounds, node_child,
+                                       tri_verts, tri_index, node_offset, tri_offset, mesh_id)
     b = node_bounds[node_offset[mesh_id]].astype(np.float64)
     lo, hi = b[0:3].min(axis=1), b[3:6].max(axis=1)
     perm = radix_argsort(ray_sort_keys(origins, directions, lo, hi))

@@ -221,10 +221,11 @@ def test_sorted_batch_returns_the_same_hits_in_the_callers_order():
     rng = np.random.default_rng(11)
     p = B.pack_meshes([B.build_mesh_bvh(*soup(rng, 3000, 0.05))])
     o, d, tm = random_rays(rng, 5000, lo=-2, hi=3)
-    a = B.intersect_closest_sorted(o, d, tm, *p.arrays, 0)
     b = closest(p, o, d, tm)
-    for x, y in zip(a, b):
-        np.testing.assert_array_equal(x, y)
+    for min_bytes in (0, B.SORT_MIN_BYTES):  # sorted, and traced as given (a small mesh)
+        a = B.intersect_closest_sorted(o, d, tm, *p.arrays, 0, min_bytes=min_bytes)
+        for x, y in zip(a, b):
+            np.testing.assert_array_equal(x, y)
 
 
 @FAST
