@@ -5,7 +5,8 @@
 
 For each scene: wall time of `rtpy render` as a user runs it (a new process,
 numba cache warm: start-up, Lua, JIT cache loading, tracing and PNG writing
-included; median of --runs), the in-process render time, rays per second and
+included; median and minimum of --runs: the machine is shared, and the minimum is
+what the code can do when nothing else runs), the in-process render time, rays per second and
 seconds per stage, with and without -n. `--cold` adds one run with an empty
 numba cache (compile time included). A benchmark, never a test.
 """
@@ -84,20 +85,20 @@ def main() -> None:
             print(f"cold start (empty numba cache, 1x1 render): {cold:.2f} s")
         warm = statistics.median(wall_time(CORPUS_SCENES[0], ["--size", "1x1"]) for _ in range(a.runs))
         print(f"warm start (1x1 render): {warm:.3f} s")
-        print(f"{'scene':34} {'wall s':>7} {'render s':>8} {'Mrays/s':>8} {'prims/ray':>9} {'boxes/ray':>9}"
+        print(f"{'scene':38} {'wall s':>7} {'min s':>6} {'render s':>8} {'Mrays/s':>8} {'prims/ray':>9} {'boxes/ray':>9}"
               + ("  -n: render s, prims/ray" if a.brute else ""))
         for scene in CORPUS_SCENES + [ROOT / "scenes" / "demo.lua"]:
             if not scene.is_file():
                 continue
             walls = [wall_time(scene, ["--size", a.size]) for _ in range(a.runs)]
             row = {"scene": f"{scene.parent.name}/{scene.name}", "wall_s": statistics.median(walls),
-                   **in_process(scene, size)}
+                   "wall_min_s": min(walls), **in_process(scene, size)}
             if a.brute:
                 row["brute"] = in_process(scene, size, use_bounds=False)
             rows.append(row)
             extra = (f"  {row['brute']['render_s']:8.3f} {row['brute']['prim_tests_per_ray']:9.1f}"
                      if a.brute else "")
-            print(f"{row['scene']:34} {row['wall_s']:7.3f} {row['render_s']:8.3f} {row['mrays_per_s']:8.2f}"
+            print(f"{row['scene']:38} {row['wall_s']:7.3f} {row['wall_min_s']:6.3f} {row['render_s']:8.3f} {row['mrays_per_s']:8.2f}"
                   f" {row['prim_tests_per_ray']:9.2f} {row['box_tests_per_ray']:9.2f}{extra}", flush=True)
         rows.append({"warm_start_s": warm})
     if a.json:
