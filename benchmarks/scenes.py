@@ -31,11 +31,19 @@ TRANSPORT = {"mirrors": [["-d", d] for d in ("0", "1", "3", "10")],
              "room": [["-s", s] for s in ("1", "4", "10")]}
 
 
+# A user's Python caches the bytecode of rtpy's modules after the first run. A shell
+# with PYTHONDONTWRITEBYTECODE set (this sandbox has it) recompiles every module of
+# rtpy on every start instead: 0.06-0.09 s more per render, measured. The renders
+# timed here run with Python's default.
+USER_ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
 def wall_time(scene: Path, args: list[str], env=None) -> float:
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
         subprocess.run([sys.executable, "-m", "rtpy", "render", str(scene), "-q", "-f",
-                        "-o", str(Path(tmp) / "out.png"), *args], check=True, env=env)
+                        "-o", str(Path(tmp) / "out.png"), *args], check=True,
+                       env=USER_ENV if env is None else env)
         return time.perf_counter() - start
 
 
@@ -80,9 +88,10 @@ def main() -> None:
     else:
         if a.cold:
             with tempfile.TemporaryDirectory() as cache:
-                env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+                env = dict(USER_ENV, NUMBA_CACHE_DIR=cache)
                 cold = wall_time(CORPUS_SCENES[0], ["--size", "1x1"], env)
             print(f"cold start (empty numba cache, 1x1 render): {cold:.2f} s")
+        wall_time(CORPUS_SCENES[0], ["--size", "1x1"])  # numba's and Python's caches filled
         warm = statistics.median(wall_time(CORPUS_SCENES[0], ["--size", "1x1"]) for _ in range(a.runs))
         print(f"warm start (1x1 render): {warm:.3f} s")
         print(f"{'scene':38} {'wall s':>7} {'min s':>6} {'render s':>8} {'Mrays/s':>8} {'prims/ray':>9} {'boxes/ray':>9}"
