@@ -8,8 +8,10 @@ a sphere around the bounds, aimed at a random point inside them). Every figure i
 median of 3 timed runs after a warm-up; Mrays/s = rays / seconds. Also: build time and
 bytes per triangle for soups of 10^3..10^6 triangles, and time per ray across sizes.
 rtpy's incoherent figures come from `intersect_closest_sorted`, which sorts the rays by
-entry point first when the mesh is larger than bvh.SORT_MIN_BYTES (sorting time
-included; "sorted" below); the figure without it is reported beside ("unsorted").
+entry point first when the mesh takes at least bvh.SORT_MIN_BYTES (sorting time
+included); the figure of `intersect_closest_batch` alone is reported beside it
+("unsort"). Under that policy the icosphere (7 MB) is not sorted, so both its columns
+time the same code.
 rtpy's coherent figures come from `intersect_closest_batch`, which traces camera rays
 (shared origin) as packets of 4 by itself.
 A peer that cannot be imported is reported as unavailable; rtpy's figures still run.
@@ -379,7 +381,7 @@ def main(argv=None):
                                  f"{row['scene']} {row['rays']}: {row[f'agree_{peer}']:.6f}")
     if not args.no_scaling:
         print("\nscaling: soups (n * size^2 fixed) and UV spheres of n triangles, "
-              "2e5 incoherent rays (sorted when > SORT_MIN_BYTES), 1 thread")
+              "2e5 incoherent rays (sorted when >= SORT_MIN_BYTES), 1 thread")
         out["scaling"], out["time_per_ray_growth_1e3_to_1e6"] = scaling(args)
         for kind, g in out["time_per_ray_growth_1e3_to_1e6"].items():
             print(f"time per ray 1e6 / 1e3, {kind}: {g['sorted']:.2f}x sorted, "

@@ -690,17 +690,19 @@ MISS_KEY = 2.0 ** 1023  # `_order4`'s key of a missed box (finite, so its low bi
 
 
 def _order4_python(t0, t1, t2, t3):
-    """Sort the four entry distances of `_box4` (inf = missed): returns the keys k0 <= k1 <=
-    k2 <= k3, the child index j of each, and h, the number of boxes hit. A key is t with
-    its two lowest mantissa bits replaced by j: t >= 0, so the bits of a double sort as
-    integers do, and a key is at most 3 ulp below its t (a pop may visit a node that
-    lies up to 3 ulp beyond the closest hit: harmless). Misses get MISS_KEY and sort last."""
+    """Sort the four entry distances of `_box4` (inf = missed): returns the distances in
+    increasing order, each rounded down by at most 3 ulp, the child index j of each, and
+    h, the number of boxes hit. The sort is on keys: the bits of t (t >= 0, so they sort
+    as integers do) with the two lowest replaced by j, which makes the keys distinct;
+    misses get MISS_KEY and sort last. A returned distance is its key with those two bits
+    cleared, so it is never above t: a pop that drops entries at or beyond the closest
+    hit can then never drop a child that holds a closer one."""
     ts = np.minimum(np.array([t0, t1, t2, t3], np.float64), MISS_KEY)
-    bits = (ts.view(np.int64) & ~np.int64(3)) | np.arange(4, dtype=np.int64)
-    keys = np.sort(bits.view(np.float64))
-    js = keys.view(np.int64) & 3
+    keys = np.sort((ts.view(np.int64) & ~np.int64(3)) | np.arange(4, dtype=np.int64))
+    dist = (keys & ~np.int64(3)).view(np.float64)
+    js = keys & 3
     h = int(t0 < MISS_KEY) + int(t1 < MISS_KEY) + int(t2 < MISS_KEY) + int(t3 < MISS_KEY)
-    return (keys[0], keys[1], keys[2], keys[3], int(js[0]), int(js[1]), int(js[2]), int(js[3]), h)
+    return (dist[0], dist[1], dist[2], dist[3], int(js[0]), int(js[1]), int(js[2]), int(js[3]), h)
 
 
 if numba.config.DISABLE_JIT:
@@ -708,16 +710,17 @@ if numba.config.DISABLE_JIT:
 else:
     @intrinsic
     def _order4(typingctx, t0, t1, t2, t3):
-        """`_order4_python` in vector registers: the keys are made with integer ops on a
-        <4 x i64>, sorted by the 5-comparator network (0,1)(2,3)(0,2)(1,3)(1,2) as
-        shuffles and min/max (keys are distinct and never NaN), so no branch depends on
-        the data: the scalar compare-exchange it replaces compiled to unpredictable jumps."""
+        """`_order4_python` in vector registers: the keys are made and compared as
+        <4 x i64> (so denormal t, as near 0, sort right whatever the FP mode), sorted by
+        the 5-comparator network (0,1)(2,3)(0,2)(1,3)(1,2) as shuffles and selects, with
+        no branch that depends on the data."""
         f64, i64t = numba.types.float64, numba.types.int64
         sig = numba.types.Tuple((f64,) * 4 + (i64t,) * 5)(t0, t1, t2, t3)
 
         def codegen(context, builder, signature, args):
             i32, i64 = ir.IntType(32), ir.IntType(64)
             v4d, v4i = ir.VectorType(ir.DoubleType(), 4), ir.VectorType(i64, 4)
+            v4i32 = ir.VectorType(i32, 4)
             t = ir.Constant(v4d, ir.Undefined)
             for lane in range(4):
                 x = context.cast(builder, args[lane], signature.args[lane], f64)
@@ -725,22 +728,25 @@ else:
             big = ir.Constant(v4d, [MISS_KEY] * 4)
             hit = builder.fcmp_ordered("<", t, big)
             t = builder.select(hit, t, big)
-            bits = builder.and_(builder.bitcast(t, v4i), ir.Constant(v4i, [~3] * 4))
-            keys = builder.bitcast(builder.or_(bits, ir.Constant(v4i, [0, 1, 2, 3])), v4d)
+            low = ir.Constant(v4i, [3] * 4)
+            keys = builder.or_(builder.and_(builder.bitcast(t, v4i), builder.not_(low)),
+                               ir.Constant(v4i, [0, 1, 2, 3]))
 
             def stage(k, partner, pick):
-                other = builder.shuffle_vector(k, k, ir.Constant(v4i.__class__(i32, 4), partner))
-                lo = builder.select(builder.fcmp_ordered("<", k, other), k, other)
-                hi = builder.select(builder.fcmp_ordered("<", k, other), other, k)
-                return builder.shuffle_vector(lo, hi, ir.Constant(v4i.__class__(i32, 4), pick))
+                other = builder.shuffle_vector(k, k, ir.Constant(v4i32, partner))
+                less = builder.icmp_signed("<", k, other)
+                lo = builder.select(less, k, other)
+                hi = builder.select(less, other, k)
+                return builder.shuffle_vector(lo, hi, ir.Constant(v4i32, pick))
 
             keys = stage(keys, [1, 0, 3, 2], [0, 5, 2, 7])
             keys = stage(keys, [2, 3, 0, 1], [0, 1, 6, 7])
             keys = stage(keys, [0, 2, 1, 3], [0, 1, 6, 3])
-            js = builder.and_(builder.bitcast(keys, v4i), ir.Constant(v4i, [3] * 4))
+            dist = builder.bitcast(builder.and_(keys, builder.not_(low)), v4d)
+            js = builder.and_(keys, low)
             h = builder.call(builder.module.declare_intrinsic("llvm.ctpop", [ir.IntType(4)]),
                              [builder.bitcast(hit, ir.IntType(4))])
-            out = [builder.extract_element(keys, ir.Constant(i32, k)) for k in range(4)]
+            out = [builder.extract_element(dist, ir.Constant(i32, k)) for k in range(4)]
             out += [builder.extract_element(js, ir.Constant(i32, k)) for k in range(4)]
             out.append(builder.zext(h, i64))
             return context.make_tuple(builder, signature.return_type, out)
@@ -763,6 +769,18 @@ def _push_sorted(node_child, ref, st_t, st_ref, sp, scratch, h, k1, k2, k3, j0, 
     st_t[p1] = k1
     st_ref[p1] = node_child[ref, j1]
     return node_child[ref, j0], sp + h - 1
+
+
+@inline_scalar
+def _pop(st_t, st_ref, sp, base, t_limit):
+    """Pop the stack (entries base .. sp - 1) down to the nearest entry that may still
+    hold a hit closer than t_limit; the others are dropped without touching their nodes.
+    Returns (found, its ref, the new stack size)."""
+    while sp > base:
+        sp -= 1
+        if st_t[sp] < t_limit:
+            return True, st_ref[sp], sp
+    return False, -1, sp
 
 
 @inline_scalar
@@ -949,10 +967,10 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
     while True:
         if ref >= 0 and width == 4:
             # all four boxes at once; the nearest hit child is visited next without a
-            # trip through the stack, the other hits are pushed far-to-near after a
-            # sorting network (misses go to the scratch slot: no unpredictable branches)
+            # trip through the stack, the other hits are pushed far-to-near after
+            # `_order4` sorts them (misses go to the scratch slot: no branch per child)
             n_box += 4
-            k0, k1, k2, k3, j0, j1, j2, j3, h = _order4(*_box4(
+            _, k1, k2, k3, j0, j1, j2, j3, h = _order4(*_box4(
                 node_bounds, ref, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, best_t))
             if h > 0:
                 ref, sp = _push_sorted(node_child, ref, st_t, st_ref, sp, scratch,
@@ -978,16 +996,9 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
                 tri_verts, ref, kx, ky, kz, okx, oky, okz, sx, sy, sz,
                 best_t, best_slot, best_b1, best_b2)
             n_tri += cnt
-        # pop the nearest entry that may still hold a closer hit
-        found = False
-        while sp > 0:
-            sp -= 1
-            if st_t[sp] < best_t:
-                found = True
-                break
+        found, ref, sp = _pop(st_t, st_ref, sp, 0, best_t)
         if not found:
             break
-        ref = st_ref[sp]
     if best_slot < 0:
         return INF, -1, 0.0, 0.0, n_box, n_tri
     return best_t, tri_index[best_slot], best_b1, best_b2, n_box, n_tri
@@ -1167,7 +1178,7 @@ def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, 
                     c1 = t1 if t1 < c1 else c1
                     c2 = t2 if t2 < c2 else c2
                     c3 = t3 if t3 < c3 else c3
-                k0, k1, k2, k3, j0, j1, j2, j3, h = _order4(c0, c1, c2, c3)
+                _, k1, k2, k3, j0, j1, j2, j3, h = _order4(c0, c1, c2, c3)
                 if h > 0:
                     ref, sp = _push_sorted(node_child, ref, st_t, st_ref, sp, scratch,
                                            h, k1, k2, k3, j0, j1, j2, j3)
@@ -1176,19 +1187,12 @@ def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, 
                 for q in range(PACKET):
                     cnt = _leaf_record(tri_verts, ref, f, g, 16 * q)
                 n_tri += cnt
-            # pop the nearest entry that may still hold a closer hit for some ray
-            worst = f[12]
+            worst = f[12]  # an entry is dropped only if it is beyond every ray's closest hit
             for q in range(1, PACKET):
                 worst = f[16 * q + 12] if f[16 * q + 12] > worst else worst
-            found = False
-            while sp > 0:
-                sp -= 1
-                if st_t[sp] < worst:
-                    found = True
-                    break
+            found, ref, sp = _pop(st_t, st_ref, sp, 0, worst)
             if not found:
                 break
-            ref = st_ref[sp]
     for q in range(PACKET):
         r = r0 + q
         b = 16 * q
@@ -1235,7 +1239,7 @@ def _closest_interleaved(node_bounds, node_child, tri_verts, tri_index, node_off
             sp = g[b + 11]
             if ref >= 0:
                 g[b + 12] += 4
-                k0, k1, k2, k3, j0, j1, j2, j3, h = _order4(*_box4(
+                _, k1, k2, k3, j0, j1, j2, j3, h = _order4(*_box4(
                     node_bounds, ref, g[b], g[b + 1], g[b + 2], g[b + 3], g[b + 4], g[b + 5],
                     f[b], f[b + 1], f[b + 2], f[b + 3], f[b + 4], f[b + 5], f[b + 12]))
                 if h > 0:
@@ -1246,17 +1250,11 @@ def _closest_interleaved(node_bounds, node_child, tri_verts, tri_index, node_off
                     continue
             else:
                 g[b + 13] += _leaf_record(tri_verts, ref, f, g, b)
-            # pop the nearest entry that may still hold a closer hit; none: the ray is done
-            best_t = f[b + 12]
-            found = False
-            while sp > q * STACK_SIZE:
-                sp -= 1
-                if st_t[sp] < best_t:
-                    found = True
-                    break
-            g[b + 10] = st_ref[sp]
-            g[b + 11] = sp
-            if not found:
+            found, ref, sp = _pop(st_t, st_ref, sp, q * STACK_SIZE, f[b + 12])
+            if found:
+                g[b + 10] = ref
+                g[b + 11] = sp
+            else:  # the ray is done
                 active &= ~(1 << q)
     for q in range(PACKET):
         r = r0 + q
@@ -1495,7 +1493,7 @@ def mesh_bounds(packed, mesh_id):
     return b[0:3].min(axis=1), b[3:6].max(axis=1)
 
 
-SORT_MIN_BYTES = 8 * 2 ** 20  # smaller meshes are traced unsorted (docs/bvh.md, "Ray reordering")
+SORT_MIN_BYTES = 8 * 2 ** 20  # 8 MiB; smaller meshes are traced unsorted (docs/bvh.md, "Ray reordering")
 
 
 def intersect_closest_sorted(origins, directions, t_max, node_bounds, node_child, tri_verts,

@@ -255,3 +255,78 @@ def test_camera_ray_packets_match_brute_force(kind):
     if kind == "soup":  # the grid has ties at shared edges, where either face may win
         np.testing.assert_array_equal(a[1], b[1])
     assert (a[3] <= b[3]).all()
+
+
+def _clear_low_bits(t):
+    return (np.array([t], np.float64).view(np.int64) & ~np.int64(3)).view(np.float64)[0]
+
+
+entry_distance = st.one_of(
+    st.just(0.0), st.just(math.inf), st.just(5e-324), st.just(2.0 ** 1023),
+    st.floats(0.0, 1e300, allow_nan=False), st.floats(0.0, 1e-300, allow_nan=False))
+
+
+@FAST
+@given(ts=st.lists(entry_distance, min_size=4, max_size=4), tie=st.booleans())
+def test_order4_sorts_children_by_entry_distance_never_above_it(ts, tie):
+    if tie:  # equal entry distances: the child index breaks the tie
+        ts = [ts[0], ts[0], ts[2], ts[0]]
+    got = _order4_jit(*ts)
+    assert got == B._order4_python(*ts)  # the intrinsic, bit for bit
+    dist, js, h = got[:4], got[4:8], got[8]
+    assert sorted(js) == [0, 1, 2, 3]
+    assert h == sum(t < B.MISS_KEY for t in ts)
+    ref = sorted(range(4), key=lambda j: (min(_clear_low_bits(ts[j]), B.MISS_KEY), j))
+    assert list(js) == ref
+    for k, j in enumerate(js[:h]):  # never above t (a pop must not drop a closer hit) ...
+        assert dist[k] <= ts[j] and dist[k] == _clear_low_bits(ts[j])  # ... at most 3 ulp below
+    assert list(dist) == sorted(dist)
+
+
+def _order4_jit(*ts):
+    return tuple(_order4_call(*ts))
+
+
+@B.scalar
+def _order4_call(t0, t1, t2, t3):
+    return B._order4(t0, t1, t2, t3)
+
+
+def test_a_hit_one_ulp_nearer_in_a_later_child_is_found():
+    # B (z = 1, float32-exact, tight box) is one ulp nearer than A (z = 1 - 2^-52, a
+    # wider box), both boxes entered at t = 1: the distance pushed for B's child must
+    # not come out above t, or the pop drops it once A is found
+    def tri(z, s):
+        return [[-s, -1.0, z], [2.0, -s, z], [-1.0, 2.0, z]]
+    for tris in ([tri(1 - 2.0 ** -52, 1.01), tri(1.0, 1.0)], [tri(1.0, 1.0), tri(1 - 2.0 ** -52, 1.01)]):
+        v = np.array(tris).reshape(-1, 3)
+        p = B.pack_meshes([B.build_mesh_bvh(v, np.arange(6, dtype=np.int32).reshape(2, 3), max_leaf=1)])
+        o = np.array([[0.1, 0.1, 2.0]] * 4) + [[0, 0, 0], [1e-3, 0, 0], [2e-3, 0, 0], [3e-3, 0, 0]]
+        d = np.array([[0.0, 0.0, -1.0]] * 4) + [[0, 0, 0], [1e-9, 0, 0], [0, 2e-9, 0], [3e-9, 0, 0]]
+        tm = np.full(4, np.inf)
+        want = brute(p, o, d, tm)
+        assert want[0][0] == 1.0
+        assert_same_closest(closest(p, o, d, tm), want)  # interleaved (origins differ)
+        t, tri_hit = B.mesh_closest(*p.arrays, 0, *o[0], *d[0], np.inf)[:2]
+        assert (t, tri_hit) == (want[0][0], want[1][0])
+
+
+def test_interleaved_groups_do_exactly_what_single_rays_do():
+    # 1001 incoherent rays: 250 interleaved groups of 4 and a last ray alone; each ray's
+    # hit and its box and triangle counts equal those of mesh_closest
+    rng = np.random.default_rng(5)
+    p = B.pack_meshes([B.build_mesh_bvh(*soup(rng, 3000, 0.05))])
+    o, d, tm = random_rays(rng, 1001)
+    tm[::7] = rng.uniform(0.1, 2.0, len(tm[::7]))
+    t, tri, boxes, tris = closest(p, o, d, tm)
+    for r in range(len(o)):
+        t1, tri1, _, _, nb, nt = B.mesh_closest(*p.arrays, 0, *o[r], *d[r], tm[r])
+        assert (t[r], tri[r], boxes[r], tris[r]) == (t1, tri1, nb, nt)
+
+
+def test_a_batch_against_an_empty_mesh_misses():
+    p = B.pack_meshes([B.build_mesh_bvh(np.zeros((0, 3)), np.zeros((0, 3), np.int32)),
+                       B.build_mesh_bvh(*soup(np.random.default_rng(0), 20))])
+    o, d, tm = random_rays(np.random.default_rng(1), 9)
+    t, tri, boxes, tris = closest(p, o, d, tm, mesh_id=0)
+    assert (tri == -1).all() and np.isinf(t).all() and (boxes == 0).all() and (tris == 0).all()
