@@ -18,6 +18,10 @@ A peer that cannot be imported is reported as unavailable; rtpy's figures still 
 Each tracer is timed on each scene in a fresh process of its own, one at a time, because a
 peer's worker threads measurably slowed another tracer's figures in one process (embreex's
 cut rtpy's 1-thread figure from 13.6 to 10.6 Mrays/s); all processes trace the same rays.
+On this VM about one process in six runs ~30% slow throughout, whichever tracer it holds
+(rtpy: 8.3-9.4 against 12.3-12.8 Mrays/s in 24 processes of identical code), so each
+tracer gets --processes rounds (default 2, taken in turn with the others) and each figure
+is the better of its medians.
 """
 import argparse
 import json
@@ -256,17 +260,32 @@ def in_own_process(*job):
         return ex.submit(measure, *job).result()
 
 
+def better_of(a, b):
+    """Two processes' results for one tracer and scene: the faster figure of each (and
+    the shorter build); the hit masks of the first."""
+    out = dict(a, build_s=min(a["build_s"], b["build_s"]), rays={})
+    for rname, ra in a["rays"].items():
+        figs = {k: max(v, b["rays"][rname]["figures"][k]) for k, v in ra["figures"].items()}
+        out["rays"][rname] = dict(ra, figures=figs)
+    return out
+
+
 def throughput(args, notes):
     results = []
     for sname in SCENES:
         got = {}
-        for name in TRACERS:
-            if name not in args.peers:
-                continue
-            try:
-                got[name] = in_own_process(name, sname, args.rays, args.threads, args.repeats)
-            except Exception as e:  # a missing or broken peer is reported, not fatal
-                notes.append(f"{name} unavailable: {type(e).__name__}: {e}")
+        for _ in range(args.processes):  # rounds over the tracers, so each sees the machine's moods
+            for name in TRACERS:
+                if name not in args.peers or got.get(name) is False:
+                    continue
+                try:
+                    res = in_own_process(name, sname, args.rays, args.threads, args.repeats)
+                except Exception as e:  # a missing or broken peer is reported, not fatal
+                    notes.append(f"{name} unavailable: {type(e).__name__}: {e}")
+                    got[name] = False
+                    continue
+                got[name] = better_of(got[name], res) if name in got else res
+        got = {k: v for k, v in got.items() if v is not False}
         if not got:
             continue
         any_res = next(iter(got.values()))
@@ -352,6 +371,8 @@ def main(argv=None):
     ap.add_argument("--threads", default="1,2", help="comma-separated thread counts")
     ap.add_argument("--rays", type=int, default=10 ** 6)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--processes", type=int, default=2,
+                    help="fresh processes per tracer and scene; the better median counts")
     ap.add_argument("--peers", default="rtpy,embreex,mitsuba")
     ap.add_argument("--no-scaling", action="store_true", help="skip the 1e3..1e6 sweep")
     ap.add_argument("--no-throughput", action="store_true")
@@ -366,6 +387,7 @@ def main(argv=None):
     notes = []
     out = {"machine": platform.processor() or platform.machine(), "python": sys.version.split()[0],
            "numba": numba.__version__, "threads": args.threads, "repeats": args.repeats,
+           "processes": args.processes,
            "width": B.WIDTH, "max_leaf": B.MAX_LEAF}
     if not args.no_throughput:
         hdr = f"{'scene':>9} {'rays':>10}" + "".join(
