@@ -273,19 +273,19 @@ def better_of(a, b):
 def throughput(args, notes):
     results = []
     for sname in SCENES:
-        got = {}
+        got, broken = {}, set()
         for _ in range(args.processes):  # rounds over the tracers, so each sees the machine's moods
             for name in TRACERS:
-                if name not in args.peers or got.get(name) is False:
+                if name not in args.peers or name in broken:
                     continue
                 try:
                     res = in_own_process(name, sname, args.rays, args.threads, args.repeats)
                 except Exception as e:  # a missing or broken peer is reported, not fatal
                     notes.append(f"{name} unavailable: {type(e).__name__}: {e}")
-                    got[name] = False
+                    broken.add(name)
+                    got.pop(name, None)
                     continue
                 got[name] = better_of(got[name], res) if name in got else res
-        got = {k: v for k, v in got.items() if v is not False}
         if not got:
             continue
         any_res = next(iter(got.values()))

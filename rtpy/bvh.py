@@ -40,6 +40,8 @@ C_ISECT = 1.0      # one primitive test
 STACK_SIZE = 128   # traversal stack entries, the last a scratch slot (checked at build)
 LEAF_BITS = 4
 LANES = 4          # triangles per leaf packet (tested as one SIMD batch)
+PACKET = 4         # rays traced together by `_closest_packet` and `_closest_interleaved`
+LANE_STACKS = PACKET * STACK_SIZE  # one traversal stack per ray of `_closest_interleaved`
 # Ize 2013: widen t_far by (1 + 2 gamma_3) so rounding never culls a box the ray touches
 T_FAR_WIDEN = 1.0 + 2.0 * (3 * 2.0 ** -53 / (1 - 3 * 2.0 ** -53))
 
@@ -528,59 +530,43 @@ def pack_meshes(meshes):
 
 # ---------------------------------------------------------------- traversal
 
-if numba.config.DISABLE_JIT:
-    @numba.njit
-    def _new_stack_i32():
-        return np.empty(STACK_SIZE, np.int32)
+def _alloca_intrinsic(nbty):
+    @intrinsic
+    def _alloca(typingctx, size):
+        if not isinstance(size, numba.types.IntegerLiteral):
+            return None
+        n = size.literal_value
 
-    @numba.njit
-    def _new_stack_f64():
-        return np.empty(STACK_SIZE, np.float64)
+        def codegen(context, builder, signature, args):
+            elt = context.get_value_type(nbty)
+            # in the entry block and not zero-filled (cgutils.alloca_once would clear
+            # it on every call): the traversal writes before it reads
+            with builder.goto_entry_block():
+                ptr = builder.alloca(ir.ArrayType(elt, n))
+            return builder.bitcast(ptr, elt.as_pointer())
+        return numba.types.CPointer(nbty)(size), codegen
+    return _alloca
 
-    @numba.njit
-    def _new_lane_stacks_i32():
-        return np.empty(LANE_STACKS, np.int32)
 
-    @numba.njit
-    def _new_lane_stacks_f64():
-        return np.empty(LANE_STACKS, np.float64)
-else:
-    def _alloca_intrinsic(nbty):
-        @intrinsic
-        def _alloca(typingctx, size):
-            if not isinstance(size, numba.types.IntegerLiteral):
-                return None
-            n = size.literal_value
-
-            def codegen(context, builder, signature, args):
-                elt = context.get_value_type(nbty)
-                # in the entry block and not zero-filled (cgutils.alloca_once would
-                # clear it on every call): the traversal writes before it reads
-                with builder.goto_entry_block():
-                    ptr = builder.alloca(ir.ArrayType(elt, n))
-                return builder.bitcast(ptr, elt.as_pointer())
-            return numba.types.CPointer(nbty)(size), codegen
-        return _alloca
-
-    _alloca_i32 = _alloca_intrinsic(numba.types.int32)
-    _alloca_f64 = _alloca_intrinsic(numba.types.float64)
-
-    # inline='always' puts the alloca in the caller's frame: a stack without malloc
-    @numba.njit(inline="always")
-    def _new_stack_i32():
-        return numba.carray(_alloca_i32(STACK_SIZE), STACK_SIZE)
+def _stack_constructor(nbty, n):
+    """A function that returns n uninitialised entries of type nbty. With the JIT they
+    live in the caller's stack frame (inline='always' puts the alloca there): a
+    traversal stack without malloc. Without it, np.empty."""
+    if numba.config.DISABLE_JIT:
+        dtype = np.dtype(str(nbty))
+        return lambda: np.empty(n, dtype)
+    alloca = _alloca_intrinsic(nbty)
 
     @numba.njit(inline="always")
-    def _new_stack_f64():
-        return numba.carray(_alloca_f64(STACK_SIZE), STACK_SIZE)
+    def new_stack():
+        return numba.carray(alloca(n), n)
+    return new_stack
 
-    @numba.njit(inline="always")
-    def _new_lane_stacks_i32():
-        return numba.carray(_alloca_i32(LANE_STACKS), LANE_STACKS)
 
-    @numba.njit(inline="always")
-    def _new_lane_stacks_f64():
-        return numba.carray(_alloca_f64(LANE_STACKS), LANE_STACKS)
+_new_stack_i32 = _stack_constructor(numba.types.int32, STACK_SIZE)
+_new_stack_f64 = _stack_constructor(numba.types.float64, STACK_SIZE)
+_new_lane_stacks_i32 = _stack_constructor(numba.types.int32, LANE_STACKS)
+_new_lane_stacks_f64 = _stack_constructor(numba.types.float64, LANE_STACKS)
 
 
 @scalar
@@ -1070,8 +1056,6 @@ def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_off
     return False, n_box, n_tri
 
 
-PACKET = 4            # rays traced together by `_closest_packet` and `_closest_interleaved`
-LANE_STACKS = PACKET * STACK_SIZE  # one traversal stack per ray of `_closest_interleaved`
 PACKET_COS = 0.995    # ... when every pair of their directions is this close (and same octant)
 
 
