@@ -180,7 +180,7 @@ def main():
     quart = np.tile(quart, (int(math.ceil(args.n / quart.shape[0])), 1))[:args.n]
     out5 = np.empty((args.n, 5))
     for name, method in (("quartic Ferrari unpolished", 0), ("quartic Ferrari + polish", 1),
-                         ("quartic in-interval pipeline", 2), ("quartic Sturm", 3)):
+                         ("quartic in-interval pipeline", 2), ("quartic monotone brackets", 3)):
         ns = time_batch(_loop_quartic, quart, out5, method, LO, HI)
         res = out5[:args.sample].copy()
         if method < 2:                     # whole real line: clip like the others

@@ -29,8 +29,9 @@ then the factor coefficients are refined by Newton on Vieta's equations
 (g1 + g2 = a3, g1 g2 + h1 + h2 = a2, g1 h2 + g2 h1 = a1, h1 h2 = a0), and each root by
 Newton on the original polynomial, keeping a step only if |p| drops.
 
-Sturm (guaranteed, slow): s0 = p, s1 = p', s_{k+1} = -rem(s_{k-1}, s_k); the number of
-distinct roots in (lo, hi] is V(lo) - V(hi), V = sign changes along the chain.
+Monotone brackets (guaranteed, slow): p is monotone between consecutive roots of p',
+so it has one root there exactly when its sign changes; the roots of p' come the same
+way from those of p'', and so on down to the linear derivative.
 
 Everything also runs under NUMBA_DISABLE_JIT=1, so every division and square root
 is guarded (plain Python raises on 1/0 and sqrt(-1), numba returns inf/nan).
@@ -47,7 +48,6 @@ SQRT_U = 2.0 ** -26.5
 RESIDUAL_TOL = 16.0 * U        # |p(t)| allowed, relative to sum |c_i| |t|^i (the NUMERICS 9 budget)
 POLISH_STEPS = 2
 FACTOR_TOL = 256.0 * U         # backward error of the quartic's two quadratic factors
-CHAIN_ZERO = 1024.0 * U        # Sturm remainder coefficient below this (x its terms) is 0
 _BIG = 1e50                    # monic coefficients beyond this get a power-of-two rescale
 _SMALL = 1e-50
 
@@ -435,14 +435,7 @@ def solve_quartic_unpolished(a, b, c, d, e):
     return n, r0, r1, r2, r3
 
 
-# --------------------------------------------------------------------------- Sturm
-
-@scalar
-def _coef(p, i):
-    if i < 0 or i > 4:
-        return 0.0
-    return p[i]
-
+# --------------------------------------------------------------------------- monotone brackets
 
 @scalar
 def _eval_deg(p, deg, x):
@@ -455,7 +448,7 @@ def _eval_deg(p, deg, x):
 @scalar
 def _normalise(p, deg):
     """Scale to max |coefficient| ~ 1 by a power of two: exact, keeps every sign and
-    every root, and stops the chain from overflowing."""
+    every root, and keeps Horner's sums from overflowing."""
     m = 0.0
     for i in range(deg + 1):
         m = max(m, abs(p[i]))
@@ -466,204 +459,173 @@ def _normalise(p, deg):
 
 
 @scalar
-def _neg_remainder(num, dn, den, dd):
-    """-(num mod den) and its degree (-1 if it is zero up to rounding).
-
-    Alongside the remainder we carry the size of what was subtracted, so a
-    coefficient that is only cancellation noise is recognised as zero."""
-    r = num
-    mag = (abs(num[0]), abs(num[1]), abs(num[2]), abs(num[3]), abs(num[4]))
-    for k in range(dn - dd, -1, -1):
-        top = dd + k
-        lead = r[top] / den[dd]
-        r = (_coef(r, 0) - lead * _coef(den, 0 - k) if 0 != top else 0.0,
-             _coef(r, 1) - lead * _coef(den, 1 - k) if 1 != top else 0.0,
-             _coef(r, 2) - lead * _coef(den, 2 - k) if 2 != top else 0.0,
-             _coef(r, 3) - lead * _coef(den, 3 - k) if 3 != top else 0.0,
-             _coef(r, 4) - lead * _coef(den, 4 - k) if 4 != top else 0.0)
-        al = abs(lead)
-        mag = (mag[0] + al * abs(_coef(den, 0 - k)), mag[1] + al * abs(_coef(den, 1 - k)),
-               mag[2] + al * abs(_coef(den, 2 - k)), mag[3] + al * abs(_coef(den, 3 - k)),
-               mag[4] + al * abs(_coef(den, 4 - k)))
-    deg = -1
-    for i in range(dd - 1, -1, -1):
-        if abs(r[i]) > CHAIN_ZERO * mag[i]:
-            deg = i
-            break
-    neg = (-r[0], -r[1], -r[2], -r[3], -r[4])
-    for i in range(4, deg, -1):                    # clear everything above the degree
-        neg = (0.0 if i == 0 else neg[0], 0.0 if i == 1 else neg[1], 0.0 if i == 2 else neg[2],
-               0.0 if i == 3 else neg[3], 0.0 if i == 4 else neg[4])
-    return neg, deg
+def _value(p, deg, x):
+    """p(x) by Horner and whether it is within twice Horner's running error bound
+    (Higham, Accuracy and Stability of Numerical Algorithms, 2nd ed., Alg. 5.1):
+    then its sign is not to be trusted and p may have a root there. The running
+    bound follows the partial sums actually formed, so where they cancel it is
+    far tighter than u sum |c_i||x|^i (a pair 2e-5 from the axis stays a pair)."""
+    v = p[deg]
+    mu = 0.5 * abs(v)
+    ax = abs(x)
+    for i in range(deg - 1, -1, -1):
+        v = v * x + p[i]
+        mu = mu * ax + abs(v)
+    return v, not (abs(v) > 2.0 * U * (2.0 * mu - abs(v)))
 
 
 @scalar
-def _sturm_chain(c4, c3, c2, c1, c0):
-    """s0 = p, s1 = p', s_{k+1} = -rem(s_{k-1}, s_k), each scaled to max |c| = 1."""
-    z = (0.0, 0.0, 0.0, 0.0, 0.0)
-    p = (c0, c1, c2, c3, c4)
-    deg = 4
-    while deg > 0 and p[deg] == 0.0:
-        deg -= 1
-    s0 = _normalise(p, deg)
-    s1 = _normalise((s0[1], 2.0 * s0[2], 3.0 * s0[3], 4.0 * s0[4], 0.0), deg - 1)
-    s2, s3, s4 = z, z, z
-    d0, d1, d2, d3, d4 = deg, deg - 1, -1, -1, -1
-    if d1 >= 1:
-        s2, d2 = _neg_remainder(s0, d0, s1, d1)
-        s2 = _normalise(s2, d2)
-    if d2 >= 1:
-        s3, d3 = _neg_remainder(s1, d1, s2, d2)
-        s3 = _normalise(s3, d3)
-    if d3 >= 1:
-        s4, d4 = _neg_remainder(s2, d2, s3, d3)
-        s4 = _normalise(s4, d4)
-    return s0, s1, s2, s3, s4, d0, d1, d2, d3, d4
+def _sign(v):
+    return 1 if v > 0.0 else (-1 if v < 0.0 else 0)
 
 
 @scalar
-def _sign_changes(chain, x):
-    s0, s1, s2, s3, s4, d0, d1, d2, d3, d4 = chain
-    count = 0
-    last = 0.0
-    for k in range(5):
-        if k == 0:
-            v = _eval_deg(s0, d0, x)
-        elif k == 1:
-            v = _eval_deg(s1, d1, x) if d1 >= 0 else 0.0
-        elif k == 2:
-            v = _eval_deg(s2, d2, x) if d2 >= 0 else 0.0
-        elif k == 3:
-            v = _eval_deg(s3, d3, x) if d3 >= 0 else 0.0
-        else:
-            v = _eval_deg(s4, d4, x) if d4 >= 0 else 0.0
-        if v != 0.0:
-            if last != 0.0 and (v > 0.0) != (last > 0.0):
-                count += 1
-            last = v
-    return count
-
-
-@scalar
-def _leave_noise_band(p, deg, root, direction):
-    """Walk from root (direction +1 or -1) in doubling steps until the sign of p
-    is reliable: |p| above the bound 32 u sum |c_i||x|^i on its rounding error.
-    Returns that point and p there. Near a root p is noise; past this point not."""
+def _sign_beside(p, deg, root, direction):
+    """Walk from root (direction +1 or -1) in doubling steps until the sign of p is
+    reliable (`_value` not in the noise) and return it; 0 if the walk leaves the finite
+    numbers first. Near a root p is noise; past that point not."""
     w = 4.0 * U * max(abs(root), 1e-300)
-    x = root
-    v = 0.0
     for _ in range(1100):
         x = root + direction * w
-        v = 0.0
-        s = 0.0
-        ax = abs(x)
-        for i in range(deg, -1, -1):
-            v = v * x + p[i]
-            s = s * ax + abs(p[i])
-        if abs(v) > 32.0 * U * s or not math.isfinite(x):
-            break
+        if not math.isfinite(x):
+            return 0
+        v, noise = _value(p, deg, x)
+        if not noise:
+            return _sign(v)
         w *= 2.0
-    return x, v
+    return 0
 
 
 @scalar
-def _midpoint(x0, x1):
+def _split(x0, x1):
+    """A point strictly between x0 < x1 if there is one (else x0 or x1): the
+    geometric mean while the ends differ by more than a factor of 4 (a bracket over
+    many orders of magnitude shrinks in a few steps), else the midpoint."""
+    if x0 < 0.0 < x1:
+        return 0.0
+    if x0 > 0.0 and x1 > 4.0 * x0:
+        return math.sqrt(x0) * math.sqrt(x1)       # never under- or overflows
+    if x1 < 0.0 and x0 < 4.0 * x1:
+        return -(math.sqrt(-x0) * math.sqrt(-x1))
     return 0.5 * x0 + 0.5 * x1                     # never overflows
 
 
 @scalar
-def real_roots_in_interval(c4, c3, c2, c1, c0, lo, hi):
-    """Real roots of c4 x^4 + ... + c0 in [lo, hi] by Sturm sequence and bisection.
+def _bisect(p, deg, x0, s0, x1):
+    """The root of p in (x0, x1), where p is monotone and changes sign (s0 = its sign
+    at x0): bisection on the sign, down to adjacent doubles."""
+    for _ in range(2200):                          # float64 bisection ends long before
+        mid = _split(x0, x1)
+        if mid <= x0 or mid >= x1:
+            break
+        pm = _eval_deg(p, deg, mid)
+        if pm == 0.0:
+            return mid
+        if (pm > 0.0) == (s0 > 0):
+            x0 = mid
+        else:
+            x1 = mid
+    return x1
 
-    Guaranteed (up to the rounding of p itself) but slow: the fallback of
-    solve_quartic_in_interval and the oracle of the tests. The degree may drop.
-    A root where p keeps its sign (even multiplicity) is returned twice.
+
+@scalar
+def _put(n, out0, out1, out2, out3, x):
+    """Append x to the roots found so far (at most 4)."""
+    if n == 0:
+        out0 = x
+    elif n == 1:
+        out1 = x
+    elif n == 2:
+        out2 = x
+    elif n == 3:
+        out3 = x
+    return min(n + 1, 4), out0, out1, out2, out3
+
+
+@scalar
+def _roots_between(p, deg, lo, hi, m, k0, k1, k2, k3):
+    """Roots of p in [lo, hi], given the m real roots k0 <= k1 <= ... of its
+    derivative (those outside (lo, hi) are skipped). Between two such breakpoints p
+    is monotone: it has a root there exactly when its sign changes, and then one,
+    found by bisection. The computed sign decides, even inside the rounding noise
+    (it is usually right there, and a wrong one only moves a root within its
+    tolerance). A breakpoint where p is 0, or inside its noise with the sign it has
+    on both sides beyond, is a root listed twice: even multiplicity, or a complex
+    pair inside the rounding band (the don't-care case, NUMERICS 9)."""
+    n = 0
+    out0, out1, out2, out3 = INF, INF, INF, INF
+    x_prev = lo
+    v, _ = _value(p, deg, lo)
+    s_prev = _sign(v)
+    if s_prev == 0:
+        n, out0, out1, out2, out3 = _put(n, out0, out1, out2, out3, lo)
+    for k in range(m + 1):
+        x = hi if k == m else (k0 if k == 0 else (k1 if k == 1 else (k2 if k == 2 else k3)))
+        if k < m and not (x_prev < x < hi):        # outside, or a repeated breakpoint
+            continue
+        if k == m and not (x_prev < x):
+            break
+        v, noise = _value(p, deg, x)
+        sg = _sign(v)
+        if sg != 0 and s_prev != 0 and sg != s_prev:
+            n, out0, out1, out2, out3 = _put(n, out0, out1, out2, out3,
+                                             _bisect(p, deg, x_prev, s_prev, x))
+        times = 1 if sg == 0 else 0
+        if k < m and noise:
+            s_left = _sign_beside(p, deg, x, -1.0)
+            s_right = _sign_beside(p, deg, x, 1.0)
+            if s_left != 0 and s_left == s_right and (sg == 0 or sg == s_left):
+                times = 2
+        if times > 0 and (s_prev == 0 or (sg != 0 and s_prev != sg)):
+            # the root just listed at x_prev (p = 0 there) or found in (x_prev, x) is
+            # one of this cluster's roots (between breakpoints p has at most one)
+            times -= 1
+        for _ in range(times):
+            n, out0, out1, out2, out3 = _put(n, out0, out1, out2, out3, x)
+        x_prev, s_prev = x, sg
+    return n, out0, out1, out2, out3
+
+
+@scalar
+def real_roots_in_interval(c4, c3, c2, c1, c0, lo, hi):
+    """Real roots of c4 x^4 + ... + c0 in [lo, hi] by monotone brackets (docs/roots.md).
+
+    The root of the linear derivative brackets the roots of the quadratic one, those
+    bracket the roots of the cubic one, and those the roots of p: each level is
+    exact up to the rounding of its own evaluation (no remainder sequence that
+    loses digits, as a floating-point Sturm chain does). Guaranteed, up to the
+    rounding of p itself, but slow: the fallback of solve_quartic_in_interval and
+    the oracle of the tests. The degree may drop. A root where p keeps its sign
+    (even multiplicity) is returned twice.
     """
     if not (lo <= hi):
         return 0, INF, INF, INF, INF
-    chain = _sturm_chain(c4, c3, c2, c1, c0)
-    s0 = chain[0]
-    d0 = chain[5]
-    if d0 <= 0:
+    deg = 4
+    raw = (c0, c1, c2, c3, c4)
+    while deg > 0 and raw[deg] == 0.0:
+        deg -= 1
+    if deg == 0:
         return 0, INF, INF, INF, INF
+    p = _normalise(raw, deg)
     # Cauchy bound: every root has |x| < 1 + max |c_i / c_n|; it makes lo, hi finite
     bound = 0.0
-    for i in range(d0):
-        bound = max(bound, abs(s0[i] / s0[d0]))
+    for i in range(deg):
+        bound = max(bound, abs(p[i] / p[deg]))
     bound = 2.0 * (1.0 + bound)
     lo = max(lo, -bound)
     hi = min(hi, bound)
     if not (lo <= hi):
         return 0, INF, INF, INF, INF
-    # Sturm counts (a, b]. Search a little beyond [lo, hi]: the counts are noisy right
-    # at a multiple root, so an end must not sit on one; report only roots in [lo, hi]
-    a = lo - SQRT_U * max(abs(lo), 1e-30 * bound)
-    b = hi + SQRT_U * max(abs(hi), 1e-30 * bound)
-    va = _sign_changes(chain, a)
-    vb = _sign_changes(chain, b)
-    n = 0
-    out0, out1, out2, out3 = INF, INF, INF, INF
-    while va - vb > 0 and n < 4:
-        # shrink (x0, x1] until it holds exactly one distinct root, then to one ulp
-        x0, v0 = a, va
-        x1, v1 = b, vb
-        for _ in range(2200):                      # float64 bisection ends long before
-            mid = _midpoint(x0, x1)
-            if mid <= x0 or mid >= x1:
-                break
-            vm = _sign_changes(chain, mid)
-            if v0 - vm >= 1:
-                x1, v1 = mid, vm                   # the next root is in (x0, mid]
-            else:
-                x0, v0 = mid, vm
-            if v0 - v1 == 1:
-                p0 = _eval_deg(s0, d0, x0)
-                p1 = _eval_deg(s0, d0, x1)
-                if p0 != 0.0 and p1 != 0.0 and (p0 > 0.0) != (p1 > 0.0):
-                    break                          # isolated with a sign change
-        p0 = _eval_deg(s0, d0, x0)
-        p1 = _eval_deg(s0, d0, x1)
-        sign_change = p0 != 0.0 and p1 != 0.0 and (p0 > 0.0) != (p1 > 0.0)
-        if sign_change:
-            for _ in range(2200):                  # plain bisection on the sign of p
-                mid = _midpoint(x0, x1)
-                if mid <= x0 or mid >= x1:
-                    break
-                pm = _eval_deg(s0, d0, mid)
-                if pm == 0.0:
-                    x1 = mid
-                    break
-                if (pm > 0.0) == (p0 > 0.0):
-                    x0, p0 = mid, pm
-                else:
-                    x1 = mid
-        root = x1
-        if root > hi:
-            break
-        # no sign change over the bracket nor between the first points either side
-        # where p's sign is trustworthy: even multiplicity (or a pair inside the
-        # rounding band, the don't-care case): list it twice
-        x_left, p_left = _leave_noise_band(s0, d0, root, -1.0)
-        x_right, p_right = _leave_noise_band(s0, d0, root, 1.0)
-        twice = (not sign_change and p_left != 0.0 and p_right != 0.0
-                 and (p_left > 0.0) == (p_right > 0.0))
-        for _ in range(0 if root < lo else (2 if twice else 1)):
-            if n == 0:
-                out0 = root
-            elif n == 1:
-                out1 = root
-            elif n == 2:
-                out2 = root
-            elif n == 3:
-                out3 = root
-            if n < 4:
-                n += 1
-        # restart past the root's rounding band, where the counts are clean again
-        nxt = max(x_right, root + SQRT_U * max(abs(root), 1e-30 * bound))
-        if not (nxt > a) or nxt > b:
-            break
-        a, va = nxt, _sign_changes(chain, nxt)
-    return n, out0, out1, out2, out3
+    # the derivatives of order deg - 1 (linear) down to 0 (p), each from the roots
+    # of the one above
+    m, k0, k1, k2, k3 = 0, INF, INF, INF, INF
+    for order in range(deg - 1, -1, -1):
+        d = p
+        for _ in range(order):
+            d = (d[1], 2.0 * d[2], 3.0 * d[3], 4.0 * d[4], 0.0)
+        d = _normalise(d, deg - order)
+        m, k0, k1, k2, k3 = _roots_between(d, deg - order, lo, hi, m, k0, k1, k2, k3)
+    return m, k0, k1, k2, k3
 
 
 # --------------------------------------------------------------------------- pipeline
@@ -693,7 +655,7 @@ def solve_quartic_in_interval(a, b, c, d, e, lo, hi):
     backward stable (a root pair can vanish silently otherwise), every kept root
     must have a small residual, and the count must have the parity that the signs
     of p(lo) and p(hi) demand (same sign -> even, e.g. the bounding-sphere entry and
-    exit of a torus). If a check fails, the Sturm solver redoes the interval.
+    exit of a torus). If a check fails, `real_roots_in_interval` redoes the interval.
     """
     n, r0, r1, r2, r3, berr = _quartic(a, b, c, d, e, True)
     m = 0

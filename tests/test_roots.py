@@ -180,9 +180,10 @@ def check_roots(coeffs, result, lo=-INF, hi=INF, isolation=4.0):
                 if j != i and abs(w - z) <= isolation * (tols[i] + tols[j])]
         inside = lo <= float(mpmath.re(z)) <= hi
         margin = isolation * tols[i]
-        if near or (not is_real(z) and abs(mpmath.im(z)) <= max(margin, band)) or \
-                abs(float(mpmath.re(z)) - lo) <= margin or abs(float(mpmath.re(z)) - hi) <= margin:
-            ambiguous = ambiguous or inside
+        # a root within its tolerance of an end may be counted whichever side it is on
+        at_end = abs(float(mpmath.re(z)) - lo) <= margin or abs(float(mpmath.re(z)) - hi) <= margin
+        if at_end or near or (not is_real(z) and abs(mpmath.im(z)) <= max(margin, band)):
+            ambiguous = ambiguous or inside or at_end
             continue
         if is_real(z) and inside:
             expected += 1
@@ -361,7 +362,7 @@ def test_quartic_roots_match_mpmath_within_numerics_tolerance(case):
     n, *r = solve_quartic(*coeffs)
     assert n % 2 == 0                               # real quartic: 0, 2 or 4 real roots
     # no clusters here: the closed form can lose or smear them (the trap, or four
-    # roots within 1e-3); the pipeline below detects that and falls back to Sturm
+    # roots within 1e-3); the pipeline below detects that and falls back to real_roots_in_interval
     check_roots(coeffs, (n, *r))
 
 
@@ -418,12 +419,22 @@ def test_polishing_keeps_distinct_roots_distinct():
     check_roots(coeffs, (n, *r))
 
 
-# --------------------------------------------------------------------------- Sturm
+# --------------------------------------------------------------------------- real_roots_in_interval
 
 @SETTINGS
 @given(roots_and_coefficients(4, -3.0, 3.0), st.floats(-1.0, 1.0), st.floats(0.0, 2.0))
 @example((TRAP, None), -1.0, 2.0)
-def test_sturm_finds_the_roots_in_the_interval(case, lo_frac, width):
+# found by random runs against the floating-point Sturm chain this solver replaced:
+# roots 1 and 1 - 1e-6 (one was lost), roots 1 and 1 - 1e-12 with lo on the lower
+# (listed three times, so the root at 10 fell off the end), two complex pairs near 1
+@example(([1.0, 18.000001, 161.000019, -379.99982, 199.9998], None), 0.0, 2.0)
+@example(([1.0, -13.074606828321317, 33.89528186524798, -32.56674257406155,
+           10.746067537134891], None), 0.0, 1.0)
+@example(([1.0, -15.16227766016738, 58.94733192200639, -76.40783086349118,
+           31.622776601652173], None), 0.0, 1.0)
+@example(([0.1, -0.4, 0.6000000084989421, -0.40000001699788423, 0.10000000849894218], None),
+         5.960464477539063e-08, 0.0)
+def test_roots_in_the_interval_are_found(case, lo_frac, width):
     coeffs, _ = case
     reals = sorted(float(mpmath.re(z)) for z in reference_roots(coeffs)) or [0.0]
     span = max(abs(reals[0]), abs(reals[-1]), 1.0)
@@ -432,7 +443,26 @@ def test_sturm_finds_the_roots_in_the_interval(case, lo_frac, width):
     check_roots(coeffs, real_roots_in_interval(*coeffs, lo, hi), lo, hi)
 
 
-def test_sturm_handles_dropped_degree_and_infinite_interval():
+def test_no_root_for_a_complex_pair_outside_the_rounding_band():
+    # (x^2 - 0.2 x + 0.01 + 1e-13)(x^2 + 20 x + 200): the pair 0.1 +- 3.2e-7 i lies twice
+    # the tangency band from the axis, and p >= 2e-11 there, far above its rounding
+    # noise; the cancellation in a floating-point Sturm chain counted it as a double root
+    coeffs = [1.0, 19.8, 196.0100000000001, -39.799999999998, 2.00000000002]
+    assert real_roots_in_interval(*coeffs, -20.0, 20.0)[0] == 0
+    check_roots(coeffs, real_roots_in_interval(*coeffs, 0.0, 1.0), 0.0, 1.0)
+
+
+def test_interval_solver_lists_a_tangency_twice_and_a_near_pair_not_at_all():
+    # (x - 1)^2 (x - 3)(x + 2): the double root is a breakpoint where p = 0
+    n, *r = real_roots_in_interval(1.0, -3.0, -3.0, 11.0, -6.0, -5.0, 5.0)
+    assert n == 4 and r == pytest.approx([-2.0, 1.0, 1.0, 3.0], rel=4 * U)
+    # ((x - 1)^2 + 1e-4)((x - 1)^2 + 5.6e-10): p >= 5.6e-14 on the real line, just
+    # above the a priori bound u sum |c_i||x|^i; Horner's running bound sees it
+    coeffs = [1.0, -4.0, 6.000100000562341, -4.000200001124683, 1.0001000005623975]
+    assert real_roots_in_interval(*coeffs, 0.0, 2.0)[0] == 0
+
+
+def test_interval_solver_handles_dropped_degree_and_infinite_interval():
     n, *r = real_roots_in_interval(0.0, 0.0, 1.0, -3.0, 2.0, -INF, INF)
     assert n == 2 and r[:2] == pytest.approx([1.0, 2.0], rel=4 * U)
     assert real_roots_in_interval(0.0, 0.0, 0.0, 0.0, 5.0, -INF, INF)[0] == 0
@@ -440,7 +470,7 @@ def test_sturm_handles_dropped_degree_and_infinite_interval():
     assert n == 2 and r[:2] == pytest.approx([50.645, 69.355], abs=1e-3)
 
 
-def test_sturm_includes_roots_on_the_interval_ends():
+def test_interval_solver_includes_roots_on_the_interval_ends():
     n, *r = real_roots_in_interval(0.0, 0.0, 1.0, -3.0, 2.0, 1.0, 2.0)
     assert n == 2 and r[:2] == pytest.approx([1.0, 2.0], rel=4 * U)
 

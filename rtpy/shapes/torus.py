@@ -13,7 +13,7 @@ roots when the origin is far away (all lost at 1e5 units). So:
      (for the nearest hit: to the origin itself if that is inside);
   3. solve (|p|² + R² − r²)² − 4R²(x² + y²) = 0 in the shifted parameter with
      rtpy.roots.solve_quartic_in_interval on [0, exit of the sphere] (closed form,
-     polish, residual/parity checks, Sturm fallback); the constant term is F at the
+     polish, residual/parity checks, monotone-bracket fallback); the constant term is F at the
      shifted origin, evaluated as [(ρ − 1)² + z² − r²]·[|p|² + 1 − r² + 2ρ] so that an
      origin on the surface (a spawned ray) gives a constant accurate to u, not u·|p|⁴;
   4. polish each root with one Newton step on the tube distance
