@@ -6,7 +6,8 @@ Scenes: (a) an icosphere of 81,920 triangles, (b) a soup of 10^6 small random tr
 in the unit cube. Rays: coherent (1000 x 1000 pinhole camera) and incoherent (origin on
 a sphere around the bounds, aimed at a random point inside them). Every figure is the
 median of 3 timed runs after a warm-up; Mrays/s = rays / seconds. Also: build time and
-bytes per triangle for soups of 10^3..10^6 triangles, and time per ray across sizes.
+bytes per triangle for soups and UV spheres of 10^3..10^6 triangles, and time per ray
+across sizes (embreex's beside it, each size in a process of its own).
 rtpy's incoherent figures come from `intersect_closest_sorted`, which sorts the rays by
 entry point first when the mesh takes at least bvh.SORT_MIN_BYTES (sorting time
 included); the figure of `intersect_closest_batch` alone is reported beside it
@@ -253,11 +254,11 @@ def measure(tracer, sname, n_rays, threads, repeats):
     return out
 
 
-def in_own_process(*job):
-    """measure(*job) in a fresh spawned process; the caller waits, so none overlap."""
+def in_own_process(*job, fn=measure):
+    """fn(*job) in a fresh spawned process; the caller waits, so none overlap."""
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as ex:
-        return ex.submit(measure, *job).result()
+        return ex.submit(fn, *job).result()
 
 
 def better_of(a, b):
@@ -328,12 +329,32 @@ def print_row(row, threads):
     print(s, flush=True)
 
 
-def scaling(args):
+SCALING_SIZES = (10 ** 3, 10 ** 4, 10 ** 5, 10 ** 6)
+SCALING_RAYS = 200_000
+
+
+def scaling_mesh(kind, n):
+    if kind == "soup":
+        return triangle_soup(n, 0.01 * (10 ** 6 / n) ** 0.5)  # n size^2 fixed
+    return uv_sphere(n)
+
+
+def embree_ns_per_ray(kind, n, repeats):
+    """embreex at 1 thread on a scaling case (run in a process of its own)."""
+    v, f = scaling_mesh(kind, n)
+    tr = Embree(v, f)
+    lo, hi = v.min(0), v.max(0)
+    rays = tr.prepare(*incoherent_rays(lo, hi, SCALING_RAYS))
+    return median_time(lambda: tr.run(rays, 1), repeats) / SCALING_RAYS * 1e9
+
+
+def scaling(args, notes):
+    """Time per ray from 1e3 to 1e6 triangles, with embreex's beside it for scale."""
     rows = []
-    n_rays = 200_000
-    cases = [("soup", n, triangle_soup(n, 0.01 * (10 ** 6 / n) ** 0.5))  # n size^2 fixed
-             for n in (10 ** 3, 10 ** 4, 10 ** 5, 10 ** 6)]
-    cases += [("uv-sphere", n, uv_sphere(n)) for n in (10 ** 3, 10 ** 4, 10 ** 5, 10 ** 6)]
+    n_rays = SCALING_RAYS
+    with_embree = "embreex" in args.peers
+    cases = [(kind, n, scaling_mesh(kind, n)) for kind in ("soup", "uv-sphere")
+             for n in SCALING_SIZES]
     for kind, n, (v, f) in cases:
         B.build_mesh_bvh(v, f[:10])  # warm the JIT so the timing is the build alone
         t0 = time.perf_counter()
@@ -353,15 +374,26 @@ def scaling(args):
                "box_tests_per_ray": float(nb.mean()),
                "tri_tests_per_ray": float(nt.mean()), "hit_fraction": float((tri >= 0).mean()),
                "nodes": int(len(m.bvh.child)), "depth": m.bvh.depth}
+        if with_embree:
+            try:
+                row["embreex_ns_per_ray"] = in_own_process(kind, n, args.repeats,
+                                                           fn=embree_ns_per_ray)
+            except Exception as e:  # reported, not fatal, as in the throughput table
+                notes.append(f"embreex unavailable for scaling: {type(e).__name__}: {e}")
+                with_embree = False
         rows.append(row)
+        embree = f"  embreex {row['embreex_ns_per_ray']:7.1f}" if "embreex_ns_per_ray" in row else ""
         print(f"{kind:>9} {n:>9} {build:8.3f} s {row['bytes_per_triangle']:7.1f} B/tri "
-              f"{row['ns_per_ray']:8.1f} ns/ray (unsorted {row['ns_per_ray_unsorted']:7.1f})  boxes {row['box_tests_per_ray']:6.1f}"
+              f"{row['ns_per_ray']:8.1f} ns/ray (unsorted {row['ns_per_ray_unsorted']:7.1f}{embree})"
+              f"  boxes {row['box_tests_per_ray']:6.1f}"
               f"  tris {row['tri_tests_per_ray']:5.1f}  hits {row['hit_fraction']:.3f}", flush=True)
     growth = {}
     for kind in ("soup", "uv-sphere"):
         r = [x for x in rows if x["scene"] == kind]
         growth[kind] = {"sorted": r[-1]["ns_per_ray"] / r[0]["ns_per_ray"],
                         "unsorted": r[-1]["ns_per_ray_unsorted"] / r[0]["ns_per_ray_unsorted"]}
+        if all("embreex_ns_per_ray" in x for x in r):
+            growth[kind]["embreex"] = r[-1]["embreex_ns_per_ray"] / r[0]["embreex_ns_per_ray"]
     return rows, growth
 
 
@@ -404,10 +436,11 @@ def main(argv=None):
     if not args.no_scaling:
         print("\nscaling: soups (n * size^2 fixed) and UV spheres of n triangles, "
               "2e5 incoherent rays (sorted when >= SORT_MIN_BYTES), 1 thread")
-        out["scaling"], out["time_per_ray_growth_1e3_to_1e6"] = scaling(args)
+        out["scaling"], out["time_per_ray_growth_1e3_to_1e6"] = scaling(args, notes)
         for kind, g in out["time_per_ray_growth_1e3_to_1e6"].items():
+            embree = f", embreex {g['embreex']:.2f}x" if "embreex" in g else ""
             print(f"time per ray 1e6 / 1e3, {kind}: {g['sorted']:.2f}x sorted, "
-                  f"{g['unsorted']:.2f}x unsorted")
+                  f"{g['unsorted']:.2f}x unsorted{embree}")
     out["notes"] = notes
     for n in notes:
         print("note:", n)

@@ -667,15 +667,7 @@ def solve_quartic_in_interval(a, b, c, d, e, lo, hi):
             continue
         if not _residual_ok(a, b, c, d, e, t):
             ok = False
-        if m == 0:
-            k0 = t
-        elif m == 1:
-            k1 = t
-        elif m == 2:
-            k2 = t
-        else:
-            k3 = t
-        m += 1
+        m, k0, k1, k2, k3 = _put(m, k0, k1, k2, k3, t)
     if ok:
         slo = _sign_if_reliable(a, b, c, d, e, lo)
         shi = _sign_if_reliable(a, b, c, d, e, hi)
