@@ -50,6 +50,7 @@ POLISH_STEPS = 2
 FACTOR_TOL = 256.0 * U         # backward error of the quartic's two quadratic factors
 _BIG = 1e50                    # monic coefficients beyond this get a power-of-two rescale
 _SMALL = 1e-50
+ROOT_MAX = 2.0 ** 255          # real_roots_in_interval searches |x| <= this (about 5.8e76)
 
 
 # --------------------------------------------------------------------------- helpers
@@ -93,7 +94,7 @@ def _div(num, den):
 def _pow2_near(x):
     """A power of two close to x > 0 (multiplying by it is exact)."""
     m, e = math.frexp(x)
-    return math.ldexp(1.0, e)
+    return math.ldexp(1.0, min(e, 1023))            # 2^1024 would overflow
 
 
 @scalar
@@ -529,8 +530,9 @@ def _bisect(p, deg, x0, s0, x1):
 
 
 @scalar
-def _put(n, out0, out1, out2, out3, x):
-    """Append x to the roots found so far (at most 4)."""
+def _put(n, out0, out1, out2, out3, out4, out5, x):
+    """Append x to the roots found so far (six slots: a level may list a cluster's
+    root once too often before `_trim`)."""
     if n == 0:
         out0 = x
     elif n == 1:
@@ -539,7 +541,30 @@ def _put(n, out0, out1, out2, out3, x):
         out2 = x
     elif n == 3:
         out3 = x
-    return min(n + 1, 4), out0, out1, out2, out3
+    elif n == 4:
+        out4 = x
+    elif n == 5:
+        out5 = x
+    return min(n + 1, 6), out0, out1, out2, out3, out4, out5
+
+
+@scalar
+def _trim(n, r0, r1, r2, r3, r4, r5, deg):
+    """At most deg of the n ascending roots: a polynomial of degree deg has no more,
+    so any extra is a cluster's root listed twice by the noise rules of
+    `_roots_between`; drop one of the closest pair each time, which keeps every
+    isolated root."""
+    r = np.array([r0, r1, r2, r3, r4, r5])
+    while n > deg:
+        k = 1
+        for i in range(2, n):
+            if r[i] - r[i - 1] < r[k] - r[k - 1]:
+                k = i
+        for i in range(k, n - 1):
+            r[i] = r[i + 1]
+        r[n - 1] = INF
+        n -= 1
+    return n, r[0], r[1], r[2], r[3]
 
 
 @scalar
@@ -549,41 +574,41 @@ def _roots_between(p, deg, lo, hi, m, k0, k1, k2, k3):
     is monotone: it has a root there exactly when its sign changes, and then one,
     found by bisection. The computed sign decides, even inside the rounding noise
     (it is usually right there, and a wrong one only moves a root within its
-    tolerance). A breakpoint where p is 0, or inside its noise with the sign it has
-    on both sides beyond, is a root listed twice: even multiplicity, or a complex
-    pair inside the rounding band (the don't-care case, NUMERICS 9)."""
+    tolerance). A breakpoint or an end where p is 0, or a breakpoint inside p's
+    noise with the sign p has on both sides beyond, is a root, listed twice when p
+    has the same sign on both sides: even multiplicity, or a complex pair inside the
+    rounding band (the don't-care case, NUMERICS 9). At most deg roots come out
+    (`_trim`)."""
     n = 0
-    out0, out1, out2, out3 = INF, INF, INF, INF
+    o0, o1, o2, o3, o4, o5 = INF, INF, INF, INF, INF, INF
     x_prev = lo
-    v, _ = _value(p, deg, lo)
-    s_prev = _sign(v)
-    if s_prev == 0:
-        n, out0, out1, out2, out3 = _put(n, out0, out1, out2, out3, lo)
-    for k in range(m + 1):
-        x = hi if k == m else (k0 if k == 0 else (k1 if k == 1 else (k2 if k == 2 else k3)))
-        if k < m and not (x_prev < x < hi):        # outside, or a repeated breakpoint
+    s_prev = 0
+    for k in range(-1, m + 1):
+        x = lo if k < 0 else (hi if k == m else (k0 if k == 0 else (k1 if k == 1 else (
+            k2 if k == 2 else k3))))
+        if 0 <= k < m and not (x_prev < x < hi):   # outside, or a repeated breakpoint
             continue
         if k == m and not (x_prev < x):
             break
         v, noise = _value(p, deg, x)
         sg = _sign(v)
-        if sg != 0 and s_prev != 0 and sg != s_prev:
-            n, out0, out1, out2, out3 = _put(n, out0, out1, out2, out3,
+        if k >= 0 and sg != 0 and s_prev != 0 and sg != s_prev:
+            n, o0, o1, o2, o3, o4, o5 = _put(n, o0, o1, o2, o3, o4, o5,
                                              _bisect(p, deg, x_prev, s_prev, x))
         times = 1 if sg == 0 else 0
-        if k < m and noise:
+        if noise and (sg == 0 or (0 <= k < m)):
             s_left = _sign_beside(p, deg, x, -1.0)
             s_right = _sign_beside(p, deg, x, 1.0)
             if s_left != 0 and s_left == s_right and (sg == 0 or sg == s_left):
                 times = 2
-        if times > 0 and (s_prev == 0 or (sg != 0 and s_prev != sg)):
+        if k >= 0 and times > 0 and (s_prev == 0 or (sg != 0 and s_prev != sg)):
             # the root just listed at x_prev (p = 0 there) or found in (x_prev, x) is
             # one of this cluster's roots (between breakpoints p has at most one)
             times -= 1
         for _ in range(times):
-            n, out0, out1, out2, out3 = _put(n, out0, out1, out2, out3, x)
+            n, o0, o1, o2, o3, o4, o5 = _put(n, o0, o1, o2, o3, o4, o5, x)
         x_prev, s_prev = x, sg
-    return n, out0, out1, out2, out3
+    return _trim(n, o0, o1, o2, o3, o4, o5, deg)
 
 
 @scalar
@@ -598,20 +623,25 @@ def real_roots_in_interval(c4, c3, c2, c1, c0, lo, hi):
     the oracle of the tests. The degree may drop. A root where p keeps its sign
     (even multiplicity) is returned twice.
     """
-    if not (lo <= hi):
-        return 0, INF, INF, INF, INF
-    deg = 4
     raw = (c0, c1, c2, c3, c4)
+    if not (lo <= hi) or not (math.isfinite(c0) and math.isfinite(c1) and math.isfinite(c2)
+                              and math.isfinite(c3) and math.isfinite(c4)):
+        return 0, INF, INF, INF, INF               # (NaN or infinite coefficients: none)
+    deg = 4
     while deg > 0 and raw[deg] == 0.0:
+        deg -= 1
+    p = _normalise(raw, deg)
+    while deg > 0 and p[deg] == 0.0:               # a subnormal lead can underflow
         deg -= 1
     if deg == 0:
         return 0, INF, INF, INF, INF
-    p = _normalise(raw, deg)
-    # Cauchy bound: every root has |x| < 1 + max |c_i / c_n|; it makes lo, hi finite
+    # Cauchy bound: every root has |x| < 1 + max |c_i / c_n|; it makes lo, hi finite.
+    # Capped at ROOT_MAX, so that Horner's sums (max |c_i| = 1, |x|^4 <= 2^1020) never
+    # overflow: roots farther out are not searched
     bound = 0.0
     for i in range(deg):
         bound = max(bound, abs(p[i] / p[deg]))
-    bound = 2.0 * (1.0 + bound)
+    bound = min(2.0 * (1.0 + bound), ROOT_MAX)
     lo = max(lo, -bound)
     hi = min(hi, bound)
     if not (lo <= hi):
@@ -667,7 +697,7 @@ def solve_quartic_in_interval(a, b, c, d, e, lo, hi):
             continue
         if not _residual_ok(a, b, c, d, e, t):
             ok = False
-        m, k0, k1, k2, k3 = _put(m, k0, k1, k2, k3, t)
+        m, k0, k1, k2, k3, _, _ = _put(m, k0, k1, k2, k3, INF, INF, t)
     if ok:
         slo = _sign_if_reliable(a, b, c, d, e, lo)
         shi = _sign_if_reliable(a, b, c, d, e, hi)

@@ -180,7 +180,8 @@ def check_roots(coeffs, result, lo=-INF, hi=INF, isolation=4.0):
                 if j != i and abs(w - z) <= isolation * (tols[i] + tols[j])]
         inside = lo <= float(mpmath.re(z)) <= hi
         margin = isolation * tols[i]
-        # a root within its tolerance of an end may be counted whichever side it is on
+        # a root within its tolerance of an end may be counted whichever side it is
+        # on, so then the count is not checked (each root found still is)
         at_end = abs(float(mpmath.re(z)) - lo) <= margin or abs(float(mpmath.re(z)) - hi) <= margin
         if at_end or near or (not is_real(z) and abs(mpmath.im(z)) <= max(margin, band)):
             ambiguous = ambiguous or inside or at_end
@@ -460,6 +461,37 @@ def test_interval_solver_lists_a_tangency_twice_and_a_near_pair_not_at_all():
     # above the a priori bound u sum |c_i||x|^i; Horner's running bound sees it
     coeffs = [1.0, -4.0, 6.000100000562341, -4.000200001124683, 1.0001000005623975]
     assert real_roots_in_interval(*coeffs, 0.0, 2.0)[0] == 0
+
+
+def test_interval_solver_keeps_an_isolated_root_beside_a_tight_cluster():
+    # three roots within 1e-5 of -0.9959 and one at 1.3819 (found in review: the noise
+    # rules listed the cluster four times and the isolated root fell off the end)
+    coeffs = [6.692342762520329, 10.746959839881095, -7.717171632678111,
+              -20.906652810092236, -9.134863008106791]
+    lo, hi = -2.9025731576525433, 2.7300132198680416
+    result = real_roots_in_interval(*coeffs, lo, hi)
+    assert abs(result[1 + result[0] - 1] - 1.38186569109) < 1e-9
+    check_roots(coeffs, result, lo, hi)
+
+
+def test_interval_solver_on_bad_and_extreme_input():
+    nan = float("nan")
+    assert real_roots_in_interval(1.0, nan, 1.0, 1.0, -1.0, 0.0, 10.0)[0] == 0
+    assert real_roots_in_interval(nan, 1.0, 1.0, 1.0, 1.0, -10.0, 10.0)[0] == 0
+    assert real_roots_in_interval(0.0, 0.0, 0.0, 1.0, INF, -10.0, 10.0)[0] == 0
+    # roots beyond ROOT_MAX (5.8e76) are not searched, and nothing overflows into one
+    for c in [(0.0, 0.0, 1e-20, 0.0, -1e290), (1e-300, 0.0, 0.0, 0.0, -1e10),
+              (0.0, 0.0, 0.0, 1.0, -1e308), (5e-324, 0.0, 0.0, 0.0, -2.0)]:
+        assert real_roots_in_interval(*c, -INF, INF)[0] == 0, c
+    n, *r = real_roots_in_interval(0.0, 0.0, 0.0, 1.0, -1e76, -INF, INF)
+    assert n == 1 and r[0] == pytest.approx(1e76, rel=4 * U)
+
+
+def test_interval_solver_lists_a_double_root_on_an_end_twice():
+    for lo, hi in [(1.0, 2.0), (0.0, 1.0), (1.0, 1.0)]:
+        assert real_roots_in_interval(0.0, 0.0, 1.0, -2.0, 1.0, lo, hi) == (2, 1.0, 1.0, INF, INF)
+    # (x - 1)^2 (x - 2)^2 on [1, 2]
+    assert real_roots_in_interval(1.0, -6.0, 13.0, -12.0, 4.0, 1.0, 2.0) == (4, 1.0, 1.0, 2.0, 2.0)
 
 
 def test_interval_solver_handles_dropped_degree_and_infinite_interval():
