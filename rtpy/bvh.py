@@ -1080,64 +1080,101 @@ def _coherent(origins, directions, r0):
 
 
 @inline_scalar
-def _setup_records(f, g, origins, directions, t_max, r0):
-    """The per-ray constants of rays r0 .. r0 + PACKET - 1 in the records f (float) and g
-    (int) of `_closest_packet` and `_closest_interleaved`, 16 entries per ray."""
-    for q in range(PACKET):
-        r = r0 + q
-        ox = origins[r, 0]
-        oy = origins[r, 1]
-        oz = origins[r, 2]
-        dx = directions[r, 0]
-        dy = directions[r, 1]
-        dz = directions[r, 2]
-        ix = _safe_inverse(dx)
-        iy = _safe_inverse(dy)
-        iz = _safe_inverse(dz)
-        kx, ky, kz, sx, sy, sz, okx, oky, okz = _ray_setup(ox, oy, oz, dx, dy, dz)
-        b = 16 * q
-        f[b + 0] = ox
-        f[b + 1] = oy
-        f[b + 2] = oz
-        f[b + 3] = ix
-        f[b + 4] = iy
-        f[b + 5] = iz
-        f[b + 6] = sx
-        f[b + 7] = sy
-        f[b + 8] = sz
-        f[b + 9] = okx
-        f[b + 10] = oky
-        f[b + 11] = okz
-        f[b + 12] = t_max[r]
-        f[b + 13] = 0.0
-        f[b + 14] = 0.0
-        nx = 0 if ix >= 0.0 else 3
-        ny = 1 if iy >= 0.0 else 4
-        nz = 2 if iz >= 0.0 else 5
-        g[b + 0] = nx
-        g[b + 1] = ny
-        g[b + 2] = nz
-        g[b + 3] = 3 - nx
-        g[b + 4] = 5 - ny
-        g[b + 5] = 7 - nz
-        g[b + 6] = kx
-        g[b + 7] = ky
-        g[b + 8] = kz
-        g[b + 9] = -1
+def _setup_box_record(f, g, b, ox, oy, oz, dx, dy, dz, t_max):
+    """What `_box4_packet` reads of one ray's record (entries b.. of f and g): origin,
+    inverse direction, near and far planes, closest hit so far."""
+    ix = _safe_inverse(dx)
+    iy = _safe_inverse(dy)
+    iz = _safe_inverse(dz)
+    f[b + 0] = ox
+    f[b + 1] = oy
+    f[b + 2] = oz
+    f[b + 3] = ix
+    f[b + 4] = iy
+    f[b + 5] = iz
+    f[b + 12] = t_max
+    nx = 0 if ix >= 0.0 else 3
+    ny = 1 if iy >= 0.0 else 4
+    nz = 2 if iz >= 0.0 else 5
+    g[b + 0] = nx
+    g[b + 1] = ny
+    g[b + 2] = nz
+    g[b + 3] = 3 - nx
+    g[b + 4] = 5 - ny
+    g[b + 5] = 7 - nz
 
 
 @inline_scalar
-def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
-                    mesh_id, origins, directions, t_max, r0, t_out, tri_out, boxes, tris):
-    """`mesh_closest` for the PACKET rays r0.. at once (docs/bvh.md, "Ray packets"): one
-    walk of the tree; a node's four boxes are tested against every ray (independent
-    chains, so the tests overlap), a child is entered when any ray hits it, at the
-    smallest entry distance; every ray tests every visited leaf, each with its own
-    closest t. Same hits as `mesh_closest` (the triangle tests are exact; only the
-    choice between two hits at exactly the same t may differ)."""
-    f = _new_stack_f64()   # per ray q: f[16 q + ...] ox oy oz ix iy iz sx sy sz okx oky okz best_t b1 b2
-    g = _new_stack_i32()   # per ray q: g[16 q + ...] nx ny nz fx fy fz kx ky kz best_slot
-    _setup_records(f, g, origins, directions, t_max, r0)
+def _setup_record(f, g, b, ox, oy, oz, dx, dy, dz, t_max):
+    """The per-ray constants of one ray in the records f (float) and g (int) of
+    `_packet_walk` and `_closest_interleaved`, 16 entries per ray from b: those of
+    `_setup_box_record`, the triangle test's shear, and the closest hit (t, b1, b2
+    in f, the triangle slot in g)."""
+    _setup_box_record(f, g, b, ox, oy, oz, dx, dy, dz, t_max)
+    kx, ky, kz, sx, sy, sz, okx, oky, okz = _ray_setup(ox, oy, oz, dx, dy, dz)
+    f[b + 6] = sx
+    f[b + 7] = sy
+    f[b + 8] = sz
+    f[b + 9] = okx
+    f[b + 10] = oky
+    f[b + 11] = okz
+    f[b + 13] = 0.0
+    f[b + 14] = 0.0
+    g[b + 6] = kx
+    g[b + 7] = ky
+    g[b + 8] = kz
+    g[b + 9] = -1
+
+
+@inline_scalar
+def _setup_records(f, g, origins, directions, t_max, r0):
+    """`_setup_record` for rays r0 .. r0 + PACKET - 1, ray q's record from 16 q."""
+    for q in range(PACKET):
+        r = r0 + q
+        _setup_record(f, g, 16 * q, origins[r, 0], origins[r, 1], origins[r, 2],
+                      directions[r, 0], directions[r, 1], directions[r, 2], t_max[r])
+
+
+@inline_scalar
+def _box4_packet(node_bounds, ref, f, g):
+    """Entry distance of the nearest of the PACKET rays of records f, g into each of
+    the four child boxes of node `ref` (inf where every ray misses)."""
+    c0 = INF
+    c1 = INF
+    c2 = INF
+    c3 = INF
+    for q in range(PACKET):
+        b = 16 * q
+        t0, t1, t2, t3 = _box4(node_bounds, ref, g[b], g[b + 1], g[b + 2],
+                               g[b + 3], g[b + 4], g[b + 5], f[b], f[b + 1], f[b + 2],
+                               f[b + 3], f[b + 4], f[b + 5], f[b + 12])
+        c0 = t0 if t0 < c0 else c0
+        c1 = t1 if t1 < c1 else c1
+        c2 = t2 if t2 < c2 else c2
+        c3 = t3 if t3 < c3 else c3
+    return c0, c1, c2, c3
+
+
+@inline_scalar
+def _packet_limit(f):
+    """The farthest closest hit among the packet's rays: a subtree entered beyond it
+    holds nothing closer for any of them."""
+    worst = f[12]
+    for q in range(1, PACKET):
+        worst = f[16 * q + 12] if f[16 * q + 12] > worst else worst
+    return worst
+
+
+@inline_scalar
+def _packet_walk(node_bounds, node_child, tri_verts, node_offset, tri_offset, mesh_id, f, g):
+    """`mesh_closest` for the PACKET rays of the records f, g at once (docs/bvh.md, "Ray
+    packets"): one walk of the tree; a node's four boxes are tested against every ray
+    (independent chains, so the tests overlap), a child is entered when any ray hits
+    it, at the smallest entry distance; every ray tests every visited leaf, each with
+    its own closest t. Each ray's closest hit is left in its record (t, b1, b2,
+    slot); same hits as `mesh_closest` (the triangle tests are exact; only the choice
+    between two hits at exactly the same t may differ). Returns the packet's box and
+    triangle tests."""
     st_ref = _new_stack_i32()
     st_t = _new_stack_f64()
     scratch = STACK_SIZE - 1
@@ -1149,20 +1186,7 @@ def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, 
         while True:
             if ref >= 0:
                 n_box += 4
-                c0 = INF
-                c1 = INF
-                c2 = INF
-                c3 = INF
-                for q in range(PACKET):
-                    b = 16 * q
-                    t0, t1, t2, t3 = _box4(node_bounds, ref, g[b], g[b + 1], g[b + 2],
-                                           g[b + 3], g[b + 4], g[b + 5], f[b], f[b + 1], f[b + 2],
-                                           f[b + 3], f[b + 4], f[b + 5], f[b + 12])
-                    c0 = t0 if t0 < c0 else c0
-                    c1 = t1 if t1 < c1 else c1
-                    c2 = t2 if t2 < c2 else c2
-                    c3 = t3 if t3 < c3 else c3
-                _, k1, k2, k3, j0, j1, j2, j3, h = _order4(c0, c1, c2, c3)
+                _, k1, k2, k3, j0, j1, j2, j3, h = _order4(*_box4_packet(node_bounds, ref, f, g))
                 if h > 0:
                     ref, sp = _push_sorted(node_child, ref, st_t, st_ref, sp, scratch,
                                            h, k1, k2, k3, j0, j1, j2, j3)
@@ -1171,12 +1195,21 @@ def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, 
                 for q in range(PACKET):
                     cnt = _leaf_record(tri_verts, ref, f, g, 16 * q)
                 n_tri += cnt
-            worst = f[12]  # an entry is dropped only if it is beyond every ray's closest hit
-            for q in range(1, PACKET):
-                worst = f[16 * q + 12] if f[16 * q + 12] > worst else worst
-            found, ref, sp = _pop(st_t, st_ref, sp, 0, worst)
+            found, ref, sp = _pop(st_t, st_ref, sp, 0, _packet_limit(f))
             if not found:
                 break
+    return n_box, n_tri
+
+
+@inline_scalar
+def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
+                    mesh_id, origins, directions, t_max, r0, t_out, tri_out, boxes, tris):
+    """`_packet_walk` for rays r0 .. r0 + PACKET - 1 of the batch."""
+    f = _new_stack_f64()   # per ray q: f[16 q + ...] ox oy oz ix iy iz sx sy sz okx oky okz best_t b1 b2
+    g = _new_stack_i32()   # per ray q: g[16 q + ...] nx ny nz fx fy fz kx ky kz best_slot
+    _setup_records(f, g, origins, directions, t_max, r0)
+    n_box, n_tri = _packet_walk(node_bounds, node_child, tri_verts, node_offset, tri_offset,
+                                mesh_id, f, g)
     for q in range(PACKET):
         r = r0 + q
         b = 16 * q

@@ -13,15 +13,17 @@ import numpy as np
 from numba import prange
 
 from ..jit import inline_scalar, kernel, scalar
-from ..scene.nodes import BOX, CONE, CYLINDER, PLANE, SPHERE, TORUS
+from ..scene.nodes import BOX, CONE, CYLINDER, MESH, PLANE, SPHERE, TORUS
 from ..shapes.box import intersect_box
 from ..shapes.cone import intersect_cone
 from ..shapes.cylinder import intersect_cylinder
 from ..shapes.plane import intersect_plane
 from ..shapes.sphere import intersect_sphere
 from ..shapes.torus import intersect_torus
-from ..bvh import (LEAF_BITS, _new_stack_f64, _new_stack_i32, _slab, mesh_any, mesh_any_brute,
-                   mesh_closest, mesh_closest_brute)
+from ..bvh import (LEAF_BITS, PACKET, _box4_packet, _coherent, _new_stack_f64, _new_stack_i32,
+                   _order4, _packet_limit, _packet_walk, _pop, _push_sorted, _setup_box_record,
+                   _setup_record, _slab, mesh_any, mesh_any_brute, mesh_closest,
+                   mesh_closest_brute, STACK_SIZE)
 from .records import HitBatch, RayBatch
 
 INF = math.inf
@@ -82,9 +84,6 @@ def intersect_instance(geometry, use_bounds, first_hit, i, ox, oy, oz, dx, dy, d
                             tri_offset, mesh, px, py, pz, qx, qy, qz, t_max)
     return mesh_closest_brute(node_bounds, node_child, tri_verts, tri_index, node_offset,
                               tri_offset, mesh, px, py, pz, qx, qy, qz, t_max)
-
-
-
 
 
 @inline_scalar
@@ -159,13 +158,106 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
     return best_t, best_i, best_prim, best_b1, best_b2, box_tests, prim_tests
 
 
+@scalar
+def trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2, box_tests,
+                 prim_tests):
+    """`trace_ray` for the PACKET rays r0.. of a batch at once, when they share an
+    origin and nearly a direction (`bvh._coherent`: camera rays, the samples of one
+    pixel or neighbouring pixels). One walk of the top-level tree, as in the mesh
+    packets of bvh.py (docs/bvh.md, "Ray packets"): a node is opened when any ray
+    enters it, every ray meets every instance of a visited leaf, and a mesh walks its
+    own tree once for the four rays moved into its object space (an affine map keeps
+    the origin shared). Same hits as `trace_ray`; the counters are the packet's, for
+    each of its rays."""
+    inst_type, inst_mesh, ofw, top_bounds, top_child, top_order = geometry[:6]
+    node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[6:12]
+    f = _new_stack_f64()    # world-space records of the rays (bvh._setup_box_record), ...
+    g = _new_stack_i32()
+    fo = _new_stack_f64()   # ... and the same rays in a mesh instance's object space
+    go = _new_stack_i32()
+    st_ref = _new_stack_i32()
+    st_t = _new_stack_f64()
+    for q in range(PACKET):
+        r = r0 + q
+        _setup_box_record(f, g, 16 * q, origin[r, 0], origin[r, 1], origin[r, 2],
+                          direction[r, 0], direction[r, 1], direction[r, 2], t_max[r])
+        inst[r0 + q] = -1
+        prim[r0 + q] = -1
+        b1[r0 + q] = 0.0
+        b2[r0 + q] = 0.0
+    n_box = 0
+    n_prim = 0
+    sp = 0
+    ref = 0 if inst_type.shape[0] > 0 else -1
+    found = ref == 0
+    while found:
+        if ref >= 0:
+            n_box += 4
+            _, k1, k2, k3, j0, j1, j2, j3, h = _order4(*_box4_packet(top_bounds, ref, f, g))
+            if h > 0:
+                ref, sp = _push_sorted(top_child, ref, st_t, st_ref, sp, STACK_SIZE - 1,
+                                       h, k1, k2, k3, j0, j1, j2, j3)
+                continue
+        else:
+            first = (~ref) >> LEAF_BITS
+            for k in range(first, first + ((~ref) & ((1 << LEAF_BITS) - 1)) + 1):
+                i = top_order[k]
+                if inst_type[i] == MESH:
+                    for q in range(PACKET):
+                        r = r0 + q
+                        px, py, pz, qx, qy, qz = to_object(
+                            ofw, i, origin[r, 0], origin[r, 1], origin[r, 2],
+                            direction[r, 0], direction[r, 1], direction[r, 2])
+                        _setup_record(fo, go, 16 * q, px, py, pz, qx, qy, qz, f[16 * q + 12])
+                    boxes, tests = _packet_walk(node_bounds, node_child, tri_verts, node_offset,
+                                                tri_offset, inst_mesh[i], fo, go)
+                    n_box += boxes
+                    n_prim += tests
+                    for q in range(PACKET):
+                        b = 16 * q
+                        if go[b + 9] >= 0:  # a hit closer than the ray's closest so far
+                            f[b + 12] = fo[b + 12]
+                            inst[r0 + q] = i
+                            prim[r0 + q] = tri_index[go[b + 9]]
+                            b1[r0 + q] = fo[b + 13]
+                            b2[r0 + q] = fo[b + 14]
+                    continue
+                n_prim += 1
+                for q in range(PACKET):
+                    r = r0 + q
+                    b = 16 * q
+                    tq, pq, b1q, b2q, _, _ = intersect_instance(
+                        geometry, True, False, i, origin[r, 0], origin[r, 1], origin[r, 2],
+                        direction[r, 0], direction[r, 1], direction[r, 2], f[b + 12])
+                    if tq < f[b + 12]:
+                        f[b + 12] = tq
+                        inst[r] = i
+                        prim[r] = pq
+                        b1[r] = b1q
+                        b2[r] = b2q
+        found, ref, sp = _pop(st_t, st_ref, sp, 0, _packet_limit(f))
+    for q in range(PACKET):
+        r = r0 + q
+        t[r] = f[16 * q + 12] if inst[r] >= 0 else INF
+        box_tests[r] = n_box
+        prim_tests[r] = n_prim
+
+
 @kernel
 def _closest_kernel(origin, direction, t_max, geometry, use_bounds,
                     t, inst, prim, b1, b2, box_tests, prim_tests):
-    for r in prange(origin.shape[0]):
-        (t[r], inst[r], prim[r], b1[r], b2[r], box_tests[r], prim_tests[r]) = trace_ray(
-            geometry, use_bounds, False, origin[r, 0], origin[r, 1], origin[r, 2],
-            direction[r, 0], direction[r, 1], direction[r, 2], t_max[r])
+    n = origin.shape[0]
+    packets = use_bounds and geometry[3].shape[2] == 4  # camera rays in packets
+    for grp in prange((n + PACKET - 1) // PACKET):
+        r0 = grp * PACKET
+        if packets and r0 + PACKET <= n and _coherent(origin, direction, r0):
+            trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2,
+                         box_tests, prim_tests)
+            continue
+        for r in range(r0, min(r0 + PACKET, n)):
+            (t[r], inst[r], prim[r], b1[r], b2[r], box_tests[r], prim_tests[r]) = trace_ray(
+                geometry, use_bounds, False, origin[r, 0], origin[r, 1], origin[r, 2],
+                direction[r, 0], direction[r, 1], direction[r, 2], t_max[r])
 
 
 @kernel
@@ -196,3 +288,4 @@ def intersect_any(rays: RayBatch, geometry: tuple, use_bounds: bool) -> tuple[np
     _any_kernel(rays.origin, rays.direction, rays.t_max, geometry, use_bounds,
                 occluded, box_tests, prim_tests)
     return occluded, int(box_tests.sum()), int(prim_tests.sum())
+

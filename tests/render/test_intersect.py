@@ -1,7 +1,9 @@
-"""The renderer's intersection stages: the top-level BVH walk against -n (every instance)."""
+"""The renderer's intersection stages: the top-level BVH walk, and its packets of camera
+rays, against -n (every instance, one ray at a time)."""
 import numpy as np
 from hypothesis import given, settings, strategies as st
 
+from rtpy.bvh import PACKET, _coherent
 from rtpy.compile.world import build_world
 from rtpy.lua.runtime import load_scene
 from rtpy.render.intersect import intersect_any, intersect_closest
@@ -64,3 +66,42 @@ def test_top_level_walk_finds_the_hits_of_every_instance_tried_in_turn(tmp_path_
     np.testing.assert_array_equal(blocked, np.isfinite(walk.t))
     blocked_n, _, _ = intersect_any(rays, world.geometry, False)
     np.testing.assert_array_equal(blocked_n, blocked)
+
+
+def camera_packets(rng, n):
+    """n rays in packets of four from one eye (inside or outside the cloud), each
+    packet's directions a fraction of a degree apart, as camera rays are; in some,
+    a direction component is exactly zero in one ray and tiny in the others, so a
+    packet holds rays with an infinite inverse direction beside finite ones."""
+    eye = rng.uniform(-15, 15, 3)
+    aim = rng.uniform(-6, 6, (n // 4, 1, 3)) - eye
+    direction = aim + rng.normal(scale=0.002, size=(n // 4, 4, 3)) * np.linalg.norm(aim, axis=2,
+                                                                                     keepdims=True)
+    axis = rng.integers(3, size=n // 16)
+    edge = direction[: n // 16]  # a view: packets along an axis plane
+    edge[np.arange(n // 16), :, axis] = np.abs(edge[np.arange(n // 16), :, axis]) * 1e-9
+    edge[np.arange(n // 16), 0, axis] = 0.0
+    direction = direction.reshape(n, 3)
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    origin = np.broadcast_to(eye, (n, 3)).copy()
+    t_max = np.repeat(np.where(rng.random(n // 4) < 0.7, np.inf, rng.uniform(1, 30, n // 4)), 4)
+    z = np.zeros(n, np.int64)
+    return RayBatch(origin, direction, t_max, z, np.ones((n, 3)), z)
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.integers(0, 2 ** 32 - 1))
+def test_camera_ray_packets_find_the_hits_of_single_rays(tmp_path_factory, seed):
+    rng = np.random.default_rng(seed)
+    world = random_world(tmp_path_factory.mktemp("w"), rng, 40)
+    rays = camera_packets(rng, 2000)
+    assert np.mean([_coherent(rays.origin, rays.direction, r0)
+                    for r0 in range(0, rays.size, PACKET)]) > 0.9  # they do go as packets
+    packets, _, _ = intersect_closest(rays, world.geometry, True)
+    every, _, _ = intersect_closest(rays, world.geometry, False)  # -n: one ray at a time
+    np.testing.assert_array_equal(packets.t, every.t)
+    np.testing.assert_array_equal(packets.inst, every.inst)
+    np.testing.assert_array_equal(packets.prim, every.prim)
+    np.testing.assert_array_equal(packets.b1, every.b1)
+    np.testing.assert_array_equal(packets.b2, every.b2)
+    assert np.isfinite(packets.t).mean() > 0.05  # (all, when the eye is inside a shape)
