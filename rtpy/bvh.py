@@ -40,7 +40,7 @@ C_ISECT = 1.0      # one primitive test
 STACK_SIZE = 128   # traversal stack entries, the last a scratch slot (checked at build)
 LEAF_BITS = 4
 LANES = 4          # triangles per leaf packet (tested as one SIMD batch)
-PACKET = 4         # rays traced together by `_closest_packet` and `_closest_interleaved`
+PACKET = 4         # rays traced together (`_packet_walk`, `_closest_interleaved`, render's `trace_packet`)
 LANE_STACKS = PACKET * STACK_SIZE  # one traversal stack per ray of `_closest_interleaved`
 # Ize 2013: widen t_far by (1 + 2 gamma_3) so rounding never culls a box the ray touches
 T_FAR_WIDEN = 1.0 + 2.0 * (3 * 2.0 ** -53 / (1 - 3 * 2.0 ** -53))
@@ -1056,7 +1056,7 @@ def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_off
     return False, n_box, n_tri
 
 
-PACKET_COS = 0.995    # ... when every pair of their directions is this close (and same octant)
+PACKET_COS = 0.995    # ... when each direction is this close to the first one's (and same octant)
 
 
 @scalar
@@ -1136,47 +1136,83 @@ def _setup_records(f, g, origins, directions, t_max, r0):
 
 
 @inline_scalar
-def _box4_packet(node_bounds, ref, f, g):
-    """Entry distance of the nearest of the PACKET rays of records f, g into each of
-    the four child boxes of node `ref` (inf where every ray misses)."""
+def _box4_packet(node_bounds, ref, f, g, active):
+    """Entry distance of the nearest of the packet's `active` rays (a bit mask over the
+    PACKET rays of records f, g) into each of the four child boxes of node `ref` (inf
+    where they all miss), and which of them enter each child: bits 4 j .. 4 j + 3 of
+    the last value hold child j's mask."""
     c0 = INF
     c1 = INF
     c2 = INF
     c3 = INF
+    masks = 0
     for q in range(PACKET):
         b = 16 * q
         t0, t1, t2, t3 = _box4(node_bounds, ref, g[b], g[b + 1], g[b + 2],
                                g[b + 3], g[b + 4], g[b + 5], f[b], f[b + 1], f[b + 2],
                                f[b + 3], f[b + 4], f[b + 5], f[b + 12])
+        on = (active >> q) & 1
+        t0 = t0 if on else INF
+        t1 = t1 if on else INF
+        t2 = t2 if on else INF
+        t3 = t3 if on else INF
+        masks |= ((int(t0 < INF) | int(t1 < INF) << 4 | int(t2 < INF) << 8
+                   | int(t3 < INF) << 12) << q)
         c0 = t0 if t0 < c0 else c0
         c1 = t1 if t1 < c1 else c1
         c2 = t2 if t2 < c2 else c2
         c3 = t3 if t3 < c3 else c3
-    return c0, c1, c2, c3
+    return c0, c1, c2, c3, masks
 
 
 @inline_scalar
-def _packet_limit(f):
-    """The farthest closest hit among the packet's rays: a subtree entered beyond it
-    holds nothing closer for any of them."""
-    worst = f[12]
-    for q in range(1, PACKET):
-        worst = f[16 * q + 12] if f[16 * q + 12] > worst else worst
+def _packet_limit(f, active):
+    """The farthest closest hit among the packet's `active` rays: a subtree they
+    enter beyond it holds nothing closer for any of them."""
+    worst = 0.0
+    for q in range(PACKET):
+        t = f[16 * q + 12] if (active >> q) & 1 else 0.0
+        worst = t if t > worst else worst
     return worst
 
 
 @inline_scalar
-def _packet_walk(node_bounds, node_child, tri_verts, node_offset, tri_offset, mesh_id, f, g):
+def _push_masks(st_mask, sp, scratch, h, m1, m2, m3):
+    """The masks of the children `_push_sorted` pushes from stack size sp, at the
+    same places."""
+    top = sp + h - 2
+    st_mask[top - 2 if h > 3 else scratch] = m3
+    st_mask[top - 1 if h > 2 else scratch] = m2
+    st_mask[top if h > 1 else scratch] = m1
+
+
+@inline_scalar
+def _pop_masked(st_t, st_ref, st_mask, sp, f):
+    """`_pop` for a packet: an entry is dropped when it lies beyond the closest hit of
+    every ray that entered it. Returns (found, ref, its rays, new stack size)."""
+    while sp > 0:
+        sp -= 1
+        if st_t[sp] < _packet_limit(f, st_mask[sp]):
+            return True, st_ref[sp], st_mask[sp], sp
+    return False, -1, 0, sp
+
+
+@inline_scalar
+def _packet_walk(node_bounds, node_child, tri_verts, node_offset, tri_offset, mesh_id, f, g,
+                 active):
     """`mesh_closest` for the PACKET rays of the records f, g at once (docs/bvh.md, "Ray
     packets"): one walk of the tree; a node's four boxes are tested against every ray
     (independent chains, so the tests overlap), a child is entered when any ray hits
-    it, at the smallest entry distance; every ray tests every visited leaf, each with
-    its own closest t. Each ray's closest hit is left in its record (t, b1, b2,
-    slot); same hits as `mesh_closest` (the triangle tests are exact; only the choice
-    between two hits at exactly the same t may differ). Returns the packet's box and
+    it, at the smallest entry distance, and carries the mask of the rays that hit it:
+    only those count in its children's box tests and test its leaves, each with its
+    own closest t. `active` is the mask of the rays to trace. Each ray's closest hit is
+    left in its record (t, b1, b2, slot); same hits as `mesh_closest`, but for ties:
+    two faces at the same t (or within an ulp or so of the entry distance of the
+    other's box) may be found in the other order. Returns the packet's box and
     triangle tests."""
     st_ref = _new_stack_i32()
     st_t = _new_stack_f64()
+    st_mask = _new_stack_i32()
     scratch = STACK_SIZE - 1
     n_box = 0
     n_tri = 0
@@ -1186,16 +1222,21 @@ def _packet_walk(node_bounds, node_child, tri_verts, node_offset, tri_offset, me
         while True:
             if ref >= 0:
                 n_box += 4
-                _, k1, k2, k3, j0, j1, j2, j3, h = _order4(*_box4_packet(node_bounds, ref, f, g))
+                c0, c1, c2, c3, masks = _box4_packet(node_bounds, ref, f, g, active)
+                _, k1, k2, k3, j0, j1, j2, j3, h = _order4(c0, c1, c2, c3)
                 if h > 0:
+                    _push_masks(st_mask, sp, scratch, h, (masks >> (4 * j1)) & 15,
+                                (masks >> (4 * j2)) & 15, (masks >> (4 * j3)) & 15)
+                    active = (masks >> (4 * j0)) & 15
                     ref, sp = _push_sorted(node_child, ref, st_t, st_ref, sp, scratch,
                                            h, k1, k2, k3, j0, j1, j2, j3)
                     continue
             else:
                 for q in range(PACKET):
-                    cnt = _leaf_record(tri_verts, ref, f, g, 16 * q)
-                n_tri += cnt
-            found, ref, sp = _pop(st_t, st_ref, sp, 0, _packet_limit(f))
+                    if (active >> q) & 1:
+                        _leaf_record(tri_verts, ref, f, g, 16 * q)
+                n_tri += ((~ref) & ((1 << LEAF_BITS) - 1)) + 1
+            found, ref, active, sp = _pop_masked(st_t, st_ref, st_mask, sp, f)
             if not found:
                 break
     return n_box, n_tri
@@ -1209,7 +1250,7 @@ def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, 
     g = _new_stack_i32()   # per ray q: g[16 q + ...] nx ny nz fx fy fz kx ky kz best_slot
     _setup_records(f, g, origins, directions, t_max, r0)
     n_box, n_tri = _packet_walk(node_bounds, node_child, tri_verts, node_offset, tri_offset,
-                                mesh_id, f, g)
+                                mesh_id, f, g, (1 << PACKET) - 1)
     for q in range(PACKET):
         r = r0 + q
         b = 16 * q

@@ -249,8 +249,9 @@ def test_camera_ray_packets_match_brute_force(kind):
     o = np.broadcast_to(eye, d.shape).copy()
     tm = np.full(len(o), np.inf)
     tm[::3] = rng.uniform(0.5, 4.0, len(tm[::3])) * np.abs(hi - lo).max()
+    tm[::8] = np.nan  # a ray that can hit nothing leaves its packet's walk alone
     a, b = closest(p, o, d, tm), brute(p, o, d, tm)
-    assert (b[1] >= 0).sum() > 200
+    assert (b[1] >= 0).sum() > 200 and (b[1][::8] < 0).all()
     np.testing.assert_array_equal(a[0], b[0])
     if kind == "soup":  # the grid has ties at shared edges, where either face may win
         np.testing.assert_array_equal(a[1], b[1])

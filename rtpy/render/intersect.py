@@ -21,8 +21,8 @@ from ..shapes.plane import intersect_plane
 from ..shapes.sphere import intersect_sphere
 from ..shapes.torus import intersect_torus
 from ..bvh import (LEAF_BITS, PACKET, _box4_packet, _coherent, _new_stack_f64, _new_stack_i32,
-                   _order4, _packet_limit, _packet_walk, _pop, _push_sorted, _setup_box_record,
-                   _setup_record, _slab, mesh_any, mesh_any_brute, mesh_closest,
+                   _order4, _packet_walk, _pop_masked, _push_masks, _push_sorted,
+                   _setup_box_record, _setup_record, _slab, mesh_any, mesh_any_brute, mesh_closest,
                    mesh_closest_brute, STACK_SIZE)
 from .records import HitBatch, RayBatch
 
@@ -162,13 +162,13 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
 def trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2, box_tests,
                  prim_tests):
     """`trace_ray` for the PACKET rays r0.. of a batch at once, when they share an
-    origin and nearly a direction (`bvh._coherent`: camera rays, the samples of one
-    pixel or neighbouring pixels). One walk of the top-level tree, as in the mesh
+    origin and nearly a direction (`bvh._coherent`; camera rays: the samples of one
+    pixel, or neighbouring pixels). One walk of the top-level tree as in the mesh
     packets of bvh.py (docs/bvh.md, "Ray packets"): a node is opened when any ray
-    enters it, every ray meets every instance of a visited leaf, and a mesh walks its
-    own tree once for the four rays moved into its object space (an affine map keeps
-    the origin shared). Same hits as `trace_ray`; the counters are the packet's, for
-    each of its rays."""
+    enters it and remembers which did; those rays meet the instances of a leaf, and a
+    mesh walks its own tree once for them, moved into its object space (an affine map
+    keeps the origin shared). Same hits as `trace_ray` but for ties (`_packet_walk`).
+    Every ray of the packet is credited with all the packet's tests."""
     inst_type, inst_mesh, ofw, top_bounds, top_child, top_order = geometry[:6]
     node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[6:12]
     f = _new_stack_f64()    # world-space records of the rays (bvh._setup_box_record), ...
@@ -177,24 +177,30 @@ def trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2, 
     go = _new_stack_i32()
     st_ref = _new_stack_i32()
     st_t = _new_stack_f64()
+    st_mask = _new_stack_i32()
     for q in range(PACKET):
         r = r0 + q
         _setup_box_record(f, g, 16 * q, origin[r, 0], origin[r, 1], origin[r, 2],
                           direction[r, 0], direction[r, 1], direction[r, 2], t_max[r])
-        inst[r0 + q] = -1
-        prim[r0 + q] = -1
-        b1[r0 + q] = 0.0
-        b2[r0 + q] = 0.0
+        inst[r] = -1
+        prim[r] = -1
+        b1[r] = 0.0
+        b2[r] = 0.0
     n_box = 0
     n_prim = 0
     sp = 0
-    ref = 0 if inst_type.shape[0] > 0 else -1
-    found = ref == 0
+    ref = 0  # the root
+    active = (1 << PACKET) - 1
+    found = inst_type.shape[0] > 0
     while found:
         if ref >= 0:
             n_box += 4
-            _, k1, k2, k3, j0, j1, j2, j3, h = _order4(*_box4_packet(top_bounds, ref, f, g))
+            c0, c1, c2, c3, masks = _box4_packet(top_bounds, ref, f, g, active)
+            _, k1, k2, k3, j0, j1, j2, j3, h = _order4(c0, c1, c2, c3)
             if h > 0:
+                _push_masks(st_mask, sp, STACK_SIZE - 1, h, (masks >> (4 * j1)) & 15,
+                            (masks >> (4 * j2)) & 15, (masks >> (4 * j3)) & 15)
+                active = (masks >> (4 * j0)) & 15
                 ref, sp = _push_sorted(top_child, ref, st_t, st_ref, sp, STACK_SIZE - 1,
                                        h, k1, k2, k3, j0, j1, j2, j3)
                 continue
@@ -210,20 +216,23 @@ def trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2, 
                             direction[r, 0], direction[r, 1], direction[r, 2])
                         _setup_record(fo, go, 16 * q, px, py, pz, qx, qy, qz, f[16 * q + 12])
                     boxes, tests = _packet_walk(node_bounds, node_child, tri_verts, node_offset,
-                                                tri_offset, inst_mesh[i], fo, go)
+                                                tri_offset, inst_mesh[i], fo, go, active)
                     n_box += boxes
                     n_prim += tests
                     for q in range(PACKET):
+                        r = r0 + q
                         b = 16 * q
                         if go[b + 9] >= 0:  # a hit closer than the ray's closest so far
                             f[b + 12] = fo[b + 12]
-                            inst[r0 + q] = i
-                            prim[r0 + q] = tri_index[go[b + 9]]
-                            b1[r0 + q] = fo[b + 13]
-                            b2[r0 + q] = fo[b + 14]
+                            inst[r] = i
+                            prim[r] = tri_index[go[b + 9]]
+                            b1[r] = fo[b + 13]
+                            b2[r] = fo[b + 14]
                     continue
                 n_prim += 1
                 for q in range(PACKET):
+                    if not (active >> q) & 1:
+                        continue
                     r = r0 + q
                     b = 16 * q
                     tq, pq, b1q, b2q, _, _ = intersect_instance(
@@ -235,7 +244,7 @@ def trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2, 
                         prim[r] = pq
                         b1[r] = b1q
                         b2[r] = b2q
-        found, ref, sp = _pop(st_t, st_ref, sp, 0, _packet_limit(f))
+        found, ref, active, sp = _pop_masked(st_t, st_ref, st_mask, sp, f)
     for q in range(PACKET):
         r = r0 + q
         t[r] = f[16 * q + 12] if inst[r] >= 0 else INF
@@ -247,7 +256,8 @@ def trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2, 
 def _closest_kernel(origin, direction, t_max, geometry, use_bounds,
                     t, inst, prim, b1, b2, box_tests, prim_tests):
     n = origin.shape[0]
-    packets = use_bounds and geometry[3].shape[2] == 4  # camera rays in packets
+    # rays that share an origin (camera rays) in packets, where both trees are 4 wide
+    packets = use_bounds and geometry[3].shape[2] == 4 and geometry[6].shape[2] == 4
     for grp in prange((n + PACKET - 1) // PACKET):
         r0 = grp * PACKET
         if packets and r0 + PACKET <= n and _coherent(origin, direction, r0):
