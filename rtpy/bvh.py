@@ -1204,18 +1204,20 @@ def _packet_walk(node_bounds, node_child, tri_verts, node_offset, tri_offset, me
     packets"): one walk of the tree; a node's four boxes are tested against every ray
     (independent chains, so the tests overlap), a child is entered when any ray hits
     it, at the smallest entry distance, and carries the mask of the rays that hit it:
-    only those count in its children's box tests and test its leaves, each with its
-    own closest t. `active` is the mask of the rays to trace. Each ray's closest hit is
-    left in its record (t, b1, b2, slot); same hits as `mesh_closest`, but for ties:
+    only those rays' results count in its children's box tests, and only they test its
+    leaves, each with its own closest t. `active` is the mask of the rays to trace.
+    Each ray's closest hit is left in its record (t, b1, b2, slot), and the number of
+    triangles it tested in g[16 q + 13]; same hits as `mesh_closest`, but for ties:
     two faces at the same t (or within an ulp or so of the entry distance of the
-    other's box) may be found in the other order. Returns the packet's box and
-    triangle tests."""
+    other's box) may be found in the other order. Returns the box tests of each ray
+    (all four are tested at every node the packet visits)."""
     st_ref = _new_stack_i32()
     st_t = _new_stack_f64()
     st_mask = _new_stack_i32()
     scratch = STACK_SIZE - 1
     n_box = 0
-    n_tri = 0
+    for q in range(PACKET):
+        g[16 * q + 13] = 0
     if tri_offset[mesh_id + 1] > tri_offset[mesh_id]:
         sp = 0
         ref = node_offset[mesh_id]
@@ -1234,12 +1236,11 @@ def _packet_walk(node_bounds, node_child, tri_verts, node_offset, tri_offset, me
             else:
                 for q in range(PACKET):
                     if (active >> q) & 1:
-                        _leaf_record(tri_verts, ref, f, g, 16 * q)
-                n_tri += ((~ref) & ((1 << LEAF_BITS) - 1)) + 1
+                        g[16 * q + 13] += _leaf_record(tri_verts, ref, f, g, 16 * q)
             found, ref, active, sp = _pop_masked(st_t, st_ref, st_mask, sp, f)
             if not found:
                 break
-    return n_box, n_tri
+    return n_box
 
 
 @inline_scalar
@@ -1247,10 +1248,10 @@ def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, 
                     mesh_id, origins, directions, t_max, r0, t_out, tri_out, boxes, tris):
     """`_packet_walk` for rays r0 .. r0 + PACKET - 1 of the batch."""
     f = _new_stack_f64()   # per ray q: f[16 q + ...] ox oy oz ix iy iz sx sy sz okx oky okz best_t b1 b2
-    g = _new_stack_i32()   # per ray q: g[16 q + ...] nx ny nz fx fy fz kx ky kz best_slot
+    g = _new_stack_i32()   # per ray q: g[16 q + ...] nx ny nz fx fy fz kx ky kz best_slot . . . n_tri
     _setup_records(f, g, origins, directions, t_max, r0)
-    n_box, n_tri = _packet_walk(node_bounds, node_child, tri_verts, node_offset, tri_offset,
-                                mesh_id, f, g, (1 << PACKET) - 1)
+    n_box = _packet_walk(node_bounds, node_child, tri_verts, node_offset, tri_offset,
+                         mesh_id, f, g, (1 << PACKET) - 1)
     for q in range(PACKET):
         r = r0 + q
         b = 16 * q
@@ -1262,7 +1263,7 @@ def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, 
             t_out[r] = f[b + 12]
             tri_out[r] = tri_index[slot]
         boxes[r] = n_box
-        tris[r] = n_tri
+        tris[r] = g[b + 13]
 
 
 @inline_scalar

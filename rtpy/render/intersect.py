@@ -168,7 +168,8 @@ def trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2, 
     enters it and remembers which did; those rays meet the instances of a leaf, and a
     mesh walks its own tree once for them, moved into its object space (an affine map
     keeps the origin shared). Same hits as `trace_ray` but for ties (`_packet_walk`).
-    Every ray of the packet is credited with all the packet's tests."""
+    Box tests count for every ray of the packet (all four are tested at each node it
+    visits); primitive tests only for the rays that met the primitive."""
     inst_type, inst_mesh, ofw, top_bounds, top_child, top_order = geometry[:6]
     node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[6:12]
     f = _new_stack_f64()    # world-space records of the rays (bvh._setup_box_record), ...
@@ -186,8 +187,8 @@ def trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2, 
         prim[r] = -1
         b1[r] = 0.0
         b2[r] = 0.0
+        prim_tests[r] = 0
     n_box = 0
-    n_prim = 0
     sp = 0
     ref = 0  # the root
     active = (1 << PACKET) - 1
@@ -215,13 +216,12 @@ def trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2, 
                             ofw, i, origin[r, 0], origin[r, 1], origin[r, 2],
                             direction[r, 0], direction[r, 1], direction[r, 2])
                         _setup_record(fo, go, 16 * q, px, py, pz, qx, qy, qz, f[16 * q + 12])
-                    boxes, tests = _packet_walk(node_bounds, node_child, tri_verts, node_offset,
-                                                tri_offset, inst_mesh[i], fo, go, active)
-                    n_box += boxes
-                    n_prim += tests
+                    n_box += _packet_walk(node_bounds, node_child, tri_verts, node_offset,
+                                          tri_offset, inst_mesh[i], fo, go, active)
                     for q in range(PACKET):
                         r = r0 + q
                         b = 16 * q
+                        prim_tests[r] += go[b + 13]
                         if go[b + 9] >= 0:  # a hit closer than the ray's closest so far
                             f[b + 12] = fo[b + 12]
                             inst[r] = i
@@ -229,12 +229,12 @@ def trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2, 
                             b1[r] = fo[b + 13]
                             b2[r] = fo[b + 14]
                     continue
-                n_prim += 1
                 for q in range(PACKET):
                     if not (active >> q) & 1:
                         continue
                     r = r0 + q
                     b = 16 * q
+                    prim_tests[r] += 1
                     tq, pq, b1q, b2q, _, _ = intersect_instance(
                         geometry, True, False, i, origin[r, 0], origin[r, 1], origin[r, 2],
                         direction[r, 0], direction[r, 1], direction[r, 2], f[b + 12])
@@ -249,7 +249,6 @@ def trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2, 
         r = r0 + q
         t[r] = f[16 * q + 12] if inst[r] >= 0 else INF
         box_tests[r] = n_box
-        prim_tests[r] = n_prim
 
 
 @kernel
