@@ -40,7 +40,7 @@ C_ISECT = 1.0      # one primitive test
 STACK_SIZE = 128   # traversal stack entries, the last a scratch slot (checked at build)
 LEAF_BITS = 4
 LANES = 4          # triangles per leaf packet (tested as one SIMD batch)
-PACKET = 4         # rays traced together (`_packet_walk`, `_closest_interleaved`, render's `trace_packet`)
+PACKET = 4         # rays traced together (`_packet_walk`, `_closest_interleaved`, `trace_packet`)
 LANE_STACKS = PACKET * STACK_SIZE  # one traversal stack per ray of `_closest_interleaved`
 # Ize 2013: widen t_far by (1 + 2 gamma_3) so rounding never culls a box the ray touches
 T_FAR_WIDEN = 1.0 + 2.0 * (3 * 2.0 ** -53 / (1 - 3 * 2.0 ** -53))
@@ -1198,6 +1198,15 @@ def _pop_masked(st_t, st_ref, st_mask, sp, f):
 
 
 @inline_scalar
+def _rays_to_trace(t_max, r0):
+    """The mask of the packet's rays with room for a hit (t_max > 0; not NaN)."""
+    active = 0
+    for q in range(PACKET):
+        active |= int(t_max[r0 + q] > 0.0) << q
+    return active
+
+
+@inline_scalar
 def _packet_walk(node_bounds, node_child, tri_verts, node_offset, tri_offset, mesh_id, f, g,
                  active):
     """`mesh_closest` for the PACKET rays of the records f, g at once (docs/bvh.md, "Ray
@@ -1251,7 +1260,7 @@ def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, 
     g = _new_stack_i32()   # per ray q: g[16 q + ...] nx ny nz fx fy fz kx ky kz best_slot . . . n_tri
     _setup_records(f, g, origins, directions, t_max, r0)
     n_box = _packet_walk(node_bounds, node_child, tri_verts, node_offset, tri_offset,
-                         mesh_id, f, g, (1 << PACKET) - 1)
+                         mesh_id, f, g, _rays_to_trace(t_max, r0))
     for q in range(PACKET):
         r = r0 + q
         b = 16 * q

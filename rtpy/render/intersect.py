@@ -20,10 +20,10 @@ from ..shapes.cylinder import intersect_cylinder
 from ..shapes.plane import intersect_plane
 from ..shapes.sphere import intersect_sphere
 from ..shapes.torus import intersect_torus
-from ..bvh import (LEAF_BITS, PACKET, _box4_packet, _coherent, _new_stack_f64, _new_stack_i32,
-                   _order4, _packet_walk, _pop_masked, _push_masks, _push_sorted,
-                   _setup_box_record, _setup_record, _slab, mesh_any, mesh_any_brute, mesh_closest,
-                   mesh_closest_brute, STACK_SIZE)
+from ..bvh import (LEAF_BITS, PACKET, STACK_SIZE, _box4_packet, _coherent, _new_stack_f64,
+                   _new_stack_i32, _order4, _packet_walk, _pop_masked, _push_masks,
+                   _push_sorted, _rays_to_trace, _setup_box_record, _setup_record, _slab,
+                   mesh_any, mesh_any_brute, mesh_closest, mesh_closest_brute)
 from .records import HitBatch, RayBatch
 
 INF = math.inf
@@ -191,8 +191,8 @@ def trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2, 
     n_box = 0
     sp = 0
     ref = 0  # the root
-    active = (1 << PACKET) - 1
-    found = inst_type.shape[0] > 0
+    active = _rays_to_trace(t_max, r0)
+    found = inst_type.shape[0] > 0 and active != 0
     while found:
         if ref >= 0:
             n_box += 4

@@ -72,7 +72,8 @@ def camera_packets(rng, n):
     """n rays in packets of four from one eye (inside or outside the cloud), each
     packet's directions a fraction of a degree apart, as camera rays are; in some,
     a direction component is exactly zero in one ray and tiny in the others, so a
-    packet holds rays with an infinite inverse direction beside finite ones."""
+    packet holds rays with an infinite inverse direction beside finite ones. t_max is
+    infinite, finite per packet, or (for a few rays) 0, which leaves no room for a hit."""
     eye = rng.uniform(-15, 15, 3)
     aim = rng.uniform(-6, 6, (n // 4, 1, 3)) - eye
     direction = aim + rng.normal(scale=0.002, size=(n // 4, 4, 3)) * np.linalg.norm(aim, axis=2,
@@ -85,6 +86,7 @@ def camera_packets(rng, n):
     direction /= np.linalg.norm(direction, axis=1, keepdims=True)
     origin = np.broadcast_to(eye, (n, 3)).copy()
     t_max = np.repeat(np.where(rng.random(n // 4) < 0.7, np.inf, rng.uniform(1, 30, n // 4)), 4)
+    t_max[rng.random(n) < 0.05] = 0.0
     z = np.zeros(n, np.int64)
     return RayBatch(origin, direction, t_max, z, np.ones((n, 3)), z)
 
