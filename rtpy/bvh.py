@@ -1207,6 +1207,24 @@ def _rays_to_trace(t_max, r0):
 
 
 @inline_scalar
+def _packet_step(node_bounds, node_child, ref, f, g, active, st_t, st_ref, st_mask, sp):
+    """One node of a packet's walk: test its four boxes against the `active` rays; if
+    any is hit, push the hit children but the nearest, far to near, each with the mask
+    of the rays that hit it, and return (True, the nearest child, its mask, the new
+    stack size); else (False, ref, active, sp)."""
+    c0, c1, c2, c3, masks = _box4_packet(node_bounds, ref, f, g, active)
+    _, k1, k2, k3, j0, j1, j2, j3, h = _order4(c0, c1, c2, c3)
+    if h == 0:
+        return False, ref, active, sp
+    scratch = STACK_SIZE - 1
+    _push_masks(st_mask, sp, scratch, h, (masks >> (4 * j1)) & 15,
+                (masks >> (4 * j2)) & 15, (masks >> (4 * j3)) & 15)
+    ref, sp = _push_sorted(node_child, ref, st_t, st_ref, sp, scratch,
+                           h, k1, k2, k3, j0, j1, j2, j3)
+    return True, ref, (masks >> (4 * j0)) & 15, sp
+
+
+@inline_scalar
 def _packet_walk(node_bounds, node_child, tri_verts, node_offset, tri_offset, mesh_id, f, g,
                  active):
     """`mesh_closest` for the PACKET rays of the records f, g at once (docs/bvh.md, "Ray
@@ -1223,7 +1241,6 @@ def _packet_walk(node_bounds, node_child, tri_verts, node_offset, tri_offset, me
     st_ref = _new_stack_i32()
     st_t = _new_stack_f64()
     st_mask = _new_stack_i32()
-    scratch = STACK_SIZE - 1
     n_box = 0
     for q in range(PACKET):
         g[16 * q + 13] = 0
@@ -1233,14 +1250,9 @@ def _packet_walk(node_bounds, node_child, tri_verts, node_offset, tri_offset, me
         while True:
             if ref >= 0:
                 n_box += 4
-                c0, c1, c2, c3, masks = _box4_packet(node_bounds, ref, f, g, active)
-                _, k1, k2, k3, j0, j1, j2, j3, h = _order4(c0, c1, c2, c3)
-                if h > 0:
-                    _push_masks(st_mask, sp, scratch, h, (masks >> (4 * j1)) & 15,
-                                (masks >> (4 * j2)) & 15, (masks >> (4 * j3)) & 15)
-                    active = (masks >> (4 * j0)) & 15
-                    ref, sp = _push_sorted(node_child, ref, st_t, st_ref, sp, scratch,
-                                           h, k1, k2, k3, j0, j1, j2, j3)
+                entered, ref, active, sp = _packet_step(node_bounds, node_child, ref, f, g,
+                                                        active, st_t, st_ref, st_mask, sp)
+                if entered:
                     continue
             else:
                 for q in range(PACKET):

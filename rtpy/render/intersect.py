@@ -20,10 +20,10 @@ from ..shapes.cylinder import intersect_cylinder
 from ..shapes.plane import intersect_plane
 from ..shapes.sphere import intersect_sphere
 from ..shapes.torus import intersect_torus
-from ..bvh import (LEAF_BITS, PACKET, STACK_SIZE, _box4_packet, _coherent, _new_stack_f64,
-                   _new_stack_i32, _order4, _packet_walk, _pop_masked, _push_masks,
-                   _push_sorted, _rays_to_trace, _setup_box_record, _setup_record, _slab,
-                   mesh_any, mesh_any_brute, mesh_closest, mesh_closest_brute)
+from ..bvh import (LEAF_BITS, PACKET, _coherent, _new_stack_f64, _new_stack_i32,
+                   _packet_step, _packet_walk, _pop_masked, _rays_to_trace, _setup_box_record,
+                   _setup_record, _slab, mesh_any, mesh_any_brute, mesh_closest,
+                   mesh_closest_brute)
 from .records import HitBatch, RayBatch
 
 INF = math.inf
@@ -196,14 +196,9 @@ def trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2, 
     while found:
         if ref >= 0:
             n_box += 4
-            c0, c1, c2, c3, masks = _box4_packet(top_bounds, ref, f, g, active)
-            _, k1, k2, k3, j0, j1, j2, j3, h = _order4(c0, c1, c2, c3)
-            if h > 0:
-                _push_masks(st_mask, sp, STACK_SIZE - 1, h, (masks >> (4 * j1)) & 15,
-                            (masks >> (4 * j2)) & 15, (masks >> (4 * j3)) & 15)
-                active = (masks >> (4 * j0)) & 15
-                ref, sp = _push_sorted(top_child, ref, st_t, st_ref, sp, STACK_SIZE - 1,
-                                       h, k1, k2, k3, j0, j1, j2, j3)
+            entered, ref, active, sp = _packet_step(top_bounds, top_child, ref, f, g, active,
+                                                    st_t, st_ref, st_mask, sp)
+            if entered:
                 continue
         else:
             first = (~ref) >> LEAF_BITS
