@@ -42,33 +42,38 @@ def to_object(ofw, i, ox, oy, oz, dx, dy, dz):
 
 
 @inline_scalar
+def intersect_shape(kind, params, i, px, py, pz, qx, qy, qz, t_max):
+    """Nearest hit (t, part) in (0, t_max) of instance i, a canonical primitive other
+    than a mesh, with the ray (p, q) already in its object space. The part is the face
+    of a box or plane, the side or cap of a cylinder or cone, so the normal needs no
+    recomputation."""
+    if kind == SPHERE:
+        return intersect_sphere(px, py, pz, qx, qy, qz, t_max), 0
+    if kind == BOX:
+        return intersect_box(px, py, pz, qx, qy, qz, t_max)
+    if kind == CYLINDER:
+        return intersect_cylinder(px, py, pz, qx, qy, qz, params[i, 0], params[i, 1], t_max)
+    if kind == CONE:
+        return intersect_cone(px, py, pz, qx, qy, qz, t_max)
+    if kind == TORUS:
+        return intersect_torus(px, py, pz, qx, qy, qz, params[i, 0], t_max)
+    if kind == PLANE:
+        return intersect_plane(px, py, pz, qx, qy, qz, t_max)
+    return INF, -1
+
+
+@inline_scalar
 def intersect_instance(geometry, use_bounds, first_hit, i, ox, oy, oz, dx, dy, dz, t_max):
     """Nearest hit of instance i in (0, t_max):
-    (t, prim, b1, b2, box tests, primitive tests). prim is the part hit (box
-    face; cylinder side/cap; plane face), so the normal needs no recomputation.
-    A mesh walks its own BVH (every triangle with -n)."""
+    (t, prim, b1, b2, box tests, primitive tests). prim is the part hit
+    (`intersect_shape`) or the triangle of a mesh, which walks its own BVH (every
+    triangle with -n)."""
     inst_type, inst_mesh, ofw = geometry[0], geometry[1], geometry[2]
     node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[6:12]
-    params = geometry[12]
     px, py, pz, qx, qy, qz = to_object(ofw, i, ox, oy, oz, dx, dy, dz)
-    kind = inst_type[i]
-    if kind == SPHERE:
-        return intersect_sphere(px, py, pz, qx, qy, qz, t_max), 0, 0.0, 0.0, 0, 1
-    if kind == BOX:
-        t, face = intersect_box(px, py, pz, qx, qy, qz, t_max)
-        return t, face, 0.0, 0.0, 0, 1
-    if kind == CYLINDER:
-        t, part = intersect_cylinder(px, py, pz, qx, qy, qz, params[i, 0], params[i, 1], t_max)
+    if inst_type[i] != MESH:
+        t, part = intersect_shape(inst_type[i], geometry[12], i, px, py, pz, qx, qy, qz, t_max)
         return t, part, 0.0, 0.0, 0, 1
-    if kind == CONE:
-        t, part = intersect_cone(px, py, pz, qx, qy, qz, t_max)
-        return t, part, 0.0, 0.0, 0, 1
-    if kind == TORUS:
-        t, part = intersect_torus(px, py, pz, qx, qy, qz, params[i, 0], t_max)
-        return t, part, 0.0, 0.0, 0, 1
-    if kind == PLANE:
-        t, face = intersect_plane(px, py, pz, qx, qy, qz, t_max)
-        return t, face, 0.0, 0.0, 0, 1
     mesh = inst_mesh[i]
     if first_hit:  # any triangle will do; t = 0 stands for "somewhere before t_max"
         if use_bounds:
@@ -172,6 +177,7 @@ def trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2, 
     visits); primitive tests only for the rays that met the primitive."""
     inst_type, inst_mesh, ofw, top_bounds, top_child, top_order = geometry[:6]
     node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[6:12]
+    params = geometry[12]
     f = _new_stack_f64()    # world-space records of the rays (bvh._setup_box_record), ...
     g = _new_stack_i32()
     fo = _new_stack_f64()   # ... and the same rays in a mesh instance's object space
@@ -230,15 +236,17 @@ def trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2, 
                     r = r0 + q
                     b = 16 * q
                     prim_tests[r] += 1
-                    tq, pq, b1q, b2q, _, _ = intersect_instance(
-                        geometry, True, False, i, origin[r, 0], origin[r, 1], origin[r, 2],
-                        direction[r, 0], direction[r, 1], direction[r, 2], f[b + 12])
+                    px, py, pz, qx, qy, qz = to_object(
+                        ofw, i, origin[r, 0], origin[r, 1], origin[r, 2],
+                        direction[r, 0], direction[r, 1], direction[r, 2])
+                    tq, pq = intersect_shape(inst_type[i], params, i, px, py, pz, qx, qy, qz,
+                                             f[b + 12])
                     if tq < f[b + 12]:
                         f[b + 12] = tq
                         inst[r] = i
                         prim[r] = pq
-                        b1[r] = b1q
-                        b2[r] = b2q
+                        b1[r] = 0.0
+                        b2[r] = 0.0
         found, ref, active, sp = _pop_masked(st_t, st_ref, st_mask, sp, f)
     for q in range(PACKET):
         r = r0 + q
@@ -292,4 +300,3 @@ def intersect_any(rays: RayBatch, geometry: tuple, use_bounds: bool) -> tuple[np
     _any_kernel(rays.origin, rays.direction, rays.t_max, geometry, use_bounds,
                 occluded, box_tests, prim_tests)
     return occluded, int(box_tests.sum()), int(prim_tests.sum())
-

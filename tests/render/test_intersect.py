@@ -45,8 +45,13 @@ def random_rays(rng, n):
     direction[: n // 8, 0] += (direction[: n // 8] == 0).all(axis=1)
     direction /= np.linalg.norm(direction, axis=1, keepdims=True)
     t_max = np.where(rng.random(n) < 0.5, np.inf, rng.uniform(1, 30, n))
-    z = np.zeros(n, np.int64)
-    return RayBatch(origin, direction, t_max, z, np.ones((n, 3)), z)
+    return ray_batch(origin, direction, t_max)
+
+
+def ray_batch(origin, direction, t_max):
+    """Rays with the slots, weights and path ids the intersection stages ignore."""
+    z = np.zeros(len(origin), np.int64)
+    return RayBatch(origin, direction, t_max, z, np.ones((len(origin), 3)), z)
 
 
 @settings(max_examples=8, deadline=None)
@@ -87,8 +92,7 @@ def camera_packets(rng, n):
     origin = np.broadcast_to(eye, (n, 3)).copy()
     t_max = np.repeat(np.where(rng.random(n // 4) < 0.7, np.inf, rng.uniform(1, 30, n // 4)), 4)
     t_max[rng.random(n) < 0.05] = 0.0
-    z = np.zeros(n, np.int64)
-    return RayBatch(origin, direction, t_max, z, np.ones((n, 3)), z)
+    return ray_batch(origin, direction, t_max)
 
 
 @settings(max_examples=8, deadline=None)
