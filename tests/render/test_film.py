@@ -7,7 +7,7 @@ from PIL import Image
 
 from rtpy.lua.runtime import load_scene
 from rtpy.render import film, loop
-from rtpy.render.film import to_8bit, write_png
+from rtpy.render.film import PartialPng, to_8bit, write_png
 from rtpy.render.options import RenderOptions
 from rtpy.render.progress import Progress
 
@@ -47,23 +47,54 @@ def test_a_failed_write_keeps_the_old_image(tmp_path, monkeypatch):
     assert [p.name for p in tmp_path.iterdir()] == ["img.png"]
 
 
+@pytest.mark.parametrize("width, height", [(1, 5), (23, 37), (64, 3)])
+def test_partial_png_decodes_to_the_rows_so_far_and_black_below(tmp_path, width, height):
+    rng = np.random.default_rng(width * height)
+    # outside [0, 1] too, so the 8-bit rows hold 0 and 255 beside each other (the Sub
+    # filter's differences wrap modulo 256)
+    rgb = rng.uniform(-0.5, 1.5, (height, width, 3))
+    path = tmp_path / "img.png"
+    partial = PartialPng(path, width, height)
+    cuts = sorted({0, height, *rng.integers(0, height + 1, 3).tolist()})
+    for lo, hi in zip(cuts, cuts[1:]):
+        partial.add_rows(rgb[lo:hi])
+        partial.write()
+        with Image.open(path) as im:
+            assert (im.mode, im.size) == ("RGB", (width, height))
+            got = np.asarray(im)
+        assert np.array_equal(got[:hi], to_8bit(rgb[:hi]))
+        assert not got[hi:].any()
+    assert [p.name for p in tmp_path.iterdir()] == ["img.png"]
+
+
 def test_partial_images_every_five_percent_unless_f(tmp_path, monkeypatch):
     scene = tmp_path / "scene.lua"
     scene.write_text(SCENE)
     job = load_scene(scene, echo=lambda *a: None)[0]
-    writes = []
-    real = film.write_png
-
-    def spy(path, rgb, fast=False):
-        writes.append((rgb > 0).any(axis=(1, 2)).sum())  # rows rendered so far
-        real(path, rgb, fast)
-    monkeypatch.setattr(loop, "write_png", spy)
     out = tmp_path / "out.png"
+    writes = []  # rows rendered in each image on disk, read back after each write
+    real_partial, real_final = film.PartialPng.write, film.write_png
+
+    def rows_on_disk():
+        with Image.open(out) as im:
+            writes.append(int(np.asarray(im).any(axis=(1, 2)).sum()))
+
+    def spy_partial(self):
+        real_partial(self)
+        rows_on_disk()
+
+    def spy_final(path, rgb):
+        real_final(path, rgb)
+        rows_on_disk()
+    monkeypatch.setattr(film.PartialPng, "write", spy_partial)
+    monkeypatch.setattr(loop, "write_png", spy_final)
     stream = io.StringIO()
-    loop.render(job, RenderOptions(), out, Progress("x", stream=stream))
+    image, _ = loop.render(job, RenderOptions(), out, Progress("x", stream=stream))
     assert len(writes) == 20  # 19 partial images, then the finished one
     assert writes == sorted(writes) and writes[0] == 2 and writes[-1] == 40
     assert stream.getvalue().split() == [f"{p}%" for p in range(5, 101, 5)]
+    with Image.open(out) as im:
+        assert np.array_equal(np.asarray(im), to_8bit(image))
     writes.clear()
     loop.render(job, RenderOptions(partial_writes=False), out)
     assert len(writes) == 1
