@@ -12,7 +12,6 @@ from pathlib import Path
 from typing import Callable, BinaryIO
 
 import numpy as np
-from PIL import Image
 
 
 def to_8bit(rgb: np.ndarray) -> np.ndarray:
@@ -21,26 +20,31 @@ def to_8bit(rgb: np.ndarray) -> np.ndarray:
 
 def write_png(path: str | Path, rgb: np.ndarray) -> None:
     """Write float RGB (h, w, 3) to `path` atomically."""
-    _replace_atomically(path, lambda f: Image.fromarray(to_8bit(rgb), "RGB").save(f, format="PNG"))
+    png = PngStream(path, rgb.shape[1], rgb.shape[0])
+    png.add_rows(rgb)
+    png.write()
 
 
-class PartialPng:
-    """The PNG of a render in progress, rewritten after each band of rows.
+class PngStream:
+    """A PNG whose rows are deflated as they come; `write` puts the image so far on disk.
 
-    Pillow encodes the whole image on every save: 6-10 ms at 512², 19 times a
-    render, which took longer than the tracing of a corpus scene. Finished rows
-    never change, so this keeps them deflated: a write deflates only the rows
-    added since the last one, then the black rows still to come (on a copy of
-    the compressor, so the next band continues the stream), and wraps PNG's
-    chunks around the bytes. Rows use PNG's Sub filter (a byte minus the same
-    channel of the pixel to its left), about as small as Pillow's adaptive
-    filters at this speed. The finished image is written by `write_png`.
+    The renderer rewrites its image after every 5% of the rows, 19 times a render.
+    Pillow encodes a whole image on each save (6-10 ms at 512², 40 ms at 1024²: more
+    than the tracing of a corpus scene, all told), but a finished row never changes.
+    So the rows are deflated once, as they are added; a write deflates the black rows
+    still to come on a *copy* of the compressor (the stream itself goes on with the
+    next rows), and wraps PNG's chunks around the bytes. Rows use PNG's Sub filter (a
+    byte minus the same channel one pixel to the left). Once every row is in, a write
+    is the finished image. Written here, not left to Pillow, because Pillow (like
+    pypng) encodes one whole image per call and cannot append rows to an encoding.
     """
+
+    LEVEL = 3  # zlib level: as fast as level 1 here, files 10-20% smaller
 
     def __init__(self, path: str | Path, width: int, height: int):
         self.path, self.width, self.height = path, width, height
         self.rows = 0
-        self._deflate = zlib.compressobj(1)
+        self._deflate = zlib.compressobj(self.LEVEL)
         self._deflated: list[bytes] = []
         # width, height, 8 bits per channel, truecolour, deflate, filters of type 0, no interlace
         self._header = _PNG_SIGNATURE + _chunk(b"IHDR", struct.pack(">IIBBBBB", width, height,
@@ -48,6 +52,7 @@ class PartialPng:
 
     def add_rows(self, rgb: np.ndarray) -> None:
         """Append the next rows (n, width, 3) of float RGB below those added before."""
+        assert self.rows + len(rgb) <= self.height and rgb.shape[1:] == (self.width, 3)
         self._deflated.append(self._deflate.compress(_sub_filtered(to_8bit(rgb))))
         self.rows += len(rgb)
 

@@ -25,7 +25,7 @@ from ..shading.secondary import spawn_reflected_rays, spawn_refracted_rays
 from ..shading.surface import surface_frames
 from .camera_rays import generate_camera_rays
 from .accumulate import accumulate
-from .film import PartialPng, write_png
+from .film import PngStream
 from .intersect import intersect_any, intersect_closest
 from .options import RenderOptions
 from .progress import Progress
@@ -58,7 +58,7 @@ def render(job: RenderJob, options: RenderOptions = RenderOptions(), path: Path 
     side = samples_per_side(options.antialias)
     image = np.zeros((height, width, 3))
     bands = np.linspace(0, height, min(BANDS, height) + 1).round().astype(int)
-    partial = PartialPng(path, width, height) if path is not None and options.partial_writes else None
+    png = PngStream(path, width, height) if path is not None else None
     reported = 0
     for k in range(len(bands) - 1):
         row0, rows = bands[k], bands[k + 1] - bands[k]
@@ -67,21 +67,21 @@ def render(job: RenderJob, options: RenderOptions = RenderOptions(), path: Path 
         stats.primary_rays += rays.size
         radiance = trace(rays, world, stages, options, stats)
         image[row0:row0 + rows] = radiance.reshape(rows, width, side * side, 3).mean(axis=2)
-        if partial is not None:
-            with stats.stage("write_partial_png"):
-                partial.add_rows(image[row0:row0 + rows])
+        if png is not None:
+            with stats.stage("write_png"):
+                png.add_rows(image[row0:row0 + rows])
         percent = 5 * (20 * (k + 1) // (len(bands) - 1))
         if percent > reported:
             reported = percent
             if progress is not None:
                 progress.update(percent)
-            if partial is not None and percent < 100:
+            if png is not None and options.partial_writes and percent < 100:
                 with stats.stage("write_partial_png"):
-                    partial.write()
+                    png.write()
     stats.render_seconds = time.perf_counter() - start
-    if path is not None:
+    if png is not None:
         with stats.stage("write_png"):
-            write_png(path, image)
+            png.write()
     return image, stats
 
 

@@ -1,5 +1,6 @@
 """The PNG on disk is always complete: atomic writes, partial images every 5%."""
 import io
+import os
 
 import numpy as np
 import pytest
@@ -7,7 +8,7 @@ from PIL import Image
 
 from rtpy.lua.runtime import load_scene
 from rtpy.render import film, loop
-from rtpy.render.film import PartialPng, to_8bit, write_png
+from rtpy.render.film import PngStream, to_8bit, write_png
 from rtpy.render.options import RenderOptions
 from rtpy.render.progress import Progress
 
@@ -36,11 +37,22 @@ def test_a_failed_write_keeps_the_old_image(tmp_path, monkeypatch):
     path = tmp_path / "img.png"
     write_png(path, np.zeros((4, 5, 3)))
     before = path.read_bytes()
+    real_fdopen = os.fdopen
 
-    def broken_save(self, f, **kwargs):
-        f.write(b"\x89PNG half")
-        raise OSError("disk full")
-    monkeypatch.setattr(Image.Image, "save", broken_save)
+    class HalfWritten:  # the disk fills up in the middle of the file
+        def __init__(self, fd, mode):
+            self.f = real_fdopen(fd, mode)
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            self.f.close()
+
+        def write(self, data):
+            self.f.write(data[:len(data) // 2])
+            raise OSError("disk full")
+    monkeypatch.setattr(film.os, "fdopen", HalfWritten)
     with pytest.raises(OSError):
         write_png(path, np.ones((4, 5, 3)))
     assert path.read_bytes() == before
@@ -48,17 +60,17 @@ def test_a_failed_write_keeps_the_old_image(tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize("width, height", [(1, 5), (23, 37), (64, 3)])
-def test_partial_png_decodes_to_the_rows_so_far_and_black_below(tmp_path, width, height):
+def test_png_stream_decodes_to_the_rows_so_far_and_black_below(tmp_path, width, height):
     rng = np.random.default_rng(width * height)
     # outside [0, 1] too, so the 8-bit rows hold 0 and 255 beside each other (the Sub
     # filter's differences wrap modulo 256)
     rgb = rng.uniform(-0.5, 1.5, (height, width, 3))
     path = tmp_path / "img.png"
-    partial = PartialPng(path, width, height)
+    png = PngStream(path, width, height)
     cuts = sorted({0, height, *rng.integers(0, height + 1, 3).tolist()})
     for lo, hi in zip(cuts, cuts[1:]):
-        partial.add_rows(rgb[lo:hi])
-        partial.write()
+        png.add_rows(rgb[lo:hi])
+        png.write()
         with Image.open(path) as im:
             assert (im.mode, im.size) == ("RGB", (width, height))
             got = np.asarray(im)
@@ -73,21 +85,13 @@ def test_partial_images_every_five_percent_unless_f(tmp_path, monkeypatch):
     job = load_scene(scene, echo=lambda *a: None)[0]
     out = tmp_path / "out.png"
     writes = []  # rows rendered in each image on disk, read back after each write
-    real_partial, real_final = film.PartialPng.write, film.write_png
+    real_write = film.PngStream.write
 
-    def rows_on_disk():
+    def spy(self):
+        real_write(self)
         with Image.open(out) as im:
             writes.append(int(np.asarray(im).any(axis=(1, 2)).sum()))
-
-    def spy_partial(self):
-        real_partial(self)
-        rows_on_disk()
-
-    def spy_final(path, rgb):
-        real_final(path, rgb)
-        rows_on_disk()
-    monkeypatch.setattr(film.PartialPng, "write", spy_partial)
-    monkeypatch.setattr(loop, "write_png", spy_final)
+    monkeypatch.setattr(film.PngStream, "write", spy)
     stream = io.StringIO()
     image, _ = loop.render(job, RenderOptions(), out, Progress("x", stream=stream))
     assert len(writes) == 20  # 19 partial images, then the finished one
