@@ -897,6 +897,24 @@ def _leaf_closest(tri_verts, leaf, kx, ky, kz, okx, oky, okz, sx, sy, sz,
 
 
 @inline_scalar
+def _leaf_any(tri_verts, leaf, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max):
+    """Does the ray hit a triangle of leaf ref `leaf` with t < t_max? The packets as in
+    `_leaf_closest`, stopping at the first hit. Returns (hit, triangles the leaf holds)."""
+    r = ~leaf
+    start = r >> LEAF_BITS
+    cnt = (r & ((1 << LEAF_BITS) - 1)) + 1
+    for p in range(start >> 2, (start + cnt + 3) >> 2):
+        m = _tri4(tri_verts, p, kx, ky, kz, okx, oky, okz, sx, sy, sz)
+        for q in range(4):
+            if (m >> q) & 1:
+                t, _, _ = _tri_test(tri_verts, 4 * p + q, kx, ky, kz, okx, oky, okz,
+                                    sx, sy, sz, t_max)
+                if t < t_max:
+                    return True, cnt
+    return False, cnt
+
+
+@inline_scalar
 def _leaf_record(tri_verts, leaf, f, g, b):
     """`_leaf_closest` for the ray whose record starts at b in f and g (`_setup_records`)."""
     best_t, best_slot, best_b1, best_b2, cnt = _leaf_closest(
@@ -1041,28 +1059,24 @@ def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_off
                     st_ref[sp] = node_child[ref, j]
                     sp += 1
         else:
-            r = ~ref
-            start = r >> LEAF_BITS
-            cnt = (r & ((1 << LEAF_BITS) - 1)) + 1
+            hit, cnt = _leaf_any(tri_verts, ref, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max)
             n_tri += cnt
-            for p in range(start >> 2, (start + cnt + 3) >> 2):
-                m = _tri4(tri_verts, p, kx, ky, kz, okx, oky, okz, sx, sy, sz)
-                for q in range(4):
-                    if (m >> q) & 1:
-                        t, b1, b2 = _tri_test(tri_verts, 4 * p + q, kx, ky, kz, okx, oky, okz,
-                                              sx, sy, sz, t_max)
-                        if t < t_max:
-                            return True, n_box, n_tri
+            if hit:
+                return True, n_box, n_tri
     return False, n_box, n_tri
 
 
-PACKET_COS = 0.995    # ... when each direction is this close to the first one's (and same octant)
+# Rays go as a packet when each direction is this close to the first one's (and in its
+# octant): 18°, which admits the shadow rays from one point to a row of a plane light's
+# samples (docs/bvh.md, "Shadow rays in packets"); camera rays are far closer.
+PACKET_COS = 0.95
 
 
 @scalar
 def _coherent(origins, directions, r0):
     """May rays r0 .. r0 + PACKET - 1 share one traversal? Same direction signs, directions
-    within PACKET_COS of the first, origins equal (a pinhole camera)."""
+    within PACKET_COS of the first, origins equal (a pinhole camera, or the shadow rays
+    of one point to the samples of a plane light)."""
     for q in range(1, PACKET):
         r = r0 + q
         for k in range(3):
@@ -1265,6 +1279,53 @@ def _packet_walk(node_bounds, node_child, tri_verts, node_offset, tri_offset, me
 
 
 @inline_scalar
+def _packet_walk_any(node_bounds, node_child, tri_verts, node_offset, tri_offset, mesh_id, f, g,
+                     active):
+    """`mesh_any` for the PACKET rays of the records f, g at once: the walk of
+    `_packet_walk`, in which a ray leaves the packet at its first hit (the t_max of its
+    record becomes 0, so `_pop_masked` drops the entries only it still needed). The
+    walk ends when every ray has hit or the stack is empty. Returns (the box tests of
+    each ray, the mask of the rays that hit); the triangles each ray tested are left in
+    g[16 q + 13]."""
+    st_ref = _new_stack_i32()
+    st_t = _new_stack_f64()
+    st_mask = _new_stack_i32()
+    n_box = 0
+    hit = 0
+    for q in range(PACKET):
+        g[16 * q + 13] = 0
+    todo = active
+    if tri_offset[mesh_id + 1] > tri_offset[mesh_id] and active != 0:
+        sp = 0
+        ref = node_offset[mesh_id]
+        while True:
+            if ref >= 0:
+                n_box += 4
+                entered, ref, active, sp = _packet_step(node_bounds, node_child, ref, f, g,
+                                                        active, st_t, st_ref, st_mask, sp)
+                if entered:
+                    continue
+            else:
+                for q in range(PACKET):
+                    if (active >> q) & 1:
+                        b = 16 * q
+                        blocked, cnt = _leaf_any(tri_verts, ref, g[b + 6], g[b + 7], g[b + 8],
+                                               f[b + 9], f[b + 10], f[b + 11], f[b + 6],
+                                               f[b + 7], f[b + 8], f[b + 12])
+                        g[b + 13] += cnt
+                        if blocked:
+                            hit |= 1 << q
+                            f[b + 12] = 0.0
+                if hit == todo:
+                    break
+            found, ref, active, sp = _pop_masked(st_t, st_ref, st_mask, sp, f)
+            if not found:
+                break
+            active &= ~hit  # a popped entry holds a ray still looking (_pop_masked)
+    return n_box, hit
+
+
+@inline_scalar
 def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
                     mesh_id, origins, directions, t_max, r0, t_out, tri_out, boxes, tris):
     """`_packet_walk` for rays r0 .. r0 + PACKET - 1 of the batch."""
@@ -1436,14 +1497,28 @@ def intersect_any_batch(origins, directions, t_max, node_bounds, node_child, tri
     hit = np.empty(n, np.bool_)
     boxes = np.empty(n, np.int32)
     tris = np.empty(n, np.int32)
-    for r in numba.prange(n):
-        h, nb, nt = mesh_any(
-            node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id,
-            origins[r, 0], origins[r, 1], origins[r, 2],
-            directions[r, 0], directions[r, 1], directions[r, 2], t_max[r])
-        hit[r] = h
-        boxes[r] = nb
-        tris[r] = nt
+    for grp in numba.prange((n + PACKET - 1) // PACKET):
+        r0 = grp * PACKET
+        if (r0 + PACKET <= n and node_bounds.shape[2] == 4
+                and _coherent(origins, directions, r0)):
+            f = _new_stack_f64()
+            g = _new_stack_i32()
+            _setup_records(f, g, origins, directions, t_max, r0)
+            nb, blocked = _packet_walk_any(node_bounds, node_child, tri_verts, node_offset,
+                                           tri_offset, mesh_id, f, g, _rays_to_trace(t_max, r0))
+            for q in range(PACKET):
+                hit[r0 + q] = (blocked >> q) & 1
+                boxes[r0 + q] = nb
+                tris[r0 + q] = g[16 * q + 13]
+            continue
+        for r in range(r0, min(r0 + PACKET, n)):
+            h, nb, nt = mesh_any(
+                node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id,
+                origins[r, 0], origins[r, 1], origins[r, 2],
+                directions[r, 0], directions[r, 1], directions[r, 2], t_max[r])
+            hit[r] = h
+            boxes[r] = nb
+            tris[r] = nt
     return hit, boxes, tris
 
 

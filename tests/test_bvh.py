@@ -256,6 +256,35 @@ def test_camera_ray_packets_match_brute_force(kind):
     if kind == "soup":  # the grid has ties at shared edges, where either face may win
         np.testing.assert_array_equal(a[1], b[1])
     assert (a[3] <= b[3]).all()
+    hit, _, tris = B.intersect_any_batch(o, d, tm, *p.arrays, 0)  # as packets, too
+    np.testing.assert_array_equal(hit, b[1] >= 0)
+    assert (tris[hit] > 0).all()
+
+
+@FAST
+@given(seed=st.integers(0, 2**32 - 1), spread=st.sampled_from([0.0, 1e-3, 0.03]))
+def test_any_hit_packets_agree_with_single_rays(seed, spread):
+    # shadow rays of soft shadows: one origin, directions to nearby points of a light
+    rng = np.random.default_rng(seed)
+    v, f = soup(rng, 400, size=0.15)
+    p = B.pack_meshes([B.build_mesh_bvh(v, f)])
+    n = 4 * 64
+    o = np.repeat(rng.uniform(-0.5, 1.5, (n // 4, 3)), 4, axis=0)
+    axis = np.repeat(rng.normal(size=(n // 4, 3)), 4, axis=0)
+    d = axis / np.linalg.norm(axis, axis=1)[:, None] + spread * rng.normal(size=(n, 3))
+    d[np.repeat(rng.random((n // 4, 3)) < 0.1, 4, axis=0)] = 0.0  # zero components, per packet
+    tm = rng.uniform(0.0, 2.5, n)
+    tm[rng.random(n) < 0.05] = np.inf
+    tm[rng.random(n) < 0.03] = 0.0
+    tm[rng.random(n) < 0.03] = np.nan
+    hit, boxes, tris = B.intersect_any_batch(o, d, tm, *p.arrays, 0)
+    for r in range(n):
+        h, _, _ = B.mesh_any(*p.arrays, 0, *o[r], *d[r], tm[r])
+        assert hit[r] == h, r
+    packet = np.repeat([B._coherent(o, d, r0) for r0 in range(0, n, 4)], 4)
+    assert not tris[packet & ~(tm > 0)].any()  # in a packet, a ray with no room for a hit tests nothing
+    if spread < 0.03:
+        assert packet.sum() > n // 2
 
 
 def _clear_low_bits(t):

@@ -21,7 +21,7 @@ from ..shapes.plane import intersect_plane
 from ..shapes.sphere import intersect_sphere
 from ..shapes.torus import intersect_torus
 from ..bvh import (LEAF_BITS, PACKET, _coherent, _new_stack_f64, _new_stack_i32,
-                   _packet_step, _packet_walk, _pop_masked, _rays_to_trace, _setup_box_record,
+                   _packet_step, _packet_walk, _packet_walk_any, _pop_masked, _rays_to_trace, _setup_box_record,
                    _setup_record, _slab, mesh_any, mesh_any_brute, mesh_closest,
                    mesh_closest_brute)
 from .records import HitBatch, RayBatch
@@ -164,15 +164,18 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
 
 
 @scalar
-def trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2, box_tests,
-                 prim_tests):
+def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, prim, b1, b2,
+                 box_tests, prim_tests):
     """`trace_ray` for the PACKET rays r0.. of a batch at once, when they share an
     origin and nearly a direction (`bvh._coherent`; camera rays: the samples of one
-    pixel, or neighbouring pixels). One walk of the top-level tree as in the mesh
-    packets of bvh.py (docs/bvh.md, "Ray packets"): a node is opened when any ray
-    enters it and remembers which did; those rays meet the instances of a leaf, and a
-    mesh walks its own tree once for them, moved into its object space (an affine map
-    keeps the origin shared). Same hits as `trace_ray` but for ties (`_packet_walk`).
+    pixel, or neighbouring pixels; shadow rays: the samples of one point to a plane
+    light). One walk of the top-level tree as in the mesh packets of bvh.py
+    (docs/bvh.md, "Ray packets"): a node is opened when any ray enters it and
+    remembers which did; those rays meet the instances of a leaf, and a mesh walks its
+    own tree once for them, moved into its object space (an affine map keeps the
+    origin shared). Same hits as `trace_ray` but for ties (`_packet_walk`). With
+    `first_hit`, a ray leaves the packet at its first hit (t = 0 then stands for
+    "somewhere before t_max", as in `trace_ray`), and the walk ends when all have hit.
     Box tests count for every ray of the packet (all four are tested at each node it
     visits); primitive tests only for the rays that met the primitive."""
     inst_type, inst_mesh, ofw, top_bounds, top_child, top_order = geometry[:6]
@@ -198,6 +201,8 @@ def trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2, 
     sp = 0
     ref = 0  # the root
     active = _rays_to_trace(t_max, r0)
+    todo = active
+    hit = 0  # with first_hit: the rays done
     found = inst_type.shape[0] > 0 and active != 0
     while found:
         if ref >= 0:
@@ -217,18 +222,30 @@ def trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2, 
                             ofw, i, origin[r, 0], origin[r, 1], origin[r, 2],
                             direction[r, 0], direction[r, 1], direction[r, 2])
                         _setup_record(fo, go, 16 * q, px, py, pz, qx, qy, qz, f[16 * q + 12])
-                    n_box += _packet_walk(node_bounds, node_child, tri_verts, node_offset,
-                                          tri_offset, inst_mesh[i], fo, go, active)
+                    blocked = 0
+                    if first_hit:
+                        boxes, blocked = _packet_walk_any(node_bounds, node_child, tri_verts,
+                                                          node_offset, tri_offset, inst_mesh[i],
+                                                          fo, go, active)
+                    else:
+                        boxes = _packet_walk(node_bounds, node_child, tri_verts, node_offset,
+                                             tri_offset, inst_mesh[i], fo, go, active)
+                    n_box += boxes
                     for q in range(PACKET):
                         r = r0 + q
                         b = 16 * q
                         prim_tests[r] += go[b + 13]
-                        if go[b + 9] >= 0:  # a hit closer than the ray's closest so far
+                        if first_hit and (blocked >> q) & 1:
+                            f[b + 12] = 0.0
+                            inst[r] = i
+                            hit |= 1 << q
+                        elif not first_hit and go[b + 9] >= 0:  # closer than the closest so far
                             f[b + 12] = fo[b + 12]
                             inst[r] = i
                             prim[r] = tri_index[go[b + 9]]
                             b1[r] = fo[b + 13]
                             b2[r] = fo[b + 14]
+                    active &= ~hit
                     continue
                 for q in range(PACKET):
                     if not (active >> q) & 1:
@@ -242,12 +259,18 @@ def trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2, 
                     tq, pq = intersect_shape(inst_type[i], params, i, px, py, pz, qx, qy, qz,
                                              f[b + 12])
                     if tq < f[b + 12]:
-                        f[b + 12] = tq
+                        f[b + 12] = 0.0 if first_hit else tq
                         inst[r] = i
                         prim[r] = pq
                         b1[r] = 0.0
                         b2[r] = 0.0
+                        if first_hit:
+                            hit |= 1 << q
+                            active &= ~hit
+            if first_hit and hit == todo:
+                break
         found, ref, active, sp = _pop_masked(st_t, st_ref, st_mask, sp, f)
+        active &= ~hit  # (a popped entry still holds a ray looking: `_pop_masked`)
     for q in range(PACKET):
         r = r0 + q
         t[r] = f[16 * q + 12] if inst[r] >= 0 else INF
@@ -255,48 +278,39 @@ def trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2, 
 
 
 @kernel
-def _closest_kernel(origin, direction, t_max, geometry, use_bounds,
-                    t, inst, prim, b1, b2, box_tests, prim_tests):
+def _trace_kernel(origin, direction, t_max, geometry, use_bounds, first_hit,
+                  t, inst, prim, b1, b2, box_tests, prim_tests):
+    """The closest hit of every ray, or with `first_hit` any hit (shadow rays)."""
     n = origin.shape[0]
-    # rays that share an origin (camera rays) in packets, where both trees are 4 wide
+    # rays that share an origin in packets, where both trees are 4 wide
     packets = use_bounds and geometry[3].shape[2] == 4 and geometry[6].shape[2] == 4
     for grp in prange((n + PACKET - 1) // PACKET):
         r0 = grp * PACKET
         if packets and r0 + PACKET <= n and _coherent(origin, direction, r0):
-            trace_packet(geometry, origin, direction, t_max, r0, t, inst, prim, b1, b2,
-                         box_tests, prim_tests)
+            trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, prim,
+                         b1, b2, box_tests, prim_tests)
             continue
         for r in range(r0, min(r0 + PACKET, n)):
             (t[r], inst[r], prim[r], b1[r], b2[r], box_tests[r], prim_tests[r]) = trace_ray(
-                geometry, use_bounds, False, origin[r, 0], origin[r, 1], origin[r, 2],
+                geometry, use_bounds, first_hit, origin[r, 0], origin[r, 1], origin[r, 2],
                 direction[r, 0], direction[r, 1], direction[r, 2], t_max[r])
-
-
-@kernel
-def _any_kernel(origin, direction, t_max, geometry, use_bounds,
-                occluded, box_tests, prim_tests):
-    for r in prange(origin.shape[0]):
-        _, i, _, _, _, box_tests[r], prim_tests[r] = trace_ray(
-            geometry, use_bounds, True, origin[r, 0], origin[r, 1], origin[r, 2],
-            direction[r, 0], direction[r, 1], direction[r, 2], t_max[r])
-        occluded[r] = i >= 0
 
 
 def intersect_closest(rays: RayBatch, geometry: tuple, use_bounds: bool) -> tuple[HitBatch, int, int]:
     """The closest hit of every ray, with the batch's box and primitive test counts."""
-    n = rays.size
-    hits = HitBatch.empty(n)
-    box_tests, prim_tests = np.zeros(n, np.int64), np.zeros(n, np.int64)
-    _closest_kernel(rays.origin, rays.direction, rays.t_max, geometry, use_bounds,
-                    hits.t, hits.inst, hits.prim, hits.b1, hits.b2, box_tests, prim_tests)
-    return hits, int(box_tests.sum()), int(prim_tests.sum())
+    return _trace(rays, geometry, use_bounds, False)
 
 
 def intersect_any(rays: RayBatch, geometry: tuple, use_bounds: bool) -> tuple[np.ndarray, int, int]:
     """Whether anything blocks each ray before its t_max (shadow rays)."""
+    hits, box_tests, prim_tests = _trace(rays, geometry, use_bounds, True)
+    return hits.inst >= 0, box_tests, prim_tests
+
+
+def _trace(rays: RayBatch, geometry: tuple, use_bounds: bool, first_hit: bool):
     n = rays.size
-    occluded = np.zeros(n, np.bool_)
+    hits = HitBatch.empty(n)
     box_tests, prim_tests = np.zeros(n, np.int64), np.zeros(n, np.int64)
-    _any_kernel(rays.origin, rays.direction, rays.t_max, geometry, use_bounds,
-                occluded, box_tests, prim_tests)
-    return occluded, int(box_tests.sum()), int(prim_tests.sum())
+    _trace_kernel(rays.origin, rays.direction, rays.t_max, geometry, use_bounds, first_hit,
+                  hits.t, hits.inst, hits.prim, hits.b1, hits.b2, box_tests, prim_tests)
+    return hits, int(box_tests.sum()), int(prim_tests.sum())

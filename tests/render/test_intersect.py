@@ -111,3 +111,35 @@ def test_camera_ray_packets_find_the_hits_of_single_rays(tmp_path_factory, seed)
     np.testing.assert_array_equal(packets.b1, every.b1)
     np.testing.assert_array_equal(packets.b2, every.b2)
     assert np.isfinite(packets.t).mean() > 0.05  # (all, when the eye is inside a shape)
+
+
+def shadow_packets(rng, n):
+    """n shadow rays in packets of four, as a soft shadow casts them: each packet from
+    one point (in the cloud or outside it) to four nearby points of a light, t_max the
+    distance to its point (a few rays get 0, or a direction component exactly zero)."""
+    origin = np.repeat(rng.uniform(-10, 10, (n // 4, 3)), 4, axis=0)
+    light = np.repeat(rng.uniform(-15, 15, (n // 4, 3)), 4, axis=0) + rng.uniform(-0.3, 0.3, (n, 3))
+    direction = light - origin
+    flat = np.repeat(rng.random(n // 4) < 0.1, 4)
+    direction[flat, 1] = 0.0
+    t_max = np.linalg.norm(direction, axis=1)
+    direction /= t_max[:, None]
+    t_max[rng.random(n) < 0.05] = 0.0
+    return ray_batch(origin, direction, t_max)
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.integers(0, 2 ** 32 - 1))
+def test_shadow_ray_packets_are_blocked_where_single_rays_are(tmp_path_factory, seed):
+    rng = np.random.default_rng(seed)
+    world = random_world(tmp_path_factory.mktemp("w"), rng, 40)
+    rays = shadow_packets(rng, 2000)
+    assert np.mean([_coherent(rays.origin, rays.direction, r0)
+                    for r0 in range(0, rays.size, PACKET)]) > 0.5  # they do go as packets
+    blocked, boxes, prims = intersect_any(rays, world.geometry, True)
+    blocked_n, _, _ = intersect_any(rays, world.geometry, False)  # -n: one ray at a time
+    np.testing.assert_array_equal(blocked, blocked_n)
+    every, _, _ = intersect_closest(rays, world.geometry, False)
+    np.testing.assert_array_equal(blocked, np.isfinite(every.t))
+    assert 0.1 < blocked.mean() < 0.9
+    assert boxes > 0 and prims > 0
