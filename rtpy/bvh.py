@@ -44,6 +44,12 @@ PACKET = 4         # rays traced together (`_packet_walk`, `_closest_interleaved
 LANE_STACKS = PACKET * STACK_SIZE  # one traversal stack per ray of `_closest_interleaved`
 # Ize 2013: widen t_far by (1 + 2 gamma_3) so rounding never culls a box the ray touches
 T_FAR_WIDEN = 1.0 + 2.0 * (3 * 2.0 ** -53 / (1 - 3 * 2.0 ** -53))
+# Ties (docs/bvh.md, "Ties"): at equal t the lower face wins, in every walk. Boxes and
+# triangles are culled only beyond the closest t so far times this (32 ulps), so a face
+# at exactly that t is still reached whatever the rounding of its box's entry distance.
+TIE_WIDEN = 1.0 + 2.0 ** -48
+TIES_LOSE = -1  # the slot of "no hit yet": a hit at exactly t_max is not taken, ...
+TIES_WIN = -2   # ... or is (the renderer: an instance before the one that set t_max)
 
 
 # ---------------------------------------------------------------- records
@@ -872,11 +878,24 @@ else:
 
 
 @inline_scalar
-def _leaf_closest(tri_verts, leaf, kx, ky, kz, okx, oky, okz, sx, sy, sz,
+def _wins_tie(tri_index, slot, best_slot):
+    """At equal t, does triangle slot beat the closest hit so far (best_slot)? The lower
+    face does; a packet's padding lane (face -1) never; against "no hit yet", as the
+    walk was told (TIES_WIN or TIES_LOSE)."""
+    face = tri_index[slot]
+    if face < 0 or best_slot == TIES_LOSE:
+        return False
+    return best_slot == TIES_WIN or face < tri_index[best_slot]
+
+
+@inline_scalar
+def _leaf_closest(tri_verts, tri_index, leaf, kx, ky, kz, okx, oky, okz, sx, sy, sz,
                   best_t, best_slot, best_b1, best_b2):
     """Test the triangles of leaf ref `leaf` (< 0) against one ray: a packet of 4 through
     the `_tri4` prefilter, the lanes it keeps through the exact watertight test. Returns
-    the closest hit so far (t, slot, b1, b2) and the number of triangles the leaf holds."""
+    the closest hit so far (t, slot, b1, b2) and the number of triangles the leaf holds.
+    A hit at the same t as the closest wins if its face is lower (`_wins_tie`); the
+    test's own limit is widened so that such a hit is not cut off by rounding."""
     r = ~leaf
     start = r >> LEAF_BITS
     cnt = (r & ((1 << LEAF_BITS) - 1)) + 1
@@ -887,8 +906,10 @@ def _leaf_closest(tri_verts, leaf, kx, ky, kz, okx, oky, okz, sx, sy, sz,
         for q in range(4):
             if (m >> q) & 1:
                 i = 4 * p + q
-                t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, best_t)
-                if t < best_t:
+                t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz,
+                                      best_t * TIE_WIDEN)
+                if t < best_t or (t == best_t and t < INF
+                                  and _wins_tie(tri_index, i, best_slot)):
                     best_t = t
                     best_slot = i
                     best_b1 = b1
@@ -915,10 +936,10 @@ def _leaf_any(tri_verts, leaf, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max):
 
 
 @inline_scalar
-def _leaf_record(tri_verts, leaf, f, g, b):
+def _leaf_record(tri_verts, tri_index, leaf, f, g, b):
     """`_leaf_closest` for the ray whose record starts at b in f and g (`_setup_records`)."""
     best_t, best_slot, best_b1, best_b2, cnt = _leaf_closest(
-        tri_verts, leaf, g[b + 6], g[b + 7], g[b + 8], f[b + 9], f[b + 10], f[b + 11],
+        tri_verts, tri_index, leaf, g[b + 6], g[b + 7], g[b + 8], f[b + 9], f[b + 10], f[b + 11],
         f[b + 6], f[b + 7], f[b + 8], f[b + 12], g[b + 9], f[b + 13], f[b + 14])
     f[b + 12] = best_t
     f[b + 13] = best_b1
@@ -938,11 +959,12 @@ def _ray_setup(ox, oy, oz, dx, dy, dz):
 
 @inline_scalar
 def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
-                 mesh_id, ox, oy, oz, dx, dy, dz, t_max):
+                 mesh_id, ox, oy, oz, dx, dy, dz, t_max, ties_win):
     """Closest hit of a ray with mesh `mesh_id` of the packed arrays.
 
     Returns (t, tri, b1, b2, n_box_tests, n_tri_tests); tri is the original face index
-    within the mesh, t = inf and tri = -1 on a miss (0 < t < t_max).
+    within the mesh, t = inf and tri = -1 on a miss (0 < t < t_max; t = t_max too when
+    `ties_win`). Of faces hit at the same t, the lowest (docs/bvh.md, "Ties").
     """
     width = node_bounds.shape[2]
     ix = _safe_inverse(dx)
@@ -960,7 +982,7 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
     n_box = 0
     n_tri = 0
     best_t = t_max
-    best_slot = -1
+    best_slot = TIES_WIN if ties_win else TIES_LOSE
     best_b1 = 0.0
     best_b2 = 0.0
     scratch = STACK_SIZE - 1
@@ -975,7 +997,8 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
             # `_order4` sorts them (misses go to the scratch slot: no branch per child)
             n_box += 4
             _, k1, k2, k3, j0, j1, j2, j3, h = _order4(*_box4(
-                node_bounds, ref, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, best_t))
+                node_bounds, ref, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz,
+                best_t * TIE_WIDEN))
             if h > 0:
                 ref, sp = _push_sorted(node_child, ref, st_t, st_ref, sp, scratch,
                                        h, k1, k2, k3, j0, j1, j2, j3)
@@ -984,7 +1007,8 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
             base = sp
             n_box += width
             for j in range(width):
-                tn = _slab(node_bounds, ref, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, best_t)
+                tn = _slab(node_bounds, ref, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz,
+                           best_t * TIE_WIDEN)
                 if tn < INF:
                     # insert keeping the segment sorted, nearest on top
                     p = sp
@@ -997,10 +1021,10 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
                     sp += 1
         elif ref < 0:
             best_t, best_slot, best_b1, best_b2, cnt = _leaf_closest(
-                tri_verts, ref, kx, ky, kz, okx, oky, okz, sx, sy, sz,
+                tri_verts, tri_index, ref, kx, ky, kz, okx, oky, okz, sx, sy, sz,
                 best_t, best_slot, best_b1, best_b2)
             n_tri += cnt
-        found, ref, sp = _pop(st_t, st_ref, sp, 0, best_t)
+        found, ref, sp = _pop(st_t, st_ref, sp, 0, best_t * TIE_WIDEN)
         if not found:
             break
     if best_slot < 0:
@@ -1137,7 +1161,7 @@ def _setup_record(f, g, b, ox, oy, oz, dx, dy, dz, t_max):
     g[b + 6] = kx
     g[b + 7] = ky
     g[b + 8] = kz
-    g[b + 9] = -1
+    g[b + 9] = TIES_LOSE
 
 
 @inline_scalar
@@ -1164,7 +1188,7 @@ def _box4_packet(node_bounds, ref, f, g, active):
         b = 16 * q
         t0, t1, t2, t3 = _box4(node_bounds, ref, g[b], g[b + 1], g[b + 2],
                                g[b + 3], g[b + 4], g[b + 5], f[b], f[b + 1], f[b + 2],
-                               f[b + 3], f[b + 4], f[b + 5], f[b + 12])
+                               f[b + 3], f[b + 4], f[b + 5], f[b + 12] * TIE_WIDEN)
         on = (active >> q) & 1
         t0 = t0 if on else INF
         t1 = t1 if on else INF
@@ -1181,13 +1205,13 @@ def _box4_packet(node_bounds, ref, f, g, active):
 
 @inline_scalar
 def _packet_limit(f, active):
-    """The farthest closest hit among the packet's `active` rays: a subtree they
-    enter beyond it holds nothing closer for any of them."""
+    """The farthest closest hit among the packet's `active` rays (widened for ties): a
+    subtree they enter beyond it holds nothing closer for any of them."""
     worst = 0.0
     for q in range(PACKET):
         t = f[16 * q + 12] if (active >> q) & 1 else 0.0
         worst = t if t > worst else worst
-    return worst
+    return worst * TIE_WIDEN
 
 
 @inline_scalar
@@ -1239,8 +1263,8 @@ def _packet_step(node_bounds, node_child, ref, f, g, active, st_t, st_ref, st_ma
 
 
 @inline_scalar
-def _packet_walk(node_bounds, node_child, tri_verts, node_offset, tri_offset, mesh_id, f, g,
-                 active):
+def _packet_walk(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id,
+                 f, g, active):
     """`mesh_closest` for the PACKET rays of the records f, g at once (docs/bvh.md, "Ray
     packets"): one walk of the tree; a node's four boxes are tested against every ray
     (independent chains, so the tests overlap), a child is entered when any ray hits
@@ -1248,9 +1272,8 @@ def _packet_walk(node_bounds, node_child, tri_verts, node_offset, tri_offset, me
     only those rays' results count in its children's box tests, and only they test its
     leaves, each with its own closest t. `active` is the mask of the rays to trace.
     Each ray's closest hit is left in its record (t, b1, b2, slot), and the number of
-    triangles it tested in g[16 q + 13]; same hits as `mesh_closest`, but for ties:
-    two faces at the same t (or within an ulp or so of the entry distance of the
-    other's box) may be found in the other order. Returns the box tests of each ray
+    triangles it tested in g[16 q + 13]; the hits of `mesh_closest`, ties included (a
+    record's slot starts as TIES_LOSE or TIES_WIN). Returns the box tests of each ray
     (all four are tested at every node the packet visits)."""
     st_ref = _new_stack_i32()
     st_t = _new_stack_f64()
@@ -1271,7 +1294,7 @@ def _packet_walk(node_bounds, node_child, tri_verts, node_offset, tri_offset, me
             else:
                 for q in range(PACKET):
                     if (active >> q) & 1:
-                        g[16 * q + 13] += _leaf_record(tri_verts, ref, f, g, 16 * q)
+                        g[16 * q + 13] += _leaf_record(tri_verts, tri_index, ref, f, g, 16 * q)
             found, ref, active, sp = _pop_masked(st_t, st_ref, st_mask, sp, f)
             if not found:
                 break
@@ -1332,7 +1355,7 @@ def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, 
     f = _new_stack_f64()   # per ray q: f[16 q + ...] ox oy oz ix iy iz sx sy sz okx oky okz best_t b1 b2
     g = _new_stack_i32()   # per ray q: g[16 q + ...] nx ny nz fx fy fz kx ky kz best_slot . . . n_tri
     _setup_records(f, g, origins, directions, t_max, r0)
-    n_box = _packet_walk(node_bounds, node_child, tri_verts, node_offset, tri_offset,
+    n_box = _packet_walk(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
                          mesh_id, f, g, _rays_to_trace(t_max, r0))
     for q in range(PACKET):
         r = r0 + q
@@ -1382,7 +1405,7 @@ def _closest_interleaved(node_bounds, node_child, tri_verts, tri_index, node_off
                 g[b + 12] += 4
                 _, k1, k2, k3, j0, j1, j2, j3, h = _order4(*_box4(
                     node_bounds, ref, g[b], g[b + 1], g[b + 2], g[b + 3], g[b + 4], g[b + 5],
-                    f[b], f[b + 1], f[b + 2], f[b + 3], f[b + 4], f[b + 5], f[b + 12]))
+                    f[b], f[b + 1], f[b + 2], f[b + 3], f[b + 4], f[b + 5], f[b + 12] * TIE_WIDEN))
                 if h > 0:
                     ref, sp = _push_sorted(node_child, ref, st_t, st_ref, sp,
                                            (q + 1) * STACK_SIZE - 1, h, k1, k2, k3, j0, j1, j2, j3)
@@ -1390,8 +1413,8 @@ def _closest_interleaved(node_bounds, node_child, tri_verts, tri_index, node_off
                     g[b + 11] = sp
                     continue
             else:
-                g[b + 13] += _leaf_record(tri_verts, ref, f, g, b)
-            found, ref, sp = _pop(st_t, st_ref, sp, q * STACK_SIZE, f[b + 12])
+                g[b + 13] += _leaf_record(tri_verts, tri_index, ref, f, g, b)
+            found, ref, sp = _pop(st_t, st_ref, sp, q * STACK_SIZE, f[b + 12] * TIE_WIDEN)
             if found:
                 g[b + 10] = ref
                 g[b + 11] = sp
@@ -1409,11 +1432,11 @@ def _closest_interleaved(node_bounds, node_child, tri_verts, tri_index, node_off
 
 @scalar
 def mesh_closest_brute(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
-                       mesh_id, ox, oy, oz, dx, dy, dz, t_max):
+                       mesh_id, ox, oy, oz, dx, dy, dz, t_max, ties_win):
     """`mesh_closest` by testing every triangle of the mesh (the renderer's -n)."""
     kx, ky, kz, sx, sy, sz, okx, oky, okz = _ray_setup(ox, oy, oz, dx, dy, dz)
     best_t = t_max
-    best_slot = -1
+    best_slot = TIES_WIN if ties_win else TIES_LOSE
     best_b1 = 0.0
     best_b2 = 0.0
     s = tri_offset[mesh_id]
@@ -1423,8 +1446,9 @@ def mesh_closest_brute(node_bounds, node_child, tri_verts, tri_index, node_offse
         if tri_index[i] < 0:  # a packet's padding lane
             continue
         n += 1
-        t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, best_t)
-        if t < best_t:
+        t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz,
+                              best_t * TIE_WIDEN)
+        if t < best_t or (t == best_t and t < INF and _wins_tie(tri_index, i, best_slot)):
             best_t = t
             best_slot = i
             best_b1 = b1
@@ -1481,7 +1505,7 @@ def intersect_closest_batch(origins, directions, t_max, node_bounds, node_child,
             t, tri, b1, b2, nb, nt = mesh_closest(
                 node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id,
                 origins[r, 0], origins[r, 1], origins[r, 2],
-                directions[r, 0], directions[r, 1], directions[r, 2], t_max[r])
+                directions[r, 0], directions[r, 1], directions[r, 2], t_max[r], False)
             t_out[r] = t
             tri_out[r] = tri
             boxes[r] = nb
@@ -1535,7 +1559,7 @@ def intersect_closest_brute_batch(origins, directions, t_max, node_bounds, node_
         t, tri, b1, b2, nb, nt = mesh_closest_brute(
             node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id,
             origins[r, 0], origins[r, 1], origins[r, 2],
-            directions[r, 0], directions[r, 1], directions[r, 2], t_max[r])
+            directions[r, 0], directions[r, 1], directions[r, 2], t_max[r], False)
         t_out[r] = t
         tri_out[r] = tri
         tris[r] = nt

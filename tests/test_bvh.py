@@ -105,7 +105,8 @@ def test_axis_aligned_rays_with_origins_on_slab_planes_never_lose_a_hit():
     o, d = np.array(o), np.array(d)
     tm = np.full(len(o), np.inf)
     a, b = closest(p, o, d, tm), brute(p, o, d, tm)
-    np.testing.assert_array_equal(a[0], b[0])  # t equal (ties at shared edges may pick either face)
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])  # at shared edges, the lower face (ties)
     assert (b[1] >= 0).sum() > 1000
     hit, _, _ = B.intersect_any_batch(o, d, tm, *p.arrays, 0)
     np.testing.assert_array_equal(hit, b[1] >= 0)
@@ -175,7 +176,7 @@ def test_packed_meshes_report_original_face_index_per_mesh():
             from rtpy.shapes.triangle import intersect_triangle
             assert intersect_triangle(*o[i], *d[i], np.inf, *a, *b, *c)[0] == t[i]
         assert_same_closest((t, tri), brute(p, o, d, tm, k))
-        tt, ti, b1, b2, nb, nt = B.mesh_closest(*p.arrays, k, *o[0], *d[0], np.inf)
+        tt, ti, b1, b2, nb, nt = B.mesh_closest(*p.arrays, k, *o[0], *d[0], np.inf, False)
         assert tt == t[0] and ti == tri[0]
 
 
@@ -194,9 +195,10 @@ def test_degenerate_triangles_are_dropped_and_never_hit():
 def test_empty_mesh_and_ray_with_zero_direction_miss():
     p = B.pack_meshes([B.build_mesh_bvh(np.zeros((0, 3)), np.zeros((0, 3), np.int32)),
                        B.build_mesh_bvh(*soup(np.random.default_rng(0), 20))])
-    assert B.mesh_closest(*p.arrays, 0, 0.5, 0.5, -1.0, 0.0, 0.0, 1.0, np.inf)[1] == -1
+    assert B.mesh_closest(*p.arrays, 0, 0.5, 0.5, -1.0, 0.0, 0.0, 1.0, np.inf, False)[1] == -1
     assert not B.mesh_any(*p.arrays, 0, 0.5, 0.5, -1.0, 0.0, 0.0, 1.0, np.inf)[0]
-    t, tri, b1, b2, nb, nt = B.mesh_closest(*p.arrays, 1, 0.5, 0.5, 0.5, 0.0, 0.0, 0.0, np.inf)
+    t, tri, b1, b2, nb, nt = B.mesh_closest(*p.arrays, 1, 0.5, 0.5, 0.5, 0.0, 0.0, 0.0, np.inf,
+                                            False)
     assert tri == -1 and t == math.inf
 
 
@@ -253,8 +255,7 @@ def test_camera_ray_packets_match_brute_force(kind):
     a, b = closest(p, o, d, tm), brute(p, o, d, tm)
     assert (b[1] >= 0).sum() > 200 and (b[1][::8] < 0).all()
     np.testing.assert_array_equal(a[0], b[0])
-    if kind == "soup":  # the grid has ties at shared edges, where either face may win
-        np.testing.assert_array_equal(a[1], b[1])
+    np.testing.assert_array_equal(a[1], b[1])  # the grid's shared edges: the lower face
     assert (a[3] <= b[3]).all()
     hit, _, tris = B.intersect_any_batch(o, d, tm, *p.arrays, 0)  # as packets, too
     np.testing.assert_array_equal(hit, b[1] >= 0)
@@ -337,8 +338,53 @@ def test_a_hit_one_ulp_nearer_in_a_later_child_is_found():
         want = brute(p, o, d, tm)
         assert want[0][0] == 1.0
         assert_same_closest(closest(p, o, d, tm), want)  # interleaved (origins differ)
-        t, tri_hit = B.mesh_closest(*p.arrays, 0, *o[0], *d[0], np.inf)[:2]
+        t, tri_hit = B.mesh_closest(*p.arrays, 0, *o[0], *d[0], np.inf, False)[:2]
         assert (t, tri_hit) == (want[0][0], want[1][0])
+
+
+@FAST
+@given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(["soup", "grid"]))
+def test_of_faces_hit_at_the_same_t_every_walk_takes_the_lowest(seed, kind):
+    # every face twice, shuffled, so the two copies of a face (hit at exactly the same t)
+    # sit in different leaves, slots and packets; the grid adds ties at shared edges
+    rng = np.random.default_rng(seed)
+    v, f = soup(rng, 300, 0.1) if kind == "soup" else grid_mesh(10)
+    order = rng.permutation(2 * len(f))
+    faces = np.concatenate([f, f])[order]
+    original = np.concatenate([np.arange(len(f))] * 2)[order]
+    first_copy = np.full(len(f), len(faces))
+    np.minimum.at(first_copy, original, np.arange(len(faces)))
+    p = B.pack_meshes([B.build_mesh_bvh(v, faces, max_leaf=int(rng.integers(1, 9)))])
+    lo, hi = v.min(0), v.max(0)
+    o, _, tm = random_rays(rng, 400, lo.min() - 0.5, hi.max() + 0.5)
+    d = rng.uniform(lo, hi, (400, 3)) - o  # aimed into the mesh's box
+    tm[::5] = rng.uniform(0.1, 3.0, len(tm[::5]))
+    eye = np.broadcast_to(o[0], (400, 3)).copy()  # packets: one eye, directions close
+    aim = 0.5 * (lo + hi) + rng.normal(scale=0.1, size=(100, 1, 3)) * np.abs(hi - lo).max()
+    pd = (aim + rng.normal(scale=1e-3, size=(100, 4, 3))).reshape(-1, 3) - eye
+    want = brute(p, o, d, tm)
+    hit = want[1] >= 0
+    assert hit.sum() > 40
+    np.testing.assert_array_equal(want[1][hit], first_copy[original[want[1][hit]]])
+    for got in (closest(p, o, d, tm),  # interleaved
+                B.intersect_closest_sorted(o, d, tm, *p.arrays, 0, min_bytes=0)):
+        assert_same_closest(got, want)
+    assert_same_closest(closest(p, eye, pd, tm), brute(p, eye, pd, tm))  # packets
+    for r in range(0, 400, 9):
+        t1, tri1 = B.mesh_closest(*p.arrays, 0, *o[r], *d[r], tm[r], False)[:2]
+        assert (t1, tri1) == (want[0][r], want[1][r])
+
+
+def test_a_hit_at_exactly_t_max_is_taken_only_when_ties_win():
+    v = np.array([(0, 0, 0), (1, 0, 0), (0, 1, 0)], float)
+    p = B.pack_meshes([B.build_mesh_bvh(v, np.array([(0, 1, 2)], np.int32))])
+    ray = (0.25, 0.25, 2.0, 0.0, 0.0, -1.0)
+    t = B.mesh_closest(*p.arrays, 0, *ray, np.inf, False)[0]
+    assert t == 2.0
+    for walk in (B.mesh_closest, B.mesh_closest_brute):
+        assert walk(*p.arrays, 0, *ray, t, False)[1] == -1
+        assert walk(*p.arrays, 0, *ray, t, True)[:2] == (t, 0)
+        assert walk(*p.arrays, 0, *ray, np.nextafter(t, 0), True)[1] == -1
 
 
 def test_interleaved_groups_do_exactly_what_single_rays_do():
@@ -350,7 +396,7 @@ def test_interleaved_groups_do_exactly_what_single_rays_do():
     tm[::7] = rng.uniform(0.1, 2.0, len(tm[::7]))
     t, tri, boxes, tris = closest(p, o, d, tm)
     for r in range(len(o)):
-        t1, tri1, _, _, nb, nt = B.mesh_closest(*p.arrays, 0, *o[r], *d[r], tm[r])
+        t1, tri1, _, _, nb, nt = B.mesh_closest(*p.arrays, 0, *o[r], *d[r], tm[r], False)
         assert (t[r], tri[r], boxes[r], tris[r]) == (t1, tri1, nb, nt)
 
 

@@ -20,7 +20,8 @@ from ..shapes.cylinder import intersect_cylinder
 from ..shapes.plane import intersect_plane
 from ..shapes.sphere import intersect_sphere
 from ..shapes.torus import intersect_torus
-from ..bvh import (LEAF_BITS, PACKET, _coherent, _new_stack_f64, _new_stack_i32,
+from ..bvh import (LEAF_BITS, PACKET, TIE_WIDEN, TIES_LOSE, TIES_WIN, _coherent,
+                   _new_stack_f64, _new_stack_i32,
                    _packet_step, _packet_walk, _packet_walk_any, _pop_masked, _rays_to_trace, _setup_box_record,
                    _setup_record, _slab, mesh_any, mesh_any_brute, mesh_closest,
                    mesh_closest_brute)
@@ -63,16 +64,19 @@ def intersect_shape(kind, params, i, px, py, pz, qx, qy, qz, t_max):
 
 
 @inline_scalar
-def intersect_instance(geometry, use_bounds, first_hit, i, ox, oy, oz, dx, dy, dz, t_max):
-    """Nearest hit of instance i in (0, t_max):
+def intersect_instance(geometry, use_bounds, first_hit, i, ox, oy, oz, dx, dy, dz, t_max,
+                       ties_win):
+    """Nearest hit of instance i in (0, t_max), or at t_max too when `ties_win`:
     (t, prim, b1, b2, box tests, primitive tests). prim is the part hit
     (`intersect_shape`) or the triangle of a mesh, which walks its own BVH (every
-    triangle with -n)."""
+    triangle with -n). A shape other than a mesh may also return a hit a few ulps
+    beyond t_max (its test is given a limit widened for ties); `_takes` sorts it out."""
     inst_type, inst_mesh, ofw = geometry[0], geometry[1], geometry[2]
     node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[6:12]
     px, py, pz, qx, qy, qz = to_object(ofw, i, ox, oy, oz, dx, dy, dz)
     if inst_type[i] != MESH:
-        t, part = intersect_shape(inst_type[i], geometry[12], i, px, py, pz, qx, qy, qz, t_max)
+        t, part = intersect_shape(inst_type[i], geometry[12], i, px, py, pz, qx, qy, qz,
+                                  t_max * TIE_WIDEN)
         return t, part, 0.0, 0.0, 0, 1
     mesh = inst_mesh[i]
     if first_hit:  # any triangle will do; t = 0 stands for "somewhere before t_max"
@@ -86,9 +90,17 @@ def intersect_instance(geometry, use_bounds, first_hit, i, ox, oy, oz, dx, dy, d
         return (0.0 if hit else INF), -1, 0.0, 0.0, boxes, tests
     if use_bounds:
         return mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset,
-                            tri_offset, mesh, px, py, pz, qx, qy, qz, t_max)
+                            tri_offset, mesh, px, py, pz, qx, qy, qz, t_max, ties_win)
     return mesh_closest_brute(node_bounds, node_child, tri_verts, tri_index, node_offset,
-                              tri_offset, mesh, px, py, pz, qx, qy, qz, t_max)
+                              tri_offset, mesh, px, py, pz, qx, qy, qz, t_max, ties_win)
+
+
+@inline_scalar
+def _takes(t, i, best_t, best_i):
+    """Does a hit at t on instance i replace the closest so far (best_t, best_i)? The
+    nearer does; at equal t, the lower instance (docs/bvh.md, "Ties"), and none at
+    exactly the ray's t_max (best_i = -1: no hit yet)."""
+    return t < best_t or (t == best_t and t < INF and i < best_i)
 
 
 @inline_scalar
@@ -136,10 +148,11 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
         for k in range(first, first + count):
             i = top_order[k] if use_bounds else k
             t, prim, b1, b2, boxes, tests = intersect_instance(geometry, use_bounds, first_hit, i,
-                                                               ox, oy, oz, dx, dy, dz, best_t)
+                                                               ox, oy, oz, dx, dy, dz, best_t,
+                                                               i < best_i)
             box_tests += boxes
             prim_tests += tests
-            if t < best_t:
+            if (t < best_t) if first_hit else _takes(t, i, best_t, best_i):
                 best_t, best_i, best_prim, best_b1, best_b2 = t, i, prim, b1, b2
                 if first_hit:
                     return best_t, best_i, best_prim, best_b1, best_b2, box_tests, prim_tests
@@ -147,13 +160,13 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
         # the next leaf: pop until one comes up, opening inner nodes on the way
         while sp > 0 and count == 0:
             sp -= 1
-            if stack_t[sp] >= best_t:
+            if stack_t[sp] >= best_t * TIE_WIDEN:
                 continue
             ref = stack_ref[sp]
             if ref >= 0:
                 box_tests += top_bounds.shape[2]
                 sp = _push_children(top_bounds, top_child, ref, nx, ny, nz, ox, oy, oz,
-                                    ix, iy, iz, best_t, stack_ref, stack_t, sp)
+                                    ix, iy, iz, best_t * TIE_WIDEN, stack_ref, stack_t, sp)
             else:
                 first, count = (~ref) >> LEAF_BITS, ((~ref) & ((1 << LEAF_BITS) - 1)) + 1
         if count == 0:
@@ -173,7 +186,7 @@ def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, pri
     (docs/bvh.md, "Ray packets"): a node is opened when any ray enters it and
     remembers which did; those rays meet the instances of a leaf, and a mesh walks its
     own tree once for them, moved into its object space (an affine map keeps the
-    origin shared). Same hits as `trace_ray` but for ties (`_packet_walk`). With
+    origin shared). Same hits as `trace_ray`, ties included (`_takes`). With
     `first_hit`, a ray leaves the packet at its first hit (t = 0 then stands for
     "somewhere before t_max", as in `trace_ray`), and the walk ends when all have hit.
     Box tests count for every ray of the packet (all four are tested at each node it
@@ -222,14 +235,16 @@ def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, pri
                             ofw, i, origin[r, 0], origin[r, 1], origin[r, 2],
                             direction[r, 0], direction[r, 1], direction[r, 2])
                         _setup_record(fo, go, 16 * q, px, py, pz, qx, qy, qz, f[16 * q + 12])
+                        go[16 * q + 9] = TIES_WIN if i < inst[r] else TIES_LOSE
                     blocked = 0
                     if first_hit:
                         boxes, blocked = _packet_walk_any(node_bounds, node_child, tri_verts,
                                                           node_offset, tri_offset, inst_mesh[i],
                                                           fo, go, active)
                     else:
-                        boxes = _packet_walk(node_bounds, node_child, tri_verts, node_offset,
-                                             tri_offset, inst_mesh[i], fo, go, active)
+                        boxes = _packet_walk(node_bounds, node_child, tri_verts, tri_index,
+                                             node_offset, tri_offset, inst_mesh[i], fo, go,
+                                             active)
                     n_box += boxes
                     for q in range(PACKET):
                         r = r0 + q
@@ -257,8 +272,8 @@ def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, pri
                         ofw, i, origin[r, 0], origin[r, 1], origin[r, 2],
                         direction[r, 0], direction[r, 1], direction[r, 2])
                     tq, pq = intersect_shape(inst_type[i], params, i, px, py, pz, qx, qy, qz,
-                                             f[b + 12])
-                    if tq < f[b + 12]:
+                                             f[b + 12] * TIE_WIDEN)
+                    if (tq < f[b + 12]) if first_hit else _takes(tq, i, f[b + 12], inst[r]):
                         f[b + 12] = 0.0 if first_hit else tq
                         inst[r] = i
                         prim[r] = pq

@@ -15,20 +15,29 @@ SHAPES = ["gr.sphere('s{i}')", "gr.cube('c{i}')", "gr.mesh('m{i}', 'tetra.obj')"
           "gr.nh_box('b{i}', {{0, 0, 0}}, 1)", "gr.nh_sphere('n{i}', {{0, 0, 0}}, 1)"]
 
 
-def random_world(tmp_path, rng, n):
+def random_world(tmp_path, rng, n, copies=1):
     """n instances of every kind of primitive, scattered, scaled and turned at random
-    (some overlapping, some nested), so the top-level tree has several levels."""
+    (some overlapping, some nested), so the top-level tree has several levels. With
+    copies = 2, each instance twice, in the same place (hit at the same t), the copies
+    in shuffled order."""
     lines = ["plain = gr.material({0.5, 0.5, 0.5}, {0, 0, 0}, 0)", "root = gr.node('root')"]
+    blocks = []
     for i in range(n):
         x, y, z = rng.uniform(-6, 6, 3)
         sx, sy, sz = rng.uniform(0.3, 2.5, 3)
         axis = "xyz"[rng.integers(3)]
-        lines += [f"local p{i} = gr.node('p{i}')",
-                  f"p{i}:translate({x:.6f}, {y:.6f}, {z:.6f})",
-                  f"p{i}:rotate('{axis}', {rng.uniform(0, 360):.3f})",
-                  f"p{i}:scale({sx:.6f}, {sy:.6f}, {sz:.6f})",
-                  f"local g{i} = " + SHAPES[i % len(SHAPES)].format(i=i),
-                  f"g{i}:set_material(plain)", f"p{i}:add_child(g{i})", f"root:add_child(p{i})"]
+        angle = rng.uniform(0, 360)
+        for c in range(copies):
+            k = f"{i}_{c}"
+            blocks.append([f"local p{k} = gr.node('p{k}')",
+                           f"p{k}:translate({x:.6f}, {y:.6f}, {z:.6f})",
+                           f"p{k}:rotate('{axis}', {angle:.3f})",
+                           f"p{k}:scale({sx:.6f}, {sy:.6f}, {sz:.6f})",
+                           f"local g{k} = " + SHAPES[i % len(SHAPES)].format(i=k),
+                           f"g{k}:set_material(plain)", f"p{k}:add_child(g{k})",
+                           f"root:add_child(p{k})"])
+    for b in (rng.permutation(len(blocks)) if copies > 1 else range(len(blocks))):
+        lines += blocks[b]
     lines.append("gr.render(root, 'out.png', 4, 4, {0, 0, 30}, {0, 0, -1}, {0, 1, 0}, 50,"
                  " {0, 0, 0}, {gr.light({0, 20, 0}, {1, 1, 1}, {1, 0, 0})})")
     (tmp_path / "tetra.obj").write_text(TETRA)
@@ -143,3 +152,20 @@ def test_shadow_ray_packets_are_blocked_where_single_rays_are(tmp_path_factory, 
     np.testing.assert_array_equal(blocked, np.isfinite(every.t))
     assert 0.1 < blocked.mean() < 0.9
     assert boxes > 0 and prims > 0
+
+
+@settings(max_examples=6, deadline=None)
+@given(st.integers(0, 2 ** 32 - 1))
+def test_of_instances_hit_at_the_same_t_every_walk_takes_the_lowest(tmp_path_factory, seed):
+    # every instance twice in the same place: the two copies are hit at exactly the same
+    # t, and -n (every instance in turn, the first hit kept) takes the lower one; so
+    # must the top-level walk, its packets, and a mesh's tree (its faces tie, too)
+    rng = np.random.default_rng(seed)
+    world = random_world(tmp_path_factory.mktemp("w"), rng, 20, copies=2)
+    for rays in (random_rays(rng, 1500), camera_packets(rng, 2000)):
+        walk, _, _ = intersect_closest(rays, world.geometry, True)
+        every, _, _ = intersect_closest(rays, world.geometry, False)
+        np.testing.assert_array_equal(walk.t, every.t)
+        np.testing.assert_array_equal(walk.inst, every.inst)
+        np.testing.assert_array_equal(walk.prim, every.prim)
+        assert np.isfinite(walk.t).mean() > 0.05
