@@ -1094,20 +1094,28 @@ def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_off
 # octant): 18°, which admits the shadow rays from one point to a row of a plane light's
 # samples (docs/bvh.md, "Shadow rays in packets"); camera rays are far closer.
 PACKET_COS = 0.95
+# ... and their origins are equal, or (rays of finite t_max: shadow rays from
+# neighbouring points to one light) within this fraction of the first ray's t_max.
+PACKET_REACH = 0.01
 
 
 @scalar
-def _coherent(origins, directions, r0):
+def _coherent(origins, directions, t_max, r0):
     """May rays r0 .. r0 + PACKET - 1 share one traversal? Same direction signs, directions
-    within PACKET_COS of the first, origins equal (a pinhole camera, or the shadow rays
-    of one point to the samples of a plane light)."""
+    within PACKET_COS of the first, origins equal (a pinhole camera, the shadow rays of
+    one point to the samples of a plane light) or, when the first ray's t_max is finite,
+    within PACKET_REACH of it times that t_max (shadow rays of nearby points to one
+    light). Only a question of speed: a packet finds each ray's own hits."""
+    reach = PACKET_REACH * t_max[r0] if t_max[r0] < INF else 0.0
     for q in range(1, PACKET):
         r = r0 + q
+        gap = 0.0
         for k in range(3):
-            if origins[r, k] != origins[r0, k]:
-                return False
             if (directions[r, k] < 0.0) != (directions[r0, k] < 0.0):
                 return False
+            gap += (origins[r, k] - origins[r0, k]) ** 2
+        if not gap <= reach * reach:  # (0 <= 0 for equal origins)
+            return False
         dot = (directions[r, 0] * directions[r0, 0] + directions[r, 1] * directions[r0, 1]
                + directions[r, 2] * directions[r0, 2])
         n2 = (directions[r, 0] ** 2 + directions[r, 1] ** 2 + directions[r, 2] ** 2) * (
@@ -1492,7 +1500,7 @@ def intersect_closest_batch(origins, directions, t_max, node_bounds, node_child,
     for grp in numba.prange(n_groups):
         r0 = grp * PACKET
         if r0 + PACKET <= n and node_bounds.shape[2] == 4:
-            if _coherent(origins, directions, r0):
+            if _coherent(origins, directions, t_max, r0):
                 _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset,
                                 tri_offset, mesh_id, origins, directions, t_max, r0,
                                 t_out, tri_out, boxes, tris)
@@ -1524,7 +1532,7 @@ def intersect_any_batch(origins, directions, t_max, node_bounds, node_child, tri
     for grp in numba.prange((n + PACKET - 1) // PACKET):
         r0 = grp * PACKET
         if (r0 + PACKET <= n and node_bounds.shape[2] == 4
-                and _coherent(origins, directions, r0)):
+                and _coherent(origins, directions, t_max, r0)):
             f = _new_stack_f64()
             g = _new_stack_i32()
             _setup_records(f, g, origins, directions, t_max, r0)

@@ -282,7 +282,7 @@ def test_any_hit_packets_agree_with_single_rays(seed, spread):
     for r in range(n):
         h, _, _ = B.mesh_any(*p.arrays, 0, *o[r], *d[r], tm[r])
         assert hit[r] == h, r
-    packet = np.repeat([B._coherent(o, d, r0) for r0 in range(0, n, 4)], 4)
+    packet = np.repeat([B._coherent(o, d, tm, r0) for r0 in range(0, n, 4)], 4)
     assert not tris[packet & ~(tm > 0)].any()  # in a packet, a ray with no room for a hit tests nothing
     if spread < 0.03:
         assert packet.sum() > n // 2

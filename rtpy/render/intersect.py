@@ -179,14 +179,14 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
 @scalar
 def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, prim, b1, b2,
                  box_tests, prim_tests):
-    """`trace_ray` for the PACKET rays r0.. of a batch at once, when they share an
-    origin and nearly a direction (`bvh._coherent`; camera rays: the samples of one
-    pixel, or neighbouring pixels; shadow rays: the samples of one point to a plane
-    light). One walk of the top-level tree as in the mesh packets of bvh.py
-    (docs/bvh.md, "Ray packets"): a node is opened when any ray enters it and
-    remembers which did; those rays meet the instances of a leaf, and a mesh walks its
-    own tree once for them, moved into its object space (an affine map keeps the
-    origin shared). Same hits as `trace_ray`, ties included (`_takes`). With
+    """`trace_ray` for the PACKET rays r0.. of a batch at once, when they leave one
+    point or nearby points in nearly one direction (`bvh._coherent`; camera rays: the
+    samples of one pixel, or neighbouring pixels; shadow rays: the samples of one
+    point to a plane light, or neighbouring points to one light). One walk of the
+    top-level tree as in the mesh packets of bvh.py (docs/bvh.md, "Ray packets"): a
+    node is opened when any ray enters it and remembers which did; those rays meet
+    the instances of a leaf, and a mesh walks its own tree once for them, each moved
+    into its object space. Same hits as `trace_ray`, ties included (`_takes`). With
     `first_hit`, a ray leaves the packet at its first hit (t = 0 then stands for
     "somewhere before t_max", as in `trace_ray`), and the walk ends when all have hit.
     Box tests count for every ray of the packet (all four are tested at each node it
@@ -297,11 +297,11 @@ def _trace_kernel(origin, direction, t_max, geometry, use_bounds, first_hit,
                   t, inst, prim, b1, b2, box_tests, prim_tests):
     """The closest hit of every ray, or with `first_hit` any hit (shadow rays)."""
     n = origin.shape[0]
-    # rays that share an origin in packets, where both trees are 4 wide
+    # rays from one point or nearby points in packets, where both trees are 4 wide
     packets = use_bounds and geometry[3].shape[2] == 4 and geometry[6].shape[2] == 4
     for grp in prange((n + PACKET - 1) // PACKET):
         r0 = grp * PACKET
-        if packets and r0 + PACKET <= n and _coherent(origin, direction, r0):
+        if packets and r0 + PACKET <= n and _coherent(origin, direction, t_max, r0):
             trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, prim,
                          b1, b2, box_tests, prim_tests)
             continue

@@ -52,26 +52,26 @@ def _faces(n, ng, s, lx, ly, lz):
 @kernel
 def _count_kernel(p, n, ng, scale, path, bounce, corner, edge1, edge2, is_area, grid,
                   first_sample, count):
-    """Pass 1: how many shadow rays each surface point casts."""
+    """Pass 1: how many shadow rays each surface point s casts to each light k, count[k, s]."""
     for s in prange(p.shape[0]):
-        c = 0
         for k in range(corner.shape[0]):
+            c = 0
             for j in range(first_sample[k + 1] - first_sample[k]):
                 ox, oy, oz, lx, ly, lz = _to_sample(p, ng, scale, s, path, bounce, corner, edge1,
                                                     edge2, is_area, grid, k, j)
                 c += _faces(n, ng, s, lx, ly, lz)
-        count[s] = c
+            count[k, s] = c
 
 
 @kernel
 def _fill_kernel(p, n, ng, scale, path, bounce, corner, edge1, edge2, is_area, grid,
                  first_sample, start, origin, direction, t_max, sample):
-    """Pass 2: write surface s's rays from row start[s] on, with their dense
-    sample index s·S + first_sample[k] + j."""
+    """Pass 2: write the rays of surface s to light k from row start[k, s] on, with their
+    dense sample index s·S + first_sample[k] + j."""
     per_surface = first_sample[corner.shape[0]]
     for s in prange(p.shape[0]):
-        r = start[s]
         for k in range(corner.shape[0]):
+            r = start[k, s]
             for j in range(first_sample[k + 1] - first_sample[k]):
                 ox, oy, oz, lx, ly, lz = _to_sample(p, ng, scale, s, path, bounce, corner, edge1,
                                                     edge2, is_area, grid, k, j)
@@ -89,7 +89,10 @@ def spawn_shadow_rays(surfaces: SurfaceBatch, paths: np.ndarray, bounce: int, wo
                       grid: int) -> tuple[RayBatch, np.ndarray, np.ndarray]:
     """Shadow rays of every surface point to every light sample it faces, written
     compactly in two passes (count, then fill) so no dense buffer of all the
-    samples is ever gathered.
+    samples is ever gathered. They are written light by light (all the rays to
+    light 0, in the order of the surface points, then light 1's, ...): consecutive
+    rays then leave nearby points for one light, and go as packets
+    (render/intersect.py, `bvh._coherent`).
 
     Returns the rays, the dense index (surface·S + sample) of each ray, and the
     per-light sample counts (S = their sum)."""
@@ -97,10 +100,11 @@ def spawn_shadow_rays(surfaces: SurfaceBatch, paths: np.ndarray, bounce: int, wo
     first = np.concatenate([[0], np.cumsum(counts)])
     light = (paths, bounce, world.light_corner, world.light_edge1, world.light_edge2,
              world.light_is_area, grid, first)
-    per_surface = np.empty(surfaces.size, np.int64)
-    _count_kernel(surfaces.p, surfaces.n, surfaces.ng, surfaces.scale, *light, per_surface)
-    start = np.concatenate([[0], np.cumsum(per_surface)])
-    total = int(start[-1])
+    per_light = np.empty((counts.size, surfaces.size), np.int64)
+    _count_kernel(surfaces.p, surfaces.n, surfaces.ng, surfaces.scale, *light, per_light)
+    ends = np.cumsum(per_light).reshape(per_light.shape)  # light-major, as per_light is laid out
+    start = ends - per_light
+    total = int(ends[-1, -1]) if ends.size else 0
     origin, direction = np.empty((total, 3)), np.empty((total, 3))
     t_max, sample = np.empty(total), np.empty(total, np.int64)
     _fill_kernel(surfaces.p, surfaces.n, surfaces.ng, surfaces.scale, *light, start,

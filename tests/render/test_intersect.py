@@ -110,7 +110,7 @@ def test_camera_ray_packets_find_the_hits_of_single_rays(tmp_path_factory, seed)
     rng = np.random.default_rng(seed)
     world = random_world(tmp_path_factory.mktemp("w"), rng, 40)
     rays = camera_packets(rng, 2000)
-    assert np.mean([_coherent(rays.origin, rays.direction, r0)
+    assert np.mean([_coherent(rays.origin, rays.direction, rays.t_max, r0)
                     for r0 in range(0, rays.size, PACKET)]) > 0.9  # they do go as packets
     packets, _, _ = intersect_closest(rays, world.geometry, True)
     every, _, _ = intersect_closest(rays, world.geometry, False)  # -n: one ray at a time
@@ -123,10 +123,13 @@ def test_camera_ray_packets_find_the_hits_of_single_rays(tmp_path_factory, seed)
 
 
 def shadow_packets(rng, n):
-    """n shadow rays in packets of four, as a soft shadow casts them: each packet from
-    one point (in the cloud or outside it) to four nearby points of a light, t_max the
-    distance to its point (a few rays get 0, or a direction component exactly zero)."""
+    """n shadow rays in packets of four, as soft shadows cast them: each packet from one
+    point (in the cloud or outside it) to four nearby points of a light, or (half of
+    them) from four nearby points, as neighbouring pixels' rays to a point light; t_max
+    the distance to its point (a few rays get 0, or a direction component exactly zero)."""
     origin = np.repeat(rng.uniform(-10, 10, (n // 4, 3)), 4, axis=0)
+    near = np.repeat(rng.random(n // 4) < 0.5, 4)
+    origin[near] += rng.normal(scale=0.02, size=(near.sum(), 3))
     light = np.repeat(rng.uniform(-15, 15, (n // 4, 3)), 4, axis=0) + rng.uniform(-0.3, 0.3, (n, 3))
     direction = light - origin
     flat = np.repeat(rng.random(n // 4) < 0.1, 4)
@@ -143,7 +146,7 @@ def test_shadow_ray_packets_are_blocked_where_single_rays_are(tmp_path_factory, 
     rng = np.random.default_rng(seed)
     world = random_world(tmp_path_factory.mktemp("w"), rng, 40)
     rays = shadow_packets(rng, 2000)
-    assert np.mean([_coherent(rays.origin, rays.direction, r0)
+    assert np.mean([_coherent(rays.origin, rays.direction, rays.t_max, r0)
                     for r0 in range(0, rays.size, PACKET)]) > 0.5  # they do go as packets
     blocked, boxes, prims = intersect_any(rays, world.geometry, True)
     blocked_n, _, _ = intersect_any(rays, world.geometry, False)  # -n: one ray at a time
