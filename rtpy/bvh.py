@@ -45,8 +45,9 @@ LANE_STACKS = PACKET * STACK_SIZE  # one traversal stack per ray of `_closest_in
 # Ize 2013: widen t_far by (1 + 2 gamma_3) so rounding never culls a box the ray touches
 T_FAR_WIDEN = 1.0 + 2.0 * (3 * 2.0 ** -53 / (1 - 3 * 2.0 ** -53))
 # Ties (docs/bvh.md, "Ties"): at equal t the lower face wins, in every walk. Boxes and
-# triangles are culled only beyond the closest t so far times this (32 ulps), so a face
-# at exactly that t is still reached whatever the rounding of its box's entry distance.
+# triangles are culled only beyond the closest t so far times this (16-32 ulps), so a
+# face at exactly that t is still reached when its box's entry distance rounds a few
+# ulps beyond it (not when the triangle test's own error is larger: see the docs).
 TIE_WIDEN = 1.0 + 2.0 ** -48
 TIES_LOSE = -1  # the slot of "no hit yet": a hit at exactly t_max is not taken, ...
 TIES_WIN = -2   # ... or is (the renderer: an instance before the one that set t_max)
@@ -589,19 +590,20 @@ def _slab(bounds, node, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_far
     A 0 * inf = NaN slab (origin on the plane, d = 0) is ignored by the ordered
     comparisons `a if a > b else b`, which is right: that ray lies in the slab.
     """
+    # np.float64: without the JIT, numpy 2 would keep float32 box - float in float32
     tn = 0.0
     tf = INF
-    t = (bounds[node, nx, j] - ox) * ix
+    t = (np.float64(bounds[node, nx, j]) - ox) * ix
     tn = t if t > tn else tn
-    t = (bounds[node, ny, j] - oy) * iy
+    t = (np.float64(bounds[node, ny, j]) - oy) * iy
     tn = t if t > tn else tn
-    t = (bounds[node, nz, j] - oz) * iz
+    t = (np.float64(bounds[node, nz, j]) - oz) * iz
     tn = t if t > tn else tn
-    t = (bounds[node, fx, j] - ox) * ix
+    t = (np.float64(bounds[node, fx, j]) - ox) * ix
     tf = t if t < tf else tf
-    t = (bounds[node, fy, j] - oy) * iy
+    t = (np.float64(bounds[node, fy, j]) - oy) * iy
     tf = t if t < tf else tf
-    t = (bounds[node, fz, j] - oz) * iz
+    t = (np.float64(bounds[node, fz, j]) - oz) * iz
     tf = t if t < tf else tf
     tf = tf * T_FAR_WIDEN
     tf = tf if tf < t_far_max else t_far_max
@@ -1035,7 +1037,10 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
 @inline_scalar
 def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
              mesh_id, ox, oy, oz, dx, dy, dz, t_max):
-    """Does the ray hit mesh `mesh_id` with 0 < t < t_max? (hit, n_box_tests, n_tri_tests)"""
+    """Does the ray hit mesh `mesh_id` with 0 < t < t_max? (hit, n_box_tests, n_tri_tests)
+    Boxes are culled beyond t_max widened as in `mesh_closest`, so that single rays,
+    packets and closest hits agree on a triangle just before t_max in a box entered
+    just after it."""
     width = node_bounds.shape[2]
     ix = _safe_inverse(dx)
     iy = _safe_inverse(dy)
@@ -1061,7 +1066,7 @@ def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_off
         if ref >= 0 and width == 4:
             n_box += 4
             t0, t1, t2, t3 = _box4(node_bounds, ref, nx, ny, nz, fx, fy, fz,
-                                   ox, oy, oz, ix, iy, iz, t_max)
+                                   ox, oy, oz, ix, iy, iz, t_max * TIE_WIDEN)
             h0 = t0 < INF
             h1 = t1 < INF
             h2 = t2 < INF
@@ -1078,7 +1083,8 @@ def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_off
         elif ref >= 0:
             n_box += width
             for j in range(width):
-                tn = _slab(node_bounds, ref, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_max)
+                tn = _slab(node_bounds, ref, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz,
+                           t_max * TIE_WIDEN)
                 if tn < INF:
                     st_ref[sp] = node_child[ref, j]
                     sp += 1
@@ -1281,7 +1287,8 @@ def _packet_walk(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
     leaves, each with its own closest t. `active` is the mask of the rays to trace.
     Each ray's closest hit is left in its record (t, b1, b2, slot), and the number of
     triangles it tested in g[16 q + 13]; the hits of `mesh_closest`, ties included (a
-    record's slot starts as TIES_LOSE or TIES_WIN). Returns the box tests of each ray
+    record's slot starts as TIES_LOSE or TIES_WIN), but for the limit of docs/bvh.md,
+    "Ties". Returns the box tests of each ray
     (all four are tested at every node the packet visits)."""
     st_ref = _new_stack_i32()
     st_t = _new_stack_f64()

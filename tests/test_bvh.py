@@ -387,6 +387,48 @@ def test_a_hit_at_exactly_t_max_is_taken_only_when_ties_win():
         assert walk(*p.arrays, 0, *ray, np.nextafter(t, 0), True)[1] == -1
 
 
+def big_floor():
+    """An 8 x 8 grid of 256-unit cells in the plane y = 0, and a ray (found in review)
+    that leaves a point 4 mm above it and runs down along the grid line x = 0: the
+    faces on both sides of the line are hit at exactly the same t, 0.02177, while the
+    triangle test's rounding error (pbrt's delta t, which grows with the triangle's
+    size seen from the origin) is hundreds of ulps of that t, and both leaf boxes are
+    entered 620 ulps after it."""
+    n, size = 8, 256
+    xs, zs = np.meshgrid(np.arange(n + 1) * size - n * size // 2,
+                         np.arange(n + 1) * size - n * size // 2, indexing="ij")
+    v = np.stack([xs, np.zeros_like(xs), zs], -1).reshape(-1, 3).astype(float)
+    f = []
+    for i in range(n):
+        for j in range(n):
+            a, b, c, d = i * (n + 1) + j, (i + 1) * (n + 1) + j, (i + 1) * (n + 1) + j + 1, i * (n + 1) + j + 1
+            f += [(a, b, c), (a, c, d)]
+    p = B.pack_meshes([B.build_mesh_bvh(v, np.array(f, np.int32))])
+    return p, (0.0, 0.0037357616699779466, 631.7071082430643), (0.0, -0.1716234510409263, 1.0)
+
+
+def test_single_rays_and_packets_agree_on_a_hit_just_before_t_max_in_a_box_entered_after_it():
+    p, o, d = big_floor()
+    t = B.mesh_closest(*p.arrays, 0, *o, *d, np.inf, False)[0]
+    origins, directions = np.array([o] * 4), np.array([d] * 4)
+    for ulps in range(1, 700, 3):  # t_max from just after the hit to beyond the box entries
+        t_max = t + ulps * np.spacing(t)
+        single = B.mesh_any(*p.arrays, 0, *o, *d, t_max)[0]
+        packet = B.intersect_any_batch(origins, directions, np.full(4, t_max), *p.arrays, 0)[0]
+        assert packet.tolist() == [single] * 4
+        assert single == (B.mesh_closest(*p.arrays, 0, *o, *d, t_max, False)[0] < t_max)
+
+
+@pytest.mark.xfail(strict=True, reason="known limit (docs/bvh.md, Ties): the cull margin is 16-32 ulps, "
+                   "not the triangle test's error bound, so a tie hundreds of ulps from its box's "
+                   "entry can go to the face the walk meets first")
+def test_a_tie_far_below_its_boxes_entry_distances_goes_to_the_lower_face():
+    p, o, d = big_floor()
+    walk = B.mesh_closest(*p.arrays, 0, *o, *d, np.inf, False)[:2]
+    brute = B.mesh_closest_brute(*p.arrays, 0, *o, *d, np.inf, False)[:2]
+    assert walk == brute
+
+
 def test_interleaved_groups_do_exactly_what_single_rays_do():
     # 1001 incoherent rays: 250 interleaved groups of 4 and a last ray alone; each ray's
     # hit and its box and triangle counts equal those of mesh_closest

@@ -53,19 +53,26 @@ class PngStream:
     def add_rows(self, rgb: np.ndarray) -> None:
         """Append the next rows (n, width, 3) of float RGB below those added before."""
         assert self.rows + len(rgb) <= self.height and rgb.shape[1:] == (self.width, 3)
-        self._deflated.append(self._deflate.compress(_sub_filtered(to_8bit(rgb))))
-        self.rows += len(rgb)
+        if len(rgb):
+            self._deflated.append(self._deflate.compress(_sub_filtered(to_8bit(rgb))))
+            self.rows += len(rgb)
 
     def write(self) -> None:
         """Write the image so far atomically: the rows added, black below them."""
         rest = self._deflate.copy()
-        black = bytes((self.height - self.rows) * (3 * self.width + 1))  # filter byte 0, then zeros
-        stream = b"".join(self._deflated) + rest.compress(black) + rest.flush()
+        black = (self.height - self.rows) * (3 * self.width + 1)  # filter byte 0, then zeros
+        zeros = memoryview(bytes(min(black, _ZEROS)))  # (not a 16384² image's 770 MB at once)
+        tail = []
+        while black > 0:
+            tail.append(rest.compress(zeros[:min(black, _ZEROS)]))
+            black -= _ZEROS
+        stream = b"".join(self._deflated + tail) + rest.flush()
         png = self._header + _chunk(b"IDAT", stream) + _chunk(b"IEND", b"")
         _replace_atomically(self.path, lambda f: f.write(png))
 
 
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+_ZEROS = 1 << 20  # the black rows still to come are deflated a MiB at a time
 _SUB = 1  # PNG filter type: each byte minus the byte one pixel to the left
 
 

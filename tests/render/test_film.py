@@ -59,7 +59,7 @@ def test_a_failed_write_keeps_the_old_image(tmp_path, monkeypatch):
     assert [p.name for p in tmp_path.iterdir()] == ["img.png"]
 
 
-@pytest.mark.parametrize("width, height", [(1, 5), (23, 37), (64, 3)])
+@pytest.mark.parametrize("width, height", [(1, 5), (23, 37), (64, 3), (1, 1), (2500, 200)])
 def test_png_stream_decodes_to_the_rows_so_far_and_black_below(tmp_path, width, height):
     rng = np.random.default_rng(width * height)
     # outside [0, 1] too, so the 8-bit rows hold 0 and 255 beside each other (the Sub
@@ -67,7 +67,7 @@ def test_png_stream_decodes_to_the_rows_so_far_and_black_below(tmp_path, width, 
     rgb = rng.uniform(-0.5, 1.5, (height, width, 3))
     path = tmp_path / "img.png"
     png = PngStream(path, width, height)
-    cuts = sorted({0, height, *rng.integers(0, height + 1, 3).tolist()})
+    cuts = [0, *sorted(rng.integers(0, height + 1, 3).tolist()), height]  # empty bands too
     for lo, hi in zip(cuts, cuts[1:]):
         png.add_rows(rgb[lo:hi])
         png.write()
