@@ -1278,7 +1278,7 @@ def _packet_step(node_bounds, node_child, ref, f, g, active, st_t, st_ref, st_ma
 
 @inline_scalar
 def _packet_walk(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id,
-                 f, g, active):
+                 f, g, active, first_hit):
     """`mesh_closest` for the PACKET rays of the records f, g at once (docs/bvh.md, "Ray
     packets"): one walk of the tree; a node's four boxes are tested against every ray
     (independent chains, so the tests overlap), a child is entered when any ray hits
@@ -1288,43 +1288,11 @@ def _packet_walk(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
     Each ray's closest hit is left in its record (t, b1, b2, slot), and the number of
     triangles it tested in g[16 q + 13]; the hits of `mesh_closest`, ties included (a
     record's slot starts as TIES_LOSE or TIES_WIN), but for the limit of docs/bvh.md,
-    "Ties". Returns the box tests of each ray
-    (all four are tested at every node the packet visits)."""
-    st_ref = _new_stack_i32()
-    st_t = _new_stack_f64()
-    st_mask = _new_stack_i32()
-    n_box = 0
-    for q in range(PACKET):
-        g[16 * q + 13] = 0
-    if tri_offset[mesh_id + 1] > tri_offset[mesh_id]:
-        sp = 0
-        ref = node_offset[mesh_id]
-        while True:
-            if ref >= 0:
-                n_box += 4
-                entered, ref, active, sp = _packet_step(node_bounds, node_child, ref, f, g,
-                                                        active, st_t, st_ref, st_mask, sp)
-                if entered:
-                    continue
-            else:
-                for q in range(PACKET):
-                    if (active >> q) & 1:
-                        g[16 * q + 13] += _leaf_record(tri_verts, tri_index, ref, f, g, 16 * q)
-            found, ref, active, sp = _pop_masked(st_t, st_ref, st_mask, sp, f)
-            if not found:
-                break
-    return n_box
-
-
-@inline_scalar
-def _packet_walk_any(node_bounds, node_child, tri_verts, node_offset, tri_offset, mesh_id, f, g,
-                     active):
-    """`mesh_any` for the PACKET rays of the records f, g at once: the walk of
-    `_packet_walk`, in which a ray leaves the packet at its first hit (the t_max of its
-    record becomes 0, so `_pop_masked` drops the entries only it still needed). The
-    walk ends when every ray has hit or the stack is empty. Returns (the box tests of
-    each ray, the mask of the rays that hit); the triangles each ray tested are left in
-    g[16 q + 13]."""
+    "Ties". With `first_hit` it is `mesh_any` for the packet: a ray leaves the packet
+    at its first hit (the t_max of its record becomes 0, so `_pop_masked` drops the
+    entries only it still needed), and the walk ends when every ray has hit.
+    Returns (the box tests of each ray: all four are tested at every node the packet
+    visits; with `first_hit`, the mask of the rays that hit)."""
     st_ref = _new_stack_i32()
     st_t = _new_stack_f64()
     st_mask = _new_stack_i32()
@@ -1345,16 +1313,20 @@ def _packet_walk_any(node_bounds, node_child, tri_verts, node_offset, tri_offset
                     continue
             else:
                 for q in range(PACKET):
-                    if (active >> q) & 1:
-                        b = 16 * q
-                        blocked, cnt = _leaf_any(tri_verts, ref, g[b + 6], g[b + 7], g[b + 8],
-                                               f[b + 9], f[b + 10], f[b + 11], f[b + 6],
-                                               f[b + 7], f[b + 8], f[b + 12])
-                        g[b + 13] += cnt
-                        if blocked:
-                            hit |= 1 << q
-                            f[b + 12] = 0.0
-                if hit == todo:
+                    if not (active >> q) & 1:
+                        continue
+                    b = 16 * q
+                    if not first_hit:
+                        g[b + 13] += _leaf_record(tri_verts, tri_index, ref, f, g, b)
+                        continue
+                    blocked, cnt = _leaf_any(tri_verts, ref, g[b + 6], g[b + 7], g[b + 8],
+                                             f[b + 9], f[b + 10], f[b + 11], f[b + 6],
+                                             f[b + 7], f[b + 8], f[b + 12])
+                    g[b + 13] += cnt
+                    if blocked:
+                        hit |= 1 << q
+                        f[b + 12] = 0.0
+                if hit == todo:  # (only with first_hit: todo != 0)
                     break
             found, ref, active, sp = _pop_masked(st_t, st_ref, st_mask, sp, f)
             if not found:
@@ -1370,8 +1342,8 @@ def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, 
     f = _new_stack_f64()   # per ray q: f[16 q + ...] ox oy oz ix iy iz sx sy sz okx oky okz best_t b1 b2
     g = _new_stack_i32()   # per ray q: g[16 q + ...] nx ny nz fx fy fz kx ky kz best_slot . . . n_tri
     _setup_records(f, g, origins, directions, t_max, r0)
-    n_box = _packet_walk(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
-                         mesh_id, f, g, _rays_to_trace(t_max, r0))
+    n_box, _ = _packet_walk(node_bounds, node_child, tri_verts, tri_index, node_offset,
+                            tri_offset, mesh_id, f, g, _rays_to_trace(t_max, r0), False)
     for q in range(PACKET):
         r = r0 + q
         b = 16 * q
@@ -1543,8 +1515,8 @@ def intersect_any_batch(origins, directions, t_max, node_bounds, node_child, tri
             f = _new_stack_f64()
             g = _new_stack_i32()
             _setup_records(f, g, origins, directions, t_max, r0)
-            nb, blocked = _packet_walk_any(node_bounds, node_child, tri_verts, node_offset,
-                                           tri_offset, mesh_id, f, g, _rays_to_trace(t_max, r0))
+            nb, blocked = _packet_walk(node_bounds, node_child, tri_verts, tri_index, node_offset,
+                                       tri_offset, mesh_id, f, g, _rays_to_trace(t_max, r0), True)
             for q in range(PACKET):
                 hit[r0 + q] = (blocked >> q) & 1
                 boxes[r0 + q] = nb

@@ -22,7 +22,7 @@ from ..shapes.sphere import intersect_sphere
 from ..shapes.torus import intersect_torus
 from ..bvh import (LEAF_BITS, PACKET, TIE_WIDEN, TIES_LOSE, TIES_WIN, _coherent,
                    _new_stack_f64, _new_stack_i32,
-                   _packet_step, _packet_walk, _packet_walk_any, _pop_masked, _rays_to_trace, _setup_box_record,
+                   _packet_step, _packet_walk, _pop_masked, _rays_to_trace, _setup_box_record,
                    _setup_record, _slab, mesh_any, mesh_any_brute, mesh_closest,
                    mesh_closest_brute)
 from .records import HitBatch, RayBatch
@@ -236,15 +236,9 @@ def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, pri
                             direction[r, 0], direction[r, 1], direction[r, 2])
                         _setup_record(fo, go, 16 * q, px, py, pz, qx, qy, qz, f[16 * q + 12])
                         go[16 * q + 9] = TIES_WIN if i < inst[r] else TIES_LOSE
-                    blocked = 0
-                    if first_hit:
-                        boxes, blocked = _packet_walk_any(node_bounds, node_child, tri_verts,
-                                                          node_offset, tri_offset, inst_mesh[i],
-                                                          fo, go, active)
-                    else:
-                        boxes = _packet_walk(node_bounds, node_child, tri_verts, tri_index,
-                                             node_offset, tri_offset, inst_mesh[i], fo, go,
-                                             active)
+                    boxes, blocked = _packet_walk(node_bounds, node_child, tri_verts, tri_index,
+                                                  node_offset, tri_offset, inst_mesh[i], fo, go,
+                                                  active, first_hit)
                     n_box += boxes
                     for q in range(PACKET):
                         r = r0 + q

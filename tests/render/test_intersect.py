@@ -57,6 +57,12 @@ def random_rays(rng, n):
     return ray_batch(origin, direction, t_max)
 
 
+def share_in_packets(rays):
+    """The share of the groups of PACKET rays that go as a packet."""
+    return np.mean([_coherent(rays.origin, rays.direction, rays.t_max, r0)
+                    for r0 in range(0, rays.size, PACKET)])
+
+
 def ray_batch(origin, direction, t_max):
     """Rays with the slots, weights and path ids the intersection stages ignore."""
     z = np.zeros(len(origin), np.int64)
@@ -110,8 +116,7 @@ def test_camera_ray_packets_find_the_hits_of_single_rays(tmp_path_factory, seed)
     rng = np.random.default_rng(seed)
     world = random_world(tmp_path_factory.mktemp("w"), rng, 40)
     rays = camera_packets(rng, 2000)
-    assert np.mean([_coherent(rays.origin, rays.direction, rays.t_max, r0)
-                    for r0 in range(0, rays.size, PACKET)]) > 0.9  # they do go as packets
+    assert share_in_packets(rays) > 0.9
     packets, _, _ = intersect_closest(rays, world.geometry, True)
     every, _, _ = intersect_closest(rays, world.geometry, False)  # -n: one ray at a time
     np.testing.assert_array_equal(packets.t, every.t)
@@ -146,8 +151,7 @@ def test_shadow_ray_packets_are_blocked_where_single_rays_are(tmp_path_factory, 
     rng = np.random.default_rng(seed)
     world = random_world(tmp_path_factory.mktemp("w"), rng, 40)
     rays = shadow_packets(rng, 2000)
-    assert np.mean([_coherent(rays.origin, rays.direction, rays.t_max, r0)
-                    for r0 in range(0, rays.size, PACKET)]) > 0.5  # they do go as packets
+    assert share_in_packets(rays) > 0.5
     blocked, boxes, prims = intersect_any(rays, world.geometry, True)
     blocked_n, _, _ = intersect_any(rays, world.geometry, False)  # -n: one ray at a time
     np.testing.assert_array_equal(blocked, blocked_n)
