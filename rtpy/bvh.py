@@ -606,7 +606,8 @@ def _slab(bounds, node, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_far
     t = (np.float64(bounds[node, fz, j]) - oz) * iz
     tf = t if t < tf else tf
     tf = tf * T_FAR_WIDEN
-    tf = tf if tf < t_far_max else t_far_max
+    t_cut = t_far_max * TIE_WIDEN  # (ties: a box entered a few ulps beyond the closest hit)
+    tf = tf if tf < t_cut else t_cut
     return tn if tn <= tf else INF
 
 
@@ -670,7 +671,7 @@ else:
                 t = builder.fmul(builder.fsub(plane(5 + a), o), inv)
                 tf = builder.select(builder.fcmp_ordered("<", t, tf), t, tf)
             tf = builder.fmul(tf, splat(ir.Constant(ir.DoubleType(), T_FAR_WIDEN)))
-            tm = splat(as_f64(14))
+            tm = splat(builder.fmul(as_f64(14), ir.Constant(ir.DoubleType(), TIE_WIDEN)))
             tf = builder.select(builder.fcmp_ordered("<", tf, tm), tf, tm)
             res = builder.select(builder.fcmp_ordered("<=", tn, tf), tn,
                                  splat(ir.Constant(ir.DoubleType(), float("inf"))))
@@ -768,25 +769,29 @@ def _push_sorted(node_child, ref, st_t, st_ref, sp, scratch, h, k1, k2, k3, j0, 
 @inline_scalar
 def _pop(st_t, st_ref, sp, base, t_limit):
     """Pop the stack (entries base .. sp - 1) down to the nearest entry that may still
-    hold a hit closer than t_limit; the others are dropped without touching their nodes.
-    Returns (found, its ref, the new stack size)."""
+    hold a hit closer than t_limit (or tied with it: the limit is widened by TIE_WIDEN);
+    the others are dropped without touching their nodes. Returns (found, its ref, the
+    new stack size)."""
+    t_cut = t_limit * TIE_WIDEN
     while sp > base:
         sp -= 1
-        if st_t[sp] < t_limit:
+        if st_t[sp] < t_cut:
             return True, st_ref[sp], sp
     return False, -1, sp
 
 
 @inline_scalar
 def _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max):
-    """Watertight test of triangle slot i (packet i >> 2, lane i & 3)."""
+    """Watertight test of triangle slot i (packet i >> 2, lane i & 3). Its limit is
+    t_max widened by TIE_WIDEN (the scaled comparison t·det < t_max·det can reject a hit
+    whose t rounds to exactly t_max); the caller decides on t against t_max itself."""
     p = i >> 2
     q = i & 3
     return watertight_core(
         tri_verts[p, kx, q] - okx, tri_verts[p, ky, q] - oky, tri_verts[p, kz, q] - okz,
         tri_verts[p, 3 + kx, q] - okx, tri_verts[p, 3 + ky, q] - oky, tri_verts[p, 3 + kz, q] - okz,
         tri_verts[p, 6 + kx, q] - okx, tri_verts[p, 6 + ky, q] - oky, tri_verts[p, 6 + kz, q] - okz,
-        sx, sy, sz, t_max)
+        sx, sy, sz, t_max * TIE_WIDEN)
 
 
 def _tri4_python(tri_verts, p, kx, ky, kz, okx, oky, okz, sx, sy, sz):
@@ -896,8 +901,8 @@ def _leaf_closest(tri_verts, tri_index, leaf, kx, ky, kz, okx, oky, okz, sx, sy,
     """Test the triangles of leaf ref `leaf` (< 0) against one ray: a packet of 4 through
     the `_tri4` prefilter, the lanes it keeps through the exact watertight test. Returns
     the closest hit so far (t, slot, b1, b2) and the number of triangles the leaf holds.
-    A hit at the same t as the closest wins if its face is lower (`_wins_tie`); the
-    test's own limit is widened so that such a hit is not cut off by rounding."""
+    A hit at the same t as the closest wins if its face is lower (`_wins_tie`);
+    `_tri_test` widens its limit so that such a hit is not cut off by rounding."""
     r = ~leaf
     start = r >> LEAF_BITS
     cnt = (r & ((1 << LEAF_BITS) - 1)) + 1
@@ -908,8 +913,7 @@ def _leaf_closest(tri_verts, tri_index, leaf, kx, ky, kz, okx, oky, okz, sx, sy,
         for q in range(4):
             if (m >> q) & 1:
                 i = 4 * p + q
-                t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz,
-                                      best_t * TIE_WIDEN)
+                t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, best_t)
                 if t < best_t or (t == best_t and t < INF
                                   and _wins_tie(tri_index, i, best_slot)):
                     best_t = t
@@ -999,8 +1003,7 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
             # `_order4` sorts them (misses go to the scratch slot: no branch per child)
             n_box += 4
             _, k1, k2, k3, j0, j1, j2, j3, h = _order4(*_box4(
-                node_bounds, ref, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz,
-                best_t * TIE_WIDEN))
+                node_bounds, ref, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, best_t))
             if h > 0:
                 ref, sp = _push_sorted(node_child, ref, st_t, st_ref, sp, scratch,
                                        h, k1, k2, k3, j0, j1, j2, j3)
@@ -1009,8 +1012,7 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
             base = sp
             n_box += width
             for j in range(width):
-                tn = _slab(node_bounds, ref, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz,
-                           best_t * TIE_WIDEN)
+                tn = _slab(node_bounds, ref, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, best_t)
                 if tn < INF:
                     # insert keeping the segment sorted, nearest on top
                     p = sp
@@ -1026,7 +1028,7 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
                 tri_verts, tri_index, ref, kx, ky, kz, okx, oky, okz, sx, sy, sz,
                 best_t, best_slot, best_b1, best_b2)
             n_tri += cnt
-        found, ref, sp = _pop(st_t, st_ref, sp, 0, best_t * TIE_WIDEN)
+        found, ref, sp = _pop(st_t, st_ref, sp, 0, best_t)
         if not found:
             break
     if best_slot < 0:
@@ -1038,9 +1040,9 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
 def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
              mesh_id, ox, oy, oz, dx, dy, dz, t_max):
     """Does the ray hit mesh `mesh_id` with 0 < t < t_max? (hit, n_box_tests, n_tri_tests)
-    Boxes are culled beyond t_max widened as in `mesh_closest`, so that single rays,
-    packets and closest hits agree on a triangle just before t_max in a box entered
-    just after it."""
+    Boxes are culled beyond t_max widened (`_slab`, `_box4`) as in `mesh_closest`, so
+    that single rays, packets and closest hits agree on a triangle just before t_max in
+    a box entered just after it."""
     width = node_bounds.shape[2]
     ix = _safe_inverse(dx)
     iy = _safe_inverse(dy)
@@ -1066,7 +1068,7 @@ def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_off
         if ref >= 0 and width == 4:
             n_box += 4
             t0, t1, t2, t3 = _box4(node_bounds, ref, nx, ny, nz, fx, fy, fz,
-                                   ox, oy, oz, ix, iy, iz, t_max * TIE_WIDEN)
+                                   ox, oy, oz, ix, iy, iz, t_max)
             h0 = t0 < INF
             h1 = t1 < INF
             h2 = t2 < INF
@@ -1083,8 +1085,7 @@ def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_off
         elif ref >= 0:
             n_box += width
             for j in range(width):
-                tn = _slab(node_bounds, ref, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz,
-                           t_max * TIE_WIDEN)
+                tn = _slab(node_bounds, ref, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_max)
                 if tn < INF:
                     st_ref[sp] = node_child[ref, j]
                     sp += 1
@@ -1202,7 +1203,7 @@ def _box4_packet(node_bounds, ref, f, g, active):
         b = 16 * q
         t0, t1, t2, t3 = _box4(node_bounds, ref, g[b], g[b + 1], g[b + 2],
                                g[b + 3], g[b + 4], g[b + 5], f[b], f[b + 1], f[b + 2],
-                               f[b + 3], f[b + 4], f[b + 5], f[b + 12] * TIE_WIDEN)
+                               f[b + 3], f[b + 4], f[b + 5], f[b + 12])
         on = (active >> q) & 1
         t0 = t0 if on else INF
         t1 = t1 if on else INF
@@ -1392,7 +1393,7 @@ def _closest_interleaved(node_bounds, node_child, tri_verts, tri_index, node_off
                 g[b + 12] += 4
                 _, k1, k2, k3, j0, j1, j2, j3, h = _order4(*_box4(
                     node_bounds, ref, g[b], g[b + 1], g[b + 2], g[b + 3], g[b + 4], g[b + 5],
-                    f[b], f[b + 1], f[b + 2], f[b + 3], f[b + 4], f[b + 5], f[b + 12] * TIE_WIDEN))
+                    f[b], f[b + 1], f[b + 2], f[b + 3], f[b + 4], f[b + 5], f[b + 12]))
                 if h > 0:
                     ref, sp = _push_sorted(node_child, ref, st_t, st_ref, sp,
                                            (q + 1) * STACK_SIZE - 1, h, k1, k2, k3, j0, j1, j2, j3)
@@ -1401,7 +1402,7 @@ def _closest_interleaved(node_bounds, node_child, tri_verts, tri_index, node_off
                     continue
             else:
                 g[b + 13] += _leaf_record(tri_verts, tri_index, ref, f, g, b)
-            found, ref, sp = _pop(st_t, st_ref, sp, q * STACK_SIZE, f[b + 12] * TIE_WIDEN)
+            found, ref, sp = _pop(st_t, st_ref, sp, q * STACK_SIZE, f[b + 12])
             if found:
                 g[b + 10] = ref
                 g[b + 11] = sp
@@ -1433,8 +1434,7 @@ def mesh_closest_brute(node_bounds, node_child, tri_verts, tri_index, node_offse
         if tri_index[i] < 0:  # a packet's padding lane
             continue
         n += 1
-        t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz,
-                              best_t * TIE_WIDEN)
+        t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, best_t)
         if t < best_t or (t == best_t and t < INF and _wins_tie(tri_index, i, best_slot)):
             best_t = t
             best_slot = i

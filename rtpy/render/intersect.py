@@ -166,7 +166,7 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
             if ref >= 0:
                 box_tests += top_bounds.shape[2]
                 sp = _push_children(top_bounds, top_child, ref, nx, ny, nz, ox, oy, oz,
-                                    ix, iy, iz, best_t * TIE_WIDEN, stack_ref, stack_t, sp)
+                                    ix, iy, iz, best_t, stack_ref, stack_t, sp)
             else:
                 first, count = (~ref) >> LEAF_BITS, ((~ref) & ((1 << LEAF_BITS) - 1)) + 1
         if count == 0:
