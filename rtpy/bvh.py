@@ -782,9 +782,10 @@ def _pop(st_t, st_ref, sp, base, t_limit):
 
 @inline_scalar
 def _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max):
-    """Watertight test of triangle slot i (packet i >> 2, lane i & 3). Its limit is
-    t_max widened by TIE_WIDEN (the scaled comparison t·det < t_max·det can reject a hit
-    whose t rounds to exactly t_max); the caller decides on t against t_max itself."""
+    """Watertight test of triangle slot i (packet i >> 2, lane i & 3): (t, b1, b2, δt).
+    Its limit is t_max widened by TIE_WIDEN (the scaled comparison t·det < t_max·det can
+    reject a hit whose t rounds to exactly t_max); the caller decides on t against t_max
+    itself."""
     p = i >> 2
     q = i & 3
     return watertight_core(
@@ -897,10 +898,11 @@ def _wins_tie(tri_index, slot, best_slot):
 
 @inline_scalar
 def _leaf_closest(tri_verts, tri_index, leaf, kx, ky, kz, okx, oky, okz, sx, sy, sz,
-                  best_t, best_slot, best_b1, best_b2):
+                  best_t, best_slot, best_b1, best_b2, t_cull):
     """Test the triangles of leaf ref `leaf` (< 0) against one ray: a packet of 4 through
     the `_tri4` prefilter, the lanes it keeps through the exact watertight test. Returns
-    the closest hit so far (t, slot, b1, b2) and the number of triangles the leaf holds.
+    the closest hit so far (t, slot, b1, b2), the distance boxes are culled beyond
+    (t_cull: that t plus its error bound δt) and the number of triangles the leaf holds.
     A hit at the same t as the closest wins if its face is lower (`_wins_tie`);
     `_tri_test` widens its limit so that such a hit is not cut off by rounding."""
     r = ~leaf
@@ -913,14 +915,16 @@ def _leaf_closest(tri_verts, tri_index, leaf, kx, ky, kz, okx, oky, okz, sx, sy,
         for q in range(4):
             if (m >> q) & 1:
                 i = 4 * p + q
-                t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, best_t)
+                t, b1, b2, dt = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz,
+                                          best_t)
                 if t < best_t or (t == best_t and t < INF
                                   and _wins_tie(tri_index, i, best_slot)):
                     best_t = t
                     best_slot = i
                     best_b1 = b1
                     best_b2 = b2
-    return best_t, best_slot, best_b1, best_b2, cnt
+                    t_cull = t + dt
+    return best_t, best_slot, best_b1, best_b2, t_cull, cnt
 
 
 @inline_scalar
@@ -934,8 +938,8 @@ def _leaf_any(tri_verts, leaf, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max):
         m = _tri4(tri_verts, p, kx, ky, kz, okx, oky, okz, sx, sy, sz)
         for q in range(4):
             if (m >> q) & 1:
-                t, _, _ = _tri_test(tri_verts, 4 * p + q, kx, ky, kz, okx, oky, okz,
-                                    sx, sy, sz, t_max)
+                t, _, _, _ = _tri_test(tri_verts, 4 * p + q, kx, ky, kz, okx, oky, okz,
+                                       sx, sy, sz, t_max)
                 if t < t_max:
                     return True, cnt
     return False, cnt
@@ -944,12 +948,13 @@ def _leaf_any(tri_verts, leaf, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max):
 @inline_scalar
 def _leaf_record(tri_verts, tri_index, leaf, f, g, b):
     """`_leaf_closest` for the ray whose record starts at b in f and g (`_setup_records`)."""
-    best_t, best_slot, best_b1, best_b2, cnt = _leaf_closest(
+    best_t, best_slot, best_b1, best_b2, t_cull, cnt = _leaf_closest(
         tri_verts, tri_index, leaf, g[b + 6], g[b + 7], g[b + 8], f[b + 9], f[b + 10], f[b + 11],
-        f[b + 6], f[b + 7], f[b + 8], f[b + 12], g[b + 9], f[b + 13], f[b + 14])
+        f[b + 6], f[b + 7], f[b + 8], f[b + 12], g[b + 9], f[b + 13], f[b + 14], f[b + 15])
     f[b + 12] = best_t
     f[b + 13] = best_b1
     f[b + 14] = best_b2
+    f[b + 15] = t_cull
     g[b + 9] = best_slot
     return cnt
 
@@ -965,12 +970,14 @@ def _ray_setup(ox, oy, oz, dx, dy, dz):
 
 @inline_scalar
 def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
-                 mesh_id, ox, oy, oz, dx, dy, dz, t_max, ties_win):
+                 mesh_id, ox, oy, oz, dx, dy, dz, t_max, ties_win, t_cull):
     """Closest hit of a ray with mesh `mesh_id` of the packed arrays.
 
-    Returns (t, tri, b1, b2, n_box_tests, n_tri_tests); tri is the original face index
-    within the mesh, t = inf and tri = -1 on a miss (0 < t < t_max; t = t_max too when
-    `ties_win`). Of faces hit at the same t, the lowest (docs/bvh.md, "Ties").
+    Returns (t, tri, b1, b2, n_box_tests, n_tri_tests, t_cull); tri is the original face
+    index within the mesh, t = inf and tri = -1 on a miss (0 < t < t_max; t = t_max too
+    when `ties_win`). Of faces hit at the same t, the lowest (docs/bvh.md, "Ties"): boxes
+    are culled only beyond t_cull, the closest t plus its error bound (given as t_max
+    plus the error bound of the hit that set t_max, returned as that of the hit found).
     """
     width = node_bounds.shape[2]
     ix = _safe_inverse(dx)
@@ -993,7 +1000,7 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
     best_b2 = 0.0
     scratch = STACK_SIZE - 1
     if tri_offset[mesh_id + 1] == tri_offset[mesh_id]:
-        return INF, -1, 0.0, 0.0, 0, 0
+        return INF, -1, 0.0, 0.0, 0, 0, t_cull
     sp = 0
     ref = node_offset[mesh_id]
     while True:
@@ -1003,7 +1010,7 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
             # `_order4` sorts them (misses go to the scratch slot: no branch per child)
             n_box += 4
             _, k1, k2, k3, j0, j1, j2, j3, h = _order4(*_box4(
-                node_bounds, ref, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, best_t))
+                node_bounds, ref, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_cull))
             if h > 0:
                 ref, sp = _push_sorted(node_child, ref, st_t, st_ref, sp, scratch,
                                        h, k1, k2, k3, j0, j1, j2, j3)
@@ -1012,7 +1019,7 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
             base = sp
             n_box += width
             for j in range(width):
-                tn = _slab(node_bounds, ref, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, best_t)
+                tn = _slab(node_bounds, ref, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_cull)
                 if tn < INF:
                     # insert keeping the segment sorted, nearest on top
                     p = sp
@@ -1024,16 +1031,16 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
                     st_ref[p] = node_child[ref, j]
                     sp += 1
         elif ref < 0:
-            best_t, best_slot, best_b1, best_b2, cnt = _leaf_closest(
+            best_t, best_slot, best_b1, best_b2, t_cull, cnt = _leaf_closest(
                 tri_verts, tri_index, ref, kx, ky, kz, okx, oky, okz, sx, sy, sz,
-                best_t, best_slot, best_b1, best_b2)
+                best_t, best_slot, best_b1, best_b2, t_cull)
             n_tri += cnt
-        found, ref, sp = _pop(st_t, st_ref, sp, 0, best_t)
+        found, ref, sp = _pop(st_t, st_ref, sp, 0, t_cull)
         if not found:
             break
     if best_slot < 0:
-        return INF, -1, 0.0, 0.0, n_box, n_tri
-    return best_t, tri_index[best_slot], best_b1, best_b2, n_box, n_tri
+        return INF, -1, 0.0, 0.0, n_box, n_tri, t_cull
+    return best_t, tri_index[best_slot], best_b1, best_b2, n_box, n_tri, t_cull
 
 
 @inline_scalar
@@ -1135,7 +1142,8 @@ def _coherent(origins, directions, t_max, r0):
 @inline_scalar
 def _setup_box_record(f, g, b, ox, oy, oz, dx, dy, dz, t_max):
     """What `_box4_packet` reads of one ray's record (entries b.. of f and g): origin,
-    inverse direction, near and far planes, closest hit so far."""
+    inverse direction, near and far planes, closest hit so far (f[b + 12]) and the
+    distance its boxes are culled beyond (f[b + 15]: that t plus its error bound)."""
     ix = _safe_inverse(dx)
     iy = _safe_inverse(dy)
     iz = _safe_inverse(dz)
@@ -1146,6 +1154,7 @@ def _setup_box_record(f, g, b, ox, oy, oz, dx, dy, dz, t_max):
     f[b + 4] = iy
     f[b + 5] = iz
     f[b + 12] = t_max
+    f[b + 15] = t_max
     nx = 0 if ix >= 0.0 else 3
     ny = 1 if iy >= 0.0 else 4
     nz = 2 if iz >= 0.0 else 5
@@ -1162,7 +1171,7 @@ def _setup_record(f, g, b, ox, oy, oz, dx, dy, dz, t_max):
     """The per-ray constants of one ray in the records f (float) and g (int) of
     `_packet_walk` and `_closest_interleaved`, 16 entries per ray from b: those of
     `_setup_box_record`, the triangle test's shear, and the closest hit (t, b1, b2
-    in f, the triangle slot in g)."""
+    and t_cull in f, the triangle slot in g)."""
     _setup_box_record(f, g, b, ox, oy, oz, dx, dy, dz, t_max)
     kx, ky, kz, sx, sy, sz, okx, oky, okz = _ray_setup(ox, oy, oz, dx, dy, dz)
     f[b + 6] = sx
@@ -1203,7 +1212,7 @@ def _box4_packet(node_bounds, ref, f, g, active):
         b = 16 * q
         t0, t1, t2, t3 = _box4(node_bounds, ref, g[b], g[b + 1], g[b + 2],
                                g[b + 3], g[b + 4], g[b + 5], f[b], f[b + 1], f[b + 2],
-                               f[b + 3], f[b + 4], f[b + 5], f[b + 12])
+                               f[b + 3], f[b + 4], f[b + 5], f[b + 15])
         on = (active >> q) & 1
         t0 = t0 if on else INF
         t1 = t1 if on else INF
@@ -1220,11 +1229,12 @@ def _box4_packet(node_bounds, ref, f, g, active):
 
 @inline_scalar
 def _packet_limit(f, active):
-    """The farthest closest hit among the packet's `active` rays (widened for ties): a
-    subtree they enter beyond it holds nothing closer for any of them."""
+    """The farthest cull distance (closest hit plus its error bound) among the packet's
+    `active` rays, widened for ties: a subtree they enter beyond it holds nothing closer
+    for any of them."""
     worst = 0.0
     for q in range(PACKET):
-        t = f[16 * q + 12] if (active >> q) & 1 else 0.0
+        t = f[16 * q + 15] if (active >> q) & 1 else 0.0
         worst = t if t > worst else worst
     return worst * TIE_WIDEN
 
@@ -1327,6 +1337,7 @@ def _packet_walk(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
                     if blocked:
                         hit |= 1 << q
                         f[b + 12] = 0.0
+                        f[b + 15] = 0.0
                 if hit == todo:  # (only with first_hit: todo != 0)
                     break
             found, ref, active, sp = _pop_masked(st_t, st_ref, st_mask, sp, f)
@@ -1340,7 +1351,7 @@ def _packet_walk(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
 def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
                     mesh_id, origins, directions, t_max, r0, t_out, tri_out, boxes, tris):
     """`_packet_walk` for rays r0 .. r0 + PACKET - 1 of the batch."""
-    f = _new_stack_f64()   # per ray q: f[16 q + ...] ox oy oz ix iy iz sx sy sz okx oky okz best_t b1 b2
+    f = _new_stack_f64()   # per ray q: f[16 q + ...] ox oy oz ix iy iz sx sy sz okx oky okz best_t b1 b2 t_cull
     g = _new_stack_i32()   # per ray q: g[16 q + ...] nx ny nz fx fy fz kx ky kz best_slot . . . n_tri
     _setup_records(f, g, origins, directions, t_max, r0)
     n_box, _ = _packet_walk(node_bounds, node_child, tri_verts, tri_index, node_offset,
@@ -1368,7 +1379,7 @@ def _closest_interleaved(node_bounds, node_child, tri_verts, tri_index, node_off
     compares that keeps the CPU waiting; the steps of different rays do not depend on
     each other, so the CPU overlaps them, and their cache misses too. The hits are
     those of `mesh_closest` (the same tests in the same order for each ray)."""
-    f = _new_stack_f64()   # per ray q: f[16 q + ...] ox oy oz ix iy iz sx sy sz okx oky okz best_t b1 b2
+    f = _new_stack_f64()   # per ray q: f[16 q + ...] ox oy oz ix iy iz sx sy sz okx oky okz best_t b1 b2 t_cull
     g = _new_stack_i32()   # per ray q: g[16 q + ...] nx .. kz best_slot ref sp n_box n_tri
     _setup_records(f, g, origins, directions, t_max, r0)
     st_ref = _new_lane_stacks_i32()  # ray q's stack: entries q STACK_SIZE ..
@@ -1393,7 +1404,7 @@ def _closest_interleaved(node_bounds, node_child, tri_verts, tri_index, node_off
                 g[b + 12] += 4
                 _, k1, k2, k3, j0, j1, j2, j3, h = _order4(*_box4(
                     node_bounds, ref, g[b], g[b + 1], g[b + 2], g[b + 3], g[b + 4], g[b + 5],
-                    f[b], f[b + 1], f[b + 2], f[b + 3], f[b + 4], f[b + 5], f[b + 12]))
+                    f[b], f[b + 1], f[b + 2], f[b + 3], f[b + 4], f[b + 5], f[b + 15]))
                 if h > 0:
                     ref, sp = _push_sorted(node_child, ref, st_t, st_ref, sp,
                                            (q + 1) * STACK_SIZE - 1, h, k1, k2, k3, j0, j1, j2, j3)
@@ -1402,7 +1413,7 @@ def _closest_interleaved(node_bounds, node_child, tri_verts, tri_index, node_off
                     continue
             else:
                 g[b + 13] += _leaf_record(tri_verts, tri_index, ref, f, g, b)
-            found, ref, sp = _pop(st_t, st_ref, sp, q * STACK_SIZE, f[b + 12])
+            found, ref, sp = _pop(st_t, st_ref, sp, q * STACK_SIZE, f[b + 15])
             if found:
                 g[b + 10] = ref
                 g[b + 11] = sp
@@ -1420,7 +1431,7 @@ def _closest_interleaved(node_bounds, node_child, tri_verts, tri_index, node_off
 
 @scalar
 def mesh_closest_brute(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
-                       mesh_id, ox, oy, oz, dx, dy, dz, t_max, ties_win):
+                       mesh_id, ox, oy, oz, dx, dy, dz, t_max, ties_win, t_cull):
     """`mesh_closest` by testing every triangle of the mesh (the renderer's -n)."""
     kx, ky, kz, sx, sy, sz, okx, oky, okz = _ray_setup(ox, oy, oz, dx, dy, dz)
     best_t = t_max
@@ -1434,15 +1445,16 @@ def mesh_closest_brute(node_bounds, node_child, tri_verts, tri_index, node_offse
         if tri_index[i] < 0:  # a packet's padding lane
             continue
         n += 1
-        t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, best_t)
+        t, b1, b2, dt = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, best_t)
         if t < best_t or (t == best_t and t < INF and _wins_tie(tri_index, i, best_slot)):
             best_t = t
             best_slot = i
             best_b1 = b1
             best_b2 = b2
+            t_cull = t + dt
     if best_slot < 0:
-        return INF, -1, 0.0, 0.0, 0, n
-    return best_t, tri_index[best_slot], best_b1, best_b2, 0, n
+        return INF, -1, 0.0, 0.0, 0, n, t_cull
+    return best_t, tri_index[best_slot], best_b1, best_b2, 0, n, t_cull
 
 
 @scalar
@@ -1457,7 +1469,7 @@ def mesh_any_brute(node_bounds, node_child, tri_verts, tri_index, node_offset, t
         if tri_index[i] < 0:  # a packet's padding lane
             continue
         n += 1
-        t, b1, b2 = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max)
+        t, _, _, _ = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max)
         if t < t_max:
             return True, 0, n
     return False, 0, n
@@ -1489,10 +1501,10 @@ def intersect_closest_batch(origins, directions, t_max, node_bounds, node_child,
                                      t_out, tri_out, boxes, tris)
             continue
         for r in range(r0, min(r0 + PACKET, n)):
-            t, tri, b1, b2, nb, nt = mesh_closest(
+            t, tri, b1, b2, nb, nt, _ = mesh_closest(
                 node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id,
                 origins[r, 0], origins[r, 1], origins[r, 2],
-                directions[r, 0], directions[r, 1], directions[r, 2], t_max[r], False)
+                directions[r, 0], directions[r, 1], directions[r, 2], t_max[r], False, t_max[r])
             t_out[r] = t
             tri_out[r] = tri
             boxes[r] = nb
@@ -1543,10 +1555,10 @@ def intersect_closest_brute_batch(origins, directions, t_max, node_bounds, node_
     boxes = np.zeros(n, np.int32)
     tris = np.empty(n, np.int32)
     for r in numba.prange(n):
-        t, tri, b1, b2, nb, nt = mesh_closest_brute(
+        t, tri, b1, b2, nb, nt, _ = mesh_closest_brute(
             node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id,
             origins[r, 0], origins[r, 1], origins[r, 2],
-            directions[r, 0], directions[r, 1], directions[r, 2], t_max[r], False)
+            directions[r, 0], directions[r, 1], directions[r, 2], t_max[r], False, t_max[r])
         t_out[r] = t
         tri_out[r] = tri
         tris[r] = nt

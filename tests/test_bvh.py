@@ -176,7 +176,7 @@ def test_packed_meshes_report_original_face_index_per_mesh():
             from rtpy.shapes.triangle import intersect_triangle
             assert intersect_triangle(*o[i], *d[i], np.inf, *a, *b, *c)[0] == t[i]
         assert_same_closest((t, tri), brute(p, o, d, tm, k))
-        tt, ti, b1, b2, nb, nt = B.mesh_closest(*p.arrays, k, *o[0], *d[0], np.inf, False)
+        tt, ti = B.mesh_closest(*p.arrays, k, *o[0], *d[0], np.inf, False, np.inf)[:2]
         assert tt == t[0] and ti == tri[0]
 
 
@@ -195,10 +195,9 @@ def test_degenerate_triangles_are_dropped_and_never_hit():
 def test_empty_mesh_and_ray_with_zero_direction_miss():
     p = B.pack_meshes([B.build_mesh_bvh(np.zeros((0, 3)), np.zeros((0, 3), np.int32)),
                        B.build_mesh_bvh(*soup(np.random.default_rng(0), 20))])
-    assert B.mesh_closest(*p.arrays, 0, 0.5, 0.5, -1.0, 0.0, 0.0, 1.0, np.inf, False)[1] == -1
+    assert B.mesh_closest(*p.arrays, 0, 0.5, 0.5, -1.0, 0.0, 0.0, 1.0, np.inf, False, np.inf)[1] == -1
     assert not B.mesh_any(*p.arrays, 0, 0.5, 0.5, -1.0, 0.0, 0.0, 1.0, np.inf)[0]
-    t, tri, b1, b2, nb, nt = B.mesh_closest(*p.arrays, 1, 0.5, 0.5, 0.5, 0.0, 0.0, 0.0, np.inf,
-                                            False)
+    t, tri = B.mesh_closest(*p.arrays, 1, 0.5, 0.5, 0.5, 0.0, 0.0, 0.0, np.inf, False, np.inf)[:2]
     assert tri == -1 and t == math.inf
 
 
@@ -338,7 +337,7 @@ def test_a_hit_one_ulp_nearer_in_a_later_child_is_found():
         want = brute(p, o, d, tm)
         assert want[0][0] == 1.0
         assert_same_closest(closest(p, o, d, tm), want)  # interleaved (origins differ)
-        t, tri_hit = B.mesh_closest(*p.arrays, 0, *o[0], *d[0], np.inf, False)[:2]
+        t, tri_hit = B.mesh_closest(*p.arrays, 0, *o[0], *d[0], np.inf, False, np.inf)[:2]
         assert (t, tri_hit) == (want[0][0], want[1][0])
 
 
@@ -371,7 +370,7 @@ def test_of_faces_hit_at_the_same_t_every_walk_takes_the_lowest(seed, kind):
         assert_same_closest(got, want)
     assert_same_closest(closest(p, eye, pd, tm), brute(p, eye, pd, tm))  # packets
     for r in range(0, 400, 9):
-        t1, tri1 = B.mesh_closest(*p.arrays, 0, *o[r], *d[r], tm[r], False)[:2]
+        t1, tri1 = B.mesh_closest(*p.arrays, 0, *o[r], *d[r], tm[r], False, tm[r])[:2]
         assert (t1, tri1) == (want[0][r], want[1][r])
 
 
@@ -379,54 +378,89 @@ def test_a_hit_at_exactly_t_max_is_taken_only_when_ties_win():
     v = np.array([(0, 0, 0), (1, 0, 0), (0, 1, 0)], float)
     p = B.pack_meshes([B.build_mesh_bvh(v, np.array([(0, 1, 2)], np.int32))])
     ray = (0.25, 0.25, 2.0, 0.0, 0.0, -1.0)
-    t = B.mesh_closest(*p.arrays, 0, *ray, np.inf, False)[0]
+    t = B.mesh_closest(*p.arrays, 0, *ray, np.inf, False, np.inf)[0]
     assert t == 2.0
     for walk in (B.mesh_closest, B.mesh_closest_brute):
-        assert walk(*p.arrays, 0, *ray, t, False)[1] == -1
-        assert walk(*p.arrays, 0, *ray, t, True)[:2] == (t, 0)
-        assert walk(*p.arrays, 0, *ray, np.nextafter(t, 0), True)[1] == -1
+        assert walk(*p.arrays, 0, *ray, t, False, t)[1] == -1
+        assert walk(*p.arrays, 0, *ray, t, True, t)[:2] == (t, 0)
+        assert walk(*p.arrays, 0, *ray, np.nextafter(t, 0), True, np.nextafter(t, 0))[1] == -1
 
 
-def big_floor():
-    """An 8 x 8 grid of 256-unit cells in the plane y = 0, and a ray (found in review)
-    that leaves a point 4 mm above it and runs down along the grid line x = 0: the
-    faces on both sides of the line are hit at exactly the same t, 0.02177, while the
-    triangle test's rounding error (pbrt's delta t, which grows with the triangle's
-    size seen from the origin) is hundreds of ulps of that t, and both leaf boxes are
-    entered 620 ulps after it."""
-    n, size = 8, 256
-    xs, zs = np.meshgrid(np.arange(n + 1) * size - n * size // 2,
-                         np.arange(n + 1) * size - n * size // 2, indexing="ij")
-    v = np.stack([xs, np.zeros_like(xs), zs], -1).reshape(-1, 3).astype(float)
+def flat_grid(n, size, offset=0.0):
+    """An n x n grid of square cells of side `size` in the plane y = 0, centred on the
+    origin and moved by `offset` along x and z, two triangles a cell."""
+    xs, zs = np.meshgrid(np.arange(n + 1) * size - n * size / 2 + offset,
+                         np.arange(n + 1) * size - n * size / 2 + offset, indexing="ij")
+    v = np.stack([xs, np.zeros_like(xs), zs], -1).reshape(-1, 3)
     f = []
     for i in range(n):
         for j in range(n):
             a, b, c, d = i * (n + 1) + j, (i + 1) * (n + 1) + j, (i + 1) * (n + 1) + j + 1, i * (n + 1) + j + 1
             f += [(a, b, c), (a, c, d)]
-    p = B.pack_meshes([B.build_mesh_bvh(v, np.array(f, np.int32))])
+    return v, np.array(f, np.int32)
+
+
+def big_floor():
+    """An 8 x 8 grid of 256-unit cells, and a ray (found in review) that leaves a point
+    4 mm above it and runs down along the grid line x = 0: the faces on both sides of
+    the line are hit at exactly the same t, 0.02177, while the triangle test's rounding
+    error (pbrt's delta t, which grows with the triangle's size seen from the origin)
+    is hundreds of ulps of that t, and both leaf boxes are entered 620 ulps after it."""
+    p = B.pack_meshes([B.build_mesh_bvh(*flat_grid(8, 256))])
     return p, (0.0, 0.0037357616699779466, 631.7071082430643), (0.0, -0.1716234510409263, 1.0)
 
 
 def test_single_rays_and_packets_agree_on_a_hit_just_before_t_max_in_a_box_entered_after_it():
     p, o, d = big_floor()
-    t = B.mesh_closest(*p.arrays, 0, *o, *d, np.inf, False)[0]
+    t = B.mesh_closest(*p.arrays, 0, *o, *d, np.inf, False, np.inf)[0]
     origins, directions = np.array([o] * 4), np.array([d] * 4)
     for ulps in range(1, 700, 3):  # t_max from just after the hit to beyond the box entries
         t_max = t + ulps * np.spacing(t)
         single = B.mesh_any(*p.arrays, 0, *o, *d, t_max)[0]
         packet = B.intersect_any_batch(origins, directions, np.full(4, t_max), *p.arrays, 0)[0]
         assert packet.tolist() == [single] * 4
-        assert single == (B.mesh_closest(*p.arrays, 0, *o, *d, t_max, False)[0] < t_max)
+        assert single == (B.mesh_closest(*p.arrays, 0, *o, *d, t_max, False, t_max)[0] < t_max)
 
 
-@pytest.mark.xfail(strict=True, reason="known limit (docs/bvh.md, Ties): the cull margin is 16-32 ulps, "
-                   "not the triangle test's error bound, so a tie hundreds of ulps from its box's "
-                   "entry can go to the face the walk meets first")
 def test_a_tie_far_below_its_boxes_entry_distances_goes_to_the_lower_face():
     p, o, d = big_floor()
-    walk = B.mesh_closest(*p.arrays, 0, *o, *d, np.inf, False)[:2]
-    brute = B.mesh_closest_brute(*p.arrays, 0, *o, *d, np.inf, False)[:2]
+    walk = B.mesh_closest(*p.arrays, 0, *o, *d, np.inf, False, np.inf)[:2]
+    brute = B.mesh_closest_brute(*p.arrays, 0, *o, *d, np.inf, False, np.inf)[:2]
     assert walk == brute
+
+
+@FAST
+@given(seed=st.integers(0, 2**32 - 1), second=st.sampled_from([None, (8, 256, 100), (16, 128, 37)]))
+def test_rays_skimming_big_faces_find_what_brute_force_finds_in_every_walk(seed, second):
+    # rays from 0.1 mm to 1 unit above a floor of 256-unit cells, along its grid lines and
+    # near them: the triangle test's error bound is then up to thousands of ulps of t,
+    # far more than the faces' t and their boxes' entry distances differ by, so boxes must
+    # be culled at the closest t plus its error bound; with a second grid in the same
+    # plane, the t computed for the two floors at one point differ by as much
+    rng = np.random.default_rng(seed)
+    v, f = flat_grid(8, 256)
+    if second is not None:
+        v2, f2 = flat_grid(*second)
+        v, f = np.vstack([v, v2]), np.vstack([f, f2 + len(v)])
+    p = B.pack_meshes([B.build_mesh_bvh(v, f, max_leaf=int(rng.integers(1, 9)))])
+    n = 400
+    x = rng.choice([-256.0, 0.0, 256.0, 100.0, 356.0], n) + rng.choice([0.0, 1e-3], n) * rng.normal(size=n)
+    o = np.stack([x, 10 ** rng.uniform(-4, 0, n), rng.uniform(-900, 900, n)], 1)
+    d = np.stack([rng.choice([0.0, 0.01], n) * rng.normal(size=n), -10 ** rng.uniform(-2, 0, n),
+                  rng.choice([-1.0, 1.0], n)], 1)
+    tm = np.full(n, np.inf)
+    tm[::5] = rng.uniform(0.1, 3.0, len(tm[::5]))
+    want = brute(p, o, d, tm)
+    assert (want[1] >= 0).mean() > 0.5
+    for got in (closest(p, o, d, tm),  # interleaved
+                B.intersect_closest_sorted(o, d, tm, *p.arrays, 0, min_bytes=0)):
+        assert_same_closest(got, want)
+    for r in range(0, n, 7):
+        assert B.mesh_closest(*p.arrays, 0, *o[r], *d[r], tm[r], False, tm[r])[:2] == (want[0][r], want[1][r])
+    eye = np.broadcast_to(o[:n // 4].repeat(4, 0)[:n], (n, 3)).copy()  # packets of 4 from one point
+    pd = np.repeat(d[::4], 4, 0)[:n] * rng.uniform(0.99, 1.01, (n, 3))  # (zeros stay zero)
+    assert all(B._coherent(eye, pd, tm, r0) for r0 in range(0, n, 4) if tm[r0] == np.inf)
+    assert_same_closest(closest(p, eye, pd, tm), brute(p, eye, pd, tm))
 
 
 def test_interleaved_groups_do_exactly_what_single_rays_do():
@@ -438,7 +472,7 @@ def test_interleaved_groups_do_exactly_what_single_rays_do():
     tm[::7] = rng.uniform(0.1, 2.0, len(tm[::7]))
     t, tri, boxes, tris = closest(p, o, d, tm)
     for r in range(len(o)):
-        t1, tri1, _, _, nb, nt = B.mesh_closest(*p.arrays, 0, *o[r], *d[r], tm[r], False)
+        t1, tri1, _, _, nb, nt, _ = B.mesh_closest(*p.arrays, 0, *o[r], *d[r], tm[r], False, tm[r])
         assert (t[r], tri[r], boxes[r], tris[r]) == (t1, tri1, nb, nt)
 
 

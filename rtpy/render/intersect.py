@@ -65,19 +65,21 @@ def intersect_shape(kind, params, i, px, py, pz, qx, qy, qz, t_max):
 
 @inline_scalar
 def intersect_instance(geometry, use_bounds, first_hit, i, ox, oy, oz, dx, dy, dz, t_max,
-                       ties_win):
+                       ties_win, t_cull):
     """Nearest hit of instance i in (0, t_max), or at t_max too when `ties_win`:
-    (t, prim, b1, b2, box tests, primitive tests). prim is the part hit
+    (t, prim, b1, b2, box tests, primitive tests, t_cull). prim is the part hit
     (`intersect_shape`) or the triangle of a mesh, which walks its own BVH (every
-    triangle with -n). A shape other than a mesh may also return a hit a few ulps
-    beyond t_max (its test is given a limit widened for ties); `_takes` sorts it out."""
+    triangle with -n), culling boxes beyond t_cull (t_max plus the error bound of the
+    hit that set it; returned for the hit found: `bvh.mesh_closest`). A shape other
+    than a mesh may also return a hit a few ulps beyond t_max (its test is given a
+    limit widened for ties); `_takes` sorts it out."""
     inst_type, inst_mesh, ofw = geometry[0], geometry[1], geometry[2]
     node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[6:12]
     px, py, pz, qx, qy, qz = to_object(ofw, i, ox, oy, oz, dx, dy, dz)
     if inst_type[i] != MESH:
         t, part = intersect_shape(inst_type[i], geometry[12], i, px, py, pz, qx, qy, qz,
                                   t_max * TIE_WIDEN)
-        return t, part, 0.0, 0.0, 0, 1
+        return t, part, 0.0, 0.0, 0, 1, (t if t < INF else t_cull)
     mesh = inst_mesh[i]
     if first_hit:  # any triangle will do; t = 0 stands for "somewhere before t_max"
         if use_bounds:
@@ -87,12 +89,12 @@ def intersect_instance(geometry, use_bounds, first_hit, i, ox, oy, oz, dx, dy, d
             hit, boxes, tests = mesh_any_brute(node_bounds, node_child, tri_verts, tri_index,
                                                node_offset, tri_offset, mesh, px, py, pz, qx, qy, qz,
                                                t_max)
-        return (0.0 if hit else INF), -1, 0.0, 0.0, boxes, tests
+        return (0.0 if hit else INF), -1, 0.0, 0.0, boxes, tests, t_cull
     if use_bounds:
         return mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset,
-                            tri_offset, mesh, px, py, pz, qx, qy, qz, t_max, ties_win)
+                            tri_offset, mesh, px, py, pz, qx, qy, qz, t_max, ties_win, t_cull)
     return mesh_closest_brute(node_bounds, node_child, tri_verts, tri_index, node_offset,
-                              tri_offset, mesh, px, py, pz, qx, qy, qz, t_max, ties_win)
+                              tri_offset, mesh, px, py, pz, qx, qy, qz, t_max, ties_win, t_cull)
 
 
 @inline_scalar
@@ -134,6 +136,7 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
     it tries every instance."""
     inst_type, top_bounds, top_child, top_order = geometry[0], geometry[3], geometry[4], geometry[5]
     best_t, best_i, best_prim, best_b1, best_b2 = t_max, -1, -1, 0.0, 0.0
+    t_cull = t_max  # boxes beyond it are skipped: best_t plus its error bound (bvh.mesh_closest)
     box_tests, prim_tests = 0, 0
     n = inst_type.shape[0]
     ix, iy, iz = 1.0 / dx, 1.0 / dy, 1.0 / dz
@@ -147,26 +150,26 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
     while True:
         for k in range(first, first + count):
             i = top_order[k] if use_bounds else k
-            t, prim, b1, b2, boxes, tests = intersect_instance(geometry, use_bounds, first_hit, i,
-                                                               ox, oy, oz, dx, dy, dz, best_t,
-                                                               i < best_i)
+            t, prim, b1, b2, boxes, tests, cull = intersect_instance(
+                geometry, use_bounds, first_hit, i, ox, oy, oz, dx, dy, dz, best_t, i < best_i,
+                t_cull)
             box_tests += boxes
             prim_tests += tests
             if (t < best_t) if first_hit else _takes(t, i, best_t, best_i):
-                best_t, best_i, best_prim, best_b1, best_b2 = t, i, prim, b1, b2
+                best_t, best_i, best_prim, best_b1, best_b2, t_cull = t, i, prim, b1, b2, cull
                 if first_hit:
                     return best_t, best_i, best_prim, best_b1, best_b2, box_tests, prim_tests
         count = 0
         # the next leaf: pop until one comes up, opening inner nodes on the way
         while sp > 0 and count == 0:
             sp -= 1
-            if stack_t[sp] >= best_t * TIE_WIDEN:
+            if stack_t[sp] >= t_cull * TIE_WIDEN:
                 continue
             ref = stack_ref[sp]
             if ref >= 0:
                 box_tests += top_bounds.shape[2]
                 sp = _push_children(top_bounds, top_child, ref, nx, ny, nz, ox, oy, oz,
-                                    ix, iy, iz, best_t, stack_ref, stack_t, sp)
+                                    ix, iy, iz, t_cull, stack_ref, stack_t, sp)
             else:
                 first, count = (~ref) >> LEAF_BITS, ((~ref) & ((1 << LEAF_BITS) - 1)) + 1
         if count == 0:
@@ -235,6 +238,7 @@ def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, pri
                             ofw, i, origin[r, 0], origin[r, 1], origin[r, 2],
                             direction[r, 0], direction[r, 1], direction[r, 2])
                         _setup_record(fo, go, 16 * q, px, py, pz, qx, qy, qz, f[16 * q + 12])
+                        fo[16 * q + 15] = f[16 * q + 15]
                         go[16 * q + 9] = TIES_WIN if i < inst[r] else TIES_LOSE
                     boxes, blocked = _packet_walk(node_bounds, node_child, tri_verts, tri_index,
                                                   node_offset, tri_offset, inst_mesh[i], fo, go,
@@ -246,10 +250,12 @@ def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, pri
                         prim_tests[r] += go[b + 13]
                         if first_hit and (blocked >> q) & 1:
                             f[b + 12] = 0.0
+                            f[b + 15] = 0.0
                             inst[r] = i
                             hit |= 1 << q
                         elif not first_hit and go[b + 9] >= 0:  # closer than the closest so far
                             f[b + 12] = fo[b + 12]
+                            f[b + 15] = fo[b + 15]
                             inst[r] = i
                             prim[r] = tri_index[go[b + 9]]
                             b1[r] = fo[b + 13]
@@ -269,6 +275,7 @@ def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, pri
                                              f[b + 12] * TIE_WIDEN)
                     if (tq < f[b + 12]) if first_hit else _takes(tq, i, f[b + 12], inst[r]):
                         f[b + 12] = 0.0 if first_hit else tq
+                        f[b + 15] = f[b + 12]
                         inst[r] = i
                         prim[r] = pq
                         b1[r] = 0.0

@@ -112,8 +112,8 @@ def _pick(x, y, z, k):
 
 
 @scalar
-def t_above_error_bound(t, inv_det, e0, e1, e2, axs, ays, azs, bxs, bys, bzs, cxs, cys, czs):
-    """pbrt-v4's conservative t > 0 test: t exceeds the bound on its rounding error."""
+def t_error_bound(inv_det, e0, e1, e2, axs, ays, azs, bxs, bys, bzs, cxs, cys, czs):
+    """pbrt-v4's bound δt on the rounding error of the computed t (a hit needs t > δt)."""
     max_zt = max(abs(azs), abs(bzs), abs(czs))
     delta_z = gamma(3) * max_zt
     max_xt = max(abs(axs), abs(bxs), abs(cxs))
@@ -122,16 +122,17 @@ def t_above_error_bound(t, inv_det, e0, e1, e2, axs, ays, azs, bxs, bys, bzs, cx
     delta_y = gamma(5) * (max_yt + max_zt)
     delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt)
     max_e = max(abs(e0), abs(e1), abs(e2))
-    delta_t = 3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * abs(inv_det)
-    return t > delta_t
+    return 3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * abs(inv_det)
 
 
 @inline_scalar
 def watertight_core(ax, ay, az, bx, by, bz, cx, cy, cz, sx, sy, sz, t_max):
     """The 2-D part of the test on permuted, translated vertices (a_kx - o_kx, ...).
 
-    Returns (t, b1, b2), t = inf on a miss. Shared by `intersect_triangle` and the
-    mesh traversal kernels, which permute once per ray instead of once per triangle.
+    Returns (t, b1, b2, δt), t = inf on a miss; δt bounds the rounding error of t
+    (the BVH walks cull boxes at the closest t plus its δt: docs/bvh.md, "Ties").
+    Shared by `intersect_triangle` and the mesh traversal kernels, which permute once
+    per ray instead of once per triangle.
     """
     # shear x, y
     axs = ax - sx * az
@@ -150,10 +151,10 @@ def watertight_core(ax, ay, az, bx, by, bz, cx, cy, cz, sx, sy, sz, t_max):
         e1 = difference_of_products(axs, cys, ays, cxs)
         e2 = difference_of_products(bxs, ays, bys, axs)
     if ((e0 < 0.0) | (e1 < 0.0) | (e2 < 0.0)) & ((e0 > 0.0) | (e1 > 0.0) | (e2 > 0.0)):
-        return INF, 0.0, 0.0
+        return INF, 0.0, 0.0, 0.0
     det = e0 + e1 + e2
     if not (det > 0.0 or det < 0.0):  # 0 or NaN
-        return INF, 0.0, 0.0
+        return INF, 0.0, 0.0, 0.0
     # scaled hit distance
     azs = sz * az
     bzs = sz * bz
@@ -161,16 +162,16 @@ def watertight_core(ax, ay, az, bx, by, bz, cx, cy, cz, sx, sy, sz, t_max):
     tsc = e0 * azs + e1 * bzs + e2 * czs
     if det < 0.0:
         if tsc >= 0.0 or tsc <= t_max * det:
-            return INF, 0.0, 0.0
+            return INF, 0.0, 0.0, 0.0
     else:
         if tsc <= 0.0 or tsc >= t_max * det:
-            return INF, 0.0, 0.0
+            return INF, 0.0, 0.0, 0.0
     inv_det = 1.0 / det
     t = tsc * inv_det
-    if not t_above_error_bound(t, inv_det, e0, e1, e2, axs, ays, azs, bxs, bys, bzs,
-                               cxs, cys, czs):
-        return INF, 0.0, 0.0
-    return t, e1 * inv_det, e2 * inv_det
+    dt = t_error_bound(inv_det, e0, e1, e2, axs, ays, azs, bxs, bys, bzs, cxs, cys, czs)
+    if not t > dt:  # (pbrt-v4's conservative t > 0)
+        return INF, 0.0, 0.0, 0.0
+    return t, e1 * inv_det, e2 * inv_det, dt
 
 
 @scalar
@@ -201,8 +202,9 @@ def intersect_triangle(ox, oy, oz, dx, dy, dz, t_max, ax, ay, az, bx, by, bz, cx
     okx = _pick(ox, oy, oz, kx)
     oky = _pick(ox, oy, oz, ky)
     okz = _pick(ox, oy, oz, kz)
-    return watertight_core(
+    t, b1, b2, _ = watertight_core(
         _pick(ax, ay, az, kx) - okx, _pick(ax, ay, az, ky) - oky, _pick(ax, ay, az, kz) - okz,
         _pick(bx, by, bz, kx) - okx, _pick(bx, by, bz, ky) - oky, _pick(bx, by, bz, kz) - okz,
         _pick(cx, cy, cz, kx) - okx, _pick(cx, cy, cz, ky) - oky, _pick(cx, cy, cz, kz) - okz,
         sx, sy, sz, t_max)
+    return t, b1, b2

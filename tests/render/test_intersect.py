@@ -9,6 +9,8 @@ from rtpy.lua.runtime import load_scene
 from rtpy.render.intersect import intersect_any, intersect_closest
 from rtpy.render.records import RayBatch
 
+from ..test_bvh import flat_grid
+
 TETRA = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n"
 SHAPES = ["gr.sphere('s{i}')", "gr.cube('c{i}')", "gr.mesh('m{i}', 'tetra.obj')",
           "gr.cylinder('y{i}', 1, 0.5, 2)", "gr.cone('k{i}')", "gr.torus('t{i}', 0.3, 1)",
@@ -176,3 +178,52 @@ def test_of_instances_hit_at_the_same_t_every_walk_takes_the_lowest(tmp_path_fac
         np.testing.assert_array_equal(walk.inst, every.inst)
         np.testing.assert_array_equal(walk.prim, every.prim)
         assert np.isfinite(walk.t).mean() > 0.05
+
+
+def floors_world(tmp_path, rng):
+    """Two floors in the plane y = 0, as instances of two meshes: 256-unit cells, and
+    128-unit cells shifted by 37 (the t computed for the two at one point differ by
+    hundreds of ulps), each six times in place (the top-level tree then has several
+    leaves of the same bounds); in shuffled order."""
+    for name, (n, size, offset) in {"a": (8, 256, 0.0), "b": (16, 128, 37.0)}.items():
+        v, f = flat_grid(n, size, offset)
+        (tmp_path / f"{name}.obj").write_text(
+            "".join(f"v {x} {y} {z}\n" for x, y, z in v.tolist())
+            + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in f.tolist()))
+    lines = ["plain = gr.material({0.5, 0.5, 0.5}, {0, 0, 0}, 0)", "root = gr.node('root')"]
+    for k, obj in enumerate(rng.permutation(["a", "b"] * 6)):
+        lines += [f"local m{k} = gr.mesh('m{k}', '{obj}.obj')", f"m{k}:set_material(plain)",
+                  f"root:add_child(m{k})"]
+    lines.append("gr.render(root, 'out.png', 4, 4, {0, 0, 30}, {0, 0, -1}, {0, 1, 0}, 50,"
+                 " {0, 0, 0}, {gr.light({0, 20, 0}, {1, 1, 1}, {1, 0, 0})})")
+    (tmp_path / "scene.lua").write_text("\n".join(lines))
+    return build_world(load_scene(tmp_path / "scene.lua", echo=lambda *a: None)[0])
+
+
+@settings(max_examples=6, deadline=None)
+@given(st.integers(0, 2 ** 32 - 1))
+def test_rays_skimming_coplanar_floors_find_what_every_instance_in_turn_finds(tmp_path_factory, seed):
+    # the triangle test's error bound is hundreds of ulps of t for rays just above big
+    # faces, more than the faces' t and their instances' boxes differ by: the top-level
+    # walk and its packets cull at the closest t plus that bound (tests/test_bvh.py)
+    rng = np.random.default_rng(seed)
+    world = floors_world(tmp_path_factory.mktemp("w"), rng)
+    n = 800
+    x = rng.choice([-256.0, 0.0, 256.0, 37.0, 165.0], n // 4) + rng.choice([0.0, 1e-3], n // 4)
+    eye = np.stack([x, 10 ** rng.uniform(-4, 0, n // 4), rng.uniform(-900, 900, n // 4)], 1)
+    d = np.stack([rng.choice([0.0, 0.01], n // 4) * rng.normal(size=n // 4),
+                  -10 ** rng.uniform(-2, 0, n // 4), rng.choice([-1.0, 1.0], n // 4)], 1)
+    origin = eye.repeat(4, 0)  # packets of 4 from one point ...
+    direction = d.repeat(4, 0) * rng.uniform(0.99, 1.01, (n, 3))
+    t_max = np.where(rng.random(n) < 0.7, np.inf, rng.uniform(0.1, 3, n))
+    packets = ray_batch(origin, direction, t_max)
+    assert share_in_packets(packets) > 0.9
+    lone = ray_batch(origin[rng.permutation(n)], direction, rng.uniform(0.1, 3, n))  # ... and alone
+    assert share_in_packets(lone) < 0.1
+    for rays in (packets, lone):
+        walk, _, _ = intersect_closest(rays, world.geometry, True)
+        every, _, _ = intersect_closest(rays, world.geometry, False)
+        np.testing.assert_array_equal(walk.t, every.t)
+        np.testing.assert_array_equal(walk.inst, every.inst)
+        np.testing.assert_array_equal(walk.prim, every.prim)
+        assert np.isfinite(walk.t).mean() > 0.5
