@@ -1,5 +1,6 @@
 """The command line: `rtpy render SCENE.lua [options]` (SPEC.md "Command line")."""
 import argparse
+import ctypes
 import os
 import sys
 import time
@@ -71,10 +72,33 @@ def run() -> None:
 
     Everything is written by then (the PNG atomically, the report flushed);
     tearing down numba and LLVM would add ~0.1 s to every render's wall time."""
+    _keep_freed_memory()
     code = main()
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)
+
+
+# glibc's mallopt parameters (malloc.h)
+_M_TRIM_THRESHOLD = -1
+_M_MMAP_THRESHOLD = -3
+
+
+def _keep_freed_memory() -> None:
+    """Let glibc's malloc keep the buffers one band of the image frees for the next band.
+
+    By default it maps each buffer of more than a few MB afresh and unmaps it when freed,
+    so every band's rays, hits and surface frames came back as new pages that the kernel
+    had to fault in and zero: a third of a million page faults, 0.4 s of system time, in a
+    512² render at -a 2 (docs/rendering.md, "The loop"). Buffers up to 32 MB (glibc's
+    largest threshold) now come from the heap, and freed memory stays there for the rest
+    of the process. Elsewhere than glibc (macOS, musl) this does nothing."""
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return
+    mallopt(_M_MMAP_THRESHOLD, 32 * 2 ** 20)
+    mallopt(_M_TRIM_THRESHOLD, 2 ** 31 - 1)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..compile.world import World, build_world
 from ..scene.job import RenderJob
-from ..shading.background import background
+from ..shading.background import add_background
 from ..shading.lights import spawn_shadow_rays, visible_fraction
 from ..shading.phong import shade_direct
 from ..shading.secondary import spawn_reflected_rays, spawn_refracted_rays
@@ -115,8 +115,7 @@ def trace(rays: RayBatch, world: World, stages: Stages, options: RenderOptions,
             hits, box_tests, prim_tests = intersect_closest(rays, world.geometry, options.use_bounds)
         stats.count_tests(box_tests, prim_tests)
         with stats.stage("add_background"):
-            miss = np.flatnonzero(hits.inst < 0)
-            accumulate(radiance, rays.slot, miss, rays.weight, background(rays.direction[miss]))
+            add_background(radiance, rays.slot, rays.weight, rays.direction, hits.inst)
         with stats.stage("surface_frames"):
             surfaces = surface_frames(rays, hits, world, options.smooth)
         visible = np.ones((surfaces.size, world.n_lights))

@@ -10,7 +10,7 @@ from rtpy.bvh import WIDTH
 from rtpy.lua.runtime import load_scene
 from rtpy.render.loop import render
 from rtpy.render.options import RenderOptions
-from rtpy.shading.background import background
+from rtpy.shading.background import GROUND, HORIZON, ZENITH
 
 KD, KS, SHININESS = (0.5, 0.4, 0.3), (0.2, 0.3, 0.1), 10
 AMBIENT = (0.1, 0.2, 0.1)
@@ -67,6 +67,17 @@ def phong_on_unit_sphere(d):
     return colour
 
 
+def background(d):
+    """The sky by hand (shading/background.py's formula): horizon to zenith above,
+    horizon to ground at twice the slope below."""
+    y = d[1]
+    if y >= 0:
+        s, far = min(y, 1.0), np.array(ZENITH)
+    else:
+        s, far = min(-2 * y, 1.0), np.array(GROUND)
+    return (1 - s) * np.array(HORIZON) + s * far
+
+
 def test_every_pixel_of_a_lit_sphere_matches_phong_by_hand(tmp_path):
     image, _ = render_text(tmp_path, ONE_SPHERE)
     checked = 0
@@ -75,7 +86,7 @@ def test_every_pixel_of_a_lit_sphere_matches_phong_by_hand(tmp_path):
             d = pixel_ray(x, y)
             expected = phong_on_unit_sphere(d)
             if expected is None:
-                expected = background(d[None])[0]
+                expected = background(d)
             else:
                 checked += 1
             np.testing.assert_allclose(image[y, x], expected, rtol=1e-9, atol=1e-12)
@@ -129,8 +140,9 @@ def test_background_is_a_gradient_and_known_at_a_pixel(tmp_path):
     """
     image, stats = render_text(tmp_path, text)
     for y in (0, 4, 8):
-        np.testing.assert_allclose(image[y, 3], background(pixel_ray(3, y)[None])[0], rtol=1e-12)
+        np.testing.assert_allclose(image[y, 3], background(pixel_ray(3, y)), rtol=1e-12)
     assert not np.allclose(image[0, 0], image[8, 0])  # not a flat colour
+    assert pixel_ray(3, 0)[1] > 0 > pixel_ray(3, 8)[1]  # (sky and ground both checked)
     assert stats.shadow_rays == 0 and "intersect_any" not in stats.stages_ran
 
 
