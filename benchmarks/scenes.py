@@ -71,6 +71,8 @@ def main() -> None:
     p.add_argument("--transport", action="store_true", help="the -d / -s sweeps of scenes/")
     p.add_argument("--json", type=Path)
     a = p.parse_args()
+    from rtpy.cli import keep_freed_memory
+    keep_freed_memory()  # the in-process renders as the console script runs them
     size = tuple(int(x) for x in a.size.split("x"))
     rows = []
     if a.transport:

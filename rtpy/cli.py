@@ -72,7 +72,7 @@ def run() -> None:
 
     Everything is written by then (the PNG atomically, the report flushed);
     tearing down numba and LLVM would add ~0.1 s to every render's wall time."""
-    _keep_freed_memory()
+    keep_freed_memory()
     code = main()
     sys.stdout.flush()
     sys.stderr.flush()
@@ -84,7 +84,7 @@ _M_TRIM_THRESHOLD = -1
 _M_MMAP_THRESHOLD = -3
 
 
-def _keep_freed_memory() -> None:
+def keep_freed_memory() -> None:
     """Let glibc's malloc keep the buffers one band of the image frees for the next band.
 
     By default it maps each buffer of more than a few MB afresh and unmaps it when freed,
