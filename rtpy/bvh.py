@@ -1251,8 +1251,9 @@ def _push_masks(st_mask, sp, scratch, h, m1, m2, m3):
 
 @inline_scalar
 def _pop_masked(st_t, st_ref, st_mask, sp, f):
-    """`_pop` for a packet: an entry is dropped when it lies beyond the closest hit of
-    every ray that entered it. Returns (found, ref, its rays, new stack size)."""
+    """`_pop` for a packet: an entry is dropped when it lies beyond the cull distance
+    (closest hit plus its error bound, `_packet_limit`) of every ray that entered it.
+    Returns (found, ref, its rays, new stack size)."""
     while sp > 0:
         sp -= 1
         if st_t[sp] < _packet_limit(f, st_mask[sp]):

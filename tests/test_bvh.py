@@ -403,9 +403,10 @@ def flat_grid(n, size, offset=0.0):
 def big_floor():
     """An 8 x 8 grid of 256-unit cells, and a ray (found in review) that leaves a point
     4 mm above it and runs down along the grid line x = 0: the faces on both sides of
-    the line are hit at exactly the same t, 0.02177, while the triangle test's rounding
-    error (pbrt's delta t, which grows with the triangle's size seen from the origin)
-    is hundreds of ulps of that t, and both leaf boxes are entered 620 ulps after it."""
+    the line are hit at exactly the same t, 0.02177, which the triangle test computes
+    620 ulps short of the exact t (its rounding error grows with the triangle's size
+    seen from the origin; pbrt's bound delta t is 650 000 ulps), and both leaf boxes
+    are entered at the exact t, 620 ulps after the computed one."""
     p = B.pack_meshes([B.build_mesh_bvh(*flat_grid(8, 256))])
     return p, (0.0, 0.0037357616699779466, 631.7071082430643), (0.0, -0.1716234510409263, 1.0)
 
@@ -430,19 +431,21 @@ def test_a_tie_far_below_its_boxes_entry_distances_goes_to_the_lower_face():
 
 
 @FAST
-@given(seed=st.integers(0, 2**32 - 1), second=st.sampled_from([None, (8, 256, 100), (16, 128, 37)]))
-def test_rays_skimming_big_faces_find_what_brute_force_finds_in_every_walk(seed, second):
+@given(seed=st.integers(0, 2**32 - 1), second=st.sampled_from([None, (8, 256, 100), (16, 128, 37)]),
+       width=st.sampled_from([2, 4]))
+def test_rays_skimming_big_faces_find_what_brute_force_finds_in_every_walk(seed, second, width):
     # rays from 0.1 mm to 1 unit above a floor of 256-unit cells, along its grid lines and
-    # near them: the triangle test's error bound is then up to thousands of ulps of t,
-    # far more than the faces' t and their boxes' entry distances differ by, so boxes must
-    # be culled at the closest t plus its error bound; with a second grid in the same
-    # plane, the t computed for the two floors at one point differ by as much
+    # near them: the triangle test's t is then off by hundreds of ulps, more than the
+    # boxes' entry distances are, so boxes must be culled at the closest t plus its error
+    # bound; with a second grid in the same plane, the t computed for the two floors at
+    # one point differ by as much. Trees 2 and 4 wide (single rays walk the first with
+    # `_slab`); packets of identical rays too (their closest hits all alike)
     rng = np.random.default_rng(seed)
     v, f = flat_grid(8, 256)
     if second is not None:
         v2, f2 = flat_grid(*second)
         v, f = np.vstack([v, v2]), np.vstack([f, f2 + len(v)])
-    p = B.pack_meshes([B.build_mesh_bvh(v, f, max_leaf=int(rng.integers(1, 9)))])
+    p = B.pack_meshes([B.build_mesh_bvh(v, f, width=width, max_leaf=int(rng.integers(1, 9)))])
     n = 400
     x = rng.choice([-256.0, 0.0, 256.0, 100.0, 356.0], n) + rng.choice([0.0, 1e-3], n) * rng.normal(size=n)
     o = np.stack([x, 10 ** rng.uniform(-4, 0, n), rng.uniform(-900, 900, n)], 1)
@@ -459,7 +462,9 @@ def test_rays_skimming_big_faces_find_what_brute_force_finds_in_every_walk(seed,
         assert B.mesh_closest(*p.arrays, 0, *o[r], *d[r], tm[r], False, tm[r])[:2] == (want[0][r], want[1][r])
     eye = np.broadcast_to(o[:n // 4].repeat(4, 0)[:n], (n, 3)).copy()  # packets of 4 from one point
     pd = np.repeat(d[::4], 4, 0)[:n] * rng.uniform(0.99, 1.01, (n, 3))  # (zeros stay zero)
-    assert all(B._coherent(eye, pd, tm, r0) for r0 in range(0, n, 4) if tm[r0] == np.inf)
+    alike = np.repeat(rng.random(n // 4) < 0.5, 4)
+    pd[alike] = np.repeat(d[::4], 4, 0)[alike]
+    assert width == 2 or all(B._coherent(eye, pd, tm, r0) for r0 in range(0, n, 4) if tm[r0] == np.inf)
     assert_same_closest(closest(p, eye, pd, tm), brute(p, eye, pd, tm))
 
 

@@ -203,8 +203,8 @@ def floors_world(tmp_path, rng):
 @settings(max_examples=6, deadline=None)
 @given(st.integers(0, 2 ** 32 - 1))
 def test_rays_skimming_coplanar_floors_find_what_every_instance_in_turn_finds(tmp_path_factory, seed):
-    # the triangle test's error bound is hundreds of ulps of t for rays just above big
-    # faces, more than the faces' t and their instances' boxes differ by: the top-level
+    # the triangle test's t is off by hundreds of ulps for rays just above big faces,
+    # more than the entry distances of their boxes are: the top-level
     # walk and its packets cull at the closest t plus that bound (tests/test_bvh.py)
     rng = np.random.default_rng(seed)
     world = floors_world(tmp_path_factory.mktemp("w"), rng)
