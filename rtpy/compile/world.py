@@ -146,9 +146,14 @@ def build_world(job: RenderJob) -> World:
                      float).reshape(-1, 3)
     reflective = np.array([mt.reflective for mt in materials], float)
     refractive = np.array([mt.refractive for mt in materials], float)
+    # one instance per top-level leaf: an instance test (the ray moved into object space,
+    # then the shape's own test or its mesh's tree) costs several box tests, which the
+    # SAH's unit costs do not know; leaves of up to 8 made a ray test every instance of a
+    # leaf it entered (docs/bvh.md, "The top level")
+    top = build_bvh(inst_lo, inst_hi, max_leaf=1)
     return World(
         inst_type, inst_mesh, inst_material, object_from_world, normal_from_object,
-        inst_lo, inst_hi, build_bvh(inst_lo, inst_hi),
+        inst_lo, inst_hi, top,
         np.array([mt.kd for mt in materials], float).reshape(-1, 3),
         np.array([mt.ks for mt in materials], float).reshape(-1, 3),
         np.array([mt.shininess for mt in materials], float),

@@ -109,7 +109,10 @@ def spawn_shadow_rays(surfaces: SurfaceBatch, paths: np.ndarray, bounce: int, wo
     t_max, sample = np.empty(total), np.empty(total, np.int64)
     _fill_kernel(surfaces.p, surfaces.n, surfaces.ng, surfaces.scale, *light, start,
                  origin, direction, t_max, sample)
-    rays = RayBatch(origin, direction, t_max, sample, np.ones((total, 3)), np.zeros(total, np.int64))
+    # shadow rays carry no radiance and spawn nothing: their weight and path are
+    # read-only views of one value, not (total, 3) and (total,) buffers filled per band
+    rays = RayBatch(origin, direction, t_max, sample, np.broadcast_to(1.0, (total, 3)),
+                    np.broadcast_to(np.int64(0), (total,)))
     return rays, sample, counts
 
 

@@ -91,3 +91,18 @@ def test_top_level_bvh_covers_every_instance(tmp_path):
     w = world_of(tmp_path)
     assert sorted(w.top.prim_order.tolist()) == list(range(5))
     assert w.top.bounds.shape[1:] == (6, WIDTH)
+
+
+def test_every_top_level_leaf_holds_one_instance(tmp_path):
+    # an instance test costs several box tests: leaves of up to 8 (the SAH's choice for
+    # these overlapping spheres) made each ray that entered one try all of them
+    # (docs/bvh.md, "The top level")
+    lines = ["m = gr.material({0.5, 0.5, 0.5}, {0, 0, 0}, 0)", "root = gr.node('root')"]
+    for i in range(12):
+        lines += [f"s{i} = gr.nh_sphere('s{i}', {{{0.1 * i}, 0, 0}}, 2)", f"s{i}:set_material(m)",
+                  f"root:add_child(s{i})"]
+    lines.append("gr.render(root, 'out.png', 4, 4, {0, 0, 20}, {0, 0, -1}, {0, 1, 0}, 50, {0, 0, 0}, {})")
+    (tmp_path / "scene.lua").write_text("\n".join(lines))
+    w = build_world(load_scene(tmp_path / "scene.lua", echo=lambda *a: None)[0])
+    leaves = w.top.child[w.top.child < 0]
+    assert len(leaves) == 12 and ((~leaves) & 15 == 0).all()  # count - 1 in the low 4 bits
