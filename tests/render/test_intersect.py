@@ -65,6 +65,17 @@ def share_in_packets(rays):
                     for r0 in range(0, rays.size, PACKET)])
 
 
+def walk_as_every_instance(rays, world):
+    """The closest hits of the top-level walk, asserted equal (t, instance, part) to
+    those of -n, which tries every instance in turn."""
+    walk, _, _ = intersect_closest(rays, world.geometry, True)
+    every, _, _ = intersect_closest(rays, world.geometry, False)
+    np.testing.assert_array_equal(walk.t, every.t)
+    np.testing.assert_array_equal(walk.inst, every.inst)
+    np.testing.assert_array_equal(walk.prim, every.prim)
+    return walk
+
+
 def ray_batch(origin, direction, t_max):
     """Rays with the slots, weights and path ids the intersection stages ignore."""
     z = np.zeros(len(origin), np.int64)
@@ -172,12 +183,7 @@ def test_of_instances_hit_at_the_same_t_every_walk_takes_the_lowest(tmp_path_fac
     rng = np.random.default_rng(seed)
     world = random_world(tmp_path_factory.mktemp("w"), rng, 20, copies=2)
     for rays in (random_rays(rng, 1500), camera_packets(rng, 2000)):
-        walk, _, _ = intersect_closest(rays, world.geometry, True)
-        every, _, _ = intersect_closest(rays, world.geometry, False)
-        np.testing.assert_array_equal(walk.t, every.t)
-        np.testing.assert_array_equal(walk.inst, every.inst)
-        np.testing.assert_array_equal(walk.prim, every.prim)
-        assert np.isfinite(walk.t).mean() > 0.05
+        assert np.isfinite(walk_as_every_instance(rays, world).t).mean() > 0.05
 
 
 def floors_world(tmp_path, rng):
@@ -221,9 +227,4 @@ def test_rays_skimming_coplanar_floors_find_what_every_instance_in_turn_finds(tm
     lone = ray_batch(origin[rng.permutation(n)], direction, rng.uniform(0.1, 3, n))  # ... and alone
     assert share_in_packets(lone) < 0.1
     for rays in (packets, lone):
-        walk, _, _ = intersect_closest(rays, world.geometry, True)
-        every, _, _ = intersect_closest(rays, world.geometry, False)
-        np.testing.assert_array_equal(walk.t, every.t)
-        np.testing.assert_array_equal(walk.inst, every.inst)
-        np.testing.assert_array_equal(walk.prim, every.prim)
-        assert np.isfinite(walk.t).mean() > 0.5
+        assert np.isfinite(walk_as_every_instance(rays, world).t).mean() > 0.5
