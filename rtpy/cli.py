@@ -87,18 +87,22 @@ _M_MMAP_THRESHOLD = -3
 def keep_freed_memory() -> None:
     """Let glibc's malloc keep the buffers one band of the image frees for the next band.
 
-    By default it maps each buffer of more than a few MB afresh and unmaps it when freed,
-    so every band's rays, hits and surface frames came back as new pages that the kernel
-    had to fault in and zero: a third of a million page faults, 0.4 s of system time, in a
-    512² render at -a 2 (docs/rendering.md, "The loop"). Buffers up to 32 MB (glibc's
-    largest threshold) now come from the heap, and freed memory stays there for the rest
-    of the process. Elsewhere than glibc (macOS, musl) this does nothing."""
+    By default it hands a big freed buffer, or the free top of its heap, back to the
+    system, so every band's rays, hits and surface frames came back as new pages that the
+    kernel had to fault in and zero: 140 000-155 000 page faults, 0.4-0.65 s of system
+    time, in a 512² render of macho-cows at -a 2 (docs/rendering.md, "The loop"). Buffers
+    up to 32 MB (glibc's largest threshold) now come from the heap, and freed memory stays
+    there for the rest of the process. Other than on Linux with glibc (macOS, musl,
+    Windows) this does nothing."""
+    if not sys.platform.startswith("linux"):
+        return  # (on Windows, ctypes.CDLL(None) raises TypeError)
     try:
         mallopt = ctypes.CDLL(None).mallopt
-    except (OSError, AttributeError):
+    except (OSError, AttributeError):  # not glibc
         return
-    mallopt(_M_MMAP_THRESHOLD, 32 * 2 ** 20)
-    mallopt(_M_TRIM_THRESHOLD, 2 ** 31 - 1)
+    # the trim threshold alone, where the first is refused, would fault more, not less
+    if mallopt(_M_MMAP_THRESHOLD, 32 * 2 ** 20) == 1:
+        mallopt(_M_TRIM_THRESHOLD, 2 ** 31 - 1)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,7 +1,7 @@
 """What a ray that hits nothing sees: a sky gradient over world height.
 
     background(d) = (1 − s)·HORIZON + s·ZENITH,   s = clamp(d_y, 0, 1)
-    below the horizon (d_y < 0):  (1 − s')·HORIZON + s'·GROUND,  s' = clamp(−d_y, 0, 1)·2
+    below the horizon (d_y < 0):  (1 − s')·HORIZON + s'·GROUND,  s' = clamp(−2·d_y, 0, 1)
 
 so every miss is defined by its direction alone (reflected rays see the same
 sky as the camera) and the course's "not a flat colour" holds.
