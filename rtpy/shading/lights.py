@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import prange
 
-from ..jit import inline_scalar, kernel
+from ..jit import inline_scalar, kernel, scalar
 from ..render.records import RayBatch, SurfaceBatch
 from ..render.sampling import uniform
 
@@ -116,15 +116,29 @@ def spawn_shadow_rays(surfaces: SurfaceBatch, paths: np.ndarray, bounce: int, wo
     return rays, sample, counts
 
 
+@scalar
+def _count_reached(index, occluded, first, reached):
+    """reached[s, k] += 1 for every shadow ray that reaches its light: ray r has the
+    dense sample index s·S + first[k] + j. Serial: rays of one surface point are
+    scattered over the wave (light by light), so two threads could add to one entry."""
+    per_surface = first[first.shape[0] - 1]
+    for r in range(index.shape[0]):
+        if occluded[r]:
+            continue
+        s = index[r] // per_surface
+        j = index[r] - s * per_surface
+        k = 0
+        while j >= first[k + 1]:
+            k += 1
+        reached[s, k] += 1.0
+
+
 def visible_fraction(n_surfaces: int, index: np.ndarray, occluded: np.ndarray,
                      counts: np.ndarray) -> np.ndarray:
-    """V (n_surfaces, L): the share of each light's samples that reach it."""
-    reached = np.zeros(n_surfaces * int(counts.sum()))
-    reached[index] = ~occluded
-    per_sample = reached.reshape(n_surfaces, int(counts.sum()))
+    """V (n_surfaces, L): the share of each light's samples that reach it (a sample
+    behind the surface, never cast, counts as blocked; a light of no samples, -s 0, as
+    seen)."""
     first = np.concatenate([[0], np.cumsum(counts)])
-    fraction = np.ones((n_surfaces, counts.size))
-    for k, c in enumerate(counts):
-        if c:
-            fraction[:, k] = per_sample[:, first[k]:first[k + 1]].mean(axis=1)
-    return fraction
+    reached = np.zeros((n_surfaces, counts.size))
+    _count_reached(index, occluded, first, reached)
+    return np.where(counts > 0, reached / np.maximum(counts, 1), 1.0)
