@@ -16,17 +16,22 @@ def soup(rng, n, size=0.1):
     return v, np.arange(3 * n, dtype=np.int32).reshape(-1, 3)
 
 
-def grid_mesh(n):
-    """An n x n height-field of integer-coordinate triangles (shared edges everywhere)."""
-    xs, ys = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
-    zs = (xs * 7 + ys * 3) % 5
-    v = np.stack([xs, ys, zs], -1).reshape(-1, 3).astype(float)
+def grid_faces(n):
+    """The two triangles of each cell of an n x n grid of (n + 1)² vertices, row-major."""
     f = []
     for i in range(n):
         for j in range(n):
             a, b, c, d = i * (n + 1) + j, (i + 1) * (n + 1) + j, (i + 1) * (n + 1) + j + 1, i * (n + 1) + j + 1
             f += [(a, b, c), (a, c, d)]
-    return v, np.array(f, np.int32)
+    return np.array(f, np.int32)
+
+
+def grid_mesh(n):
+    """An n x n height-field of integer-coordinate triangles (shared edges everywhere)."""
+    xs, ys = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
+    zs = (xs * 7 + ys * 3) % 5
+    v = np.stack([xs, ys, zs], -1).reshape(-1, 3).astype(float)
+    return v, grid_faces(n)
 
 
 def random_rays(rng, n, lo=-0.5, hi=1.5):
@@ -392,12 +397,7 @@ def flat_grid(n, size, offset=0.0):
     xs, zs = np.meshgrid(np.arange(n + 1) * size - n * size / 2 + offset,
                          np.arange(n + 1) * size - n * size / 2 + offset, indexing="ij")
     v = np.stack([xs, np.zeros_like(xs), zs], -1).reshape(-1, 3)
-    f = []
-    for i in range(n):
-        for j in range(n):
-            a, b, c, d = i * (n + 1) + j, (i + 1) * (n + 1) + j, (i + 1) * (n + 1) + j + 1, i * (n + 1) + j + 1
-            f += [(a, b, c), (a, c, d)]
-    return v, np.array(f, np.int32)
+    return v, grid_faces(n)
 
 
 def big_floor():
