@@ -681,6 +681,99 @@ else:
         return sig, codegen
 
 
+def _box4_cone_python(bounds, node, nx, ny, nz, fx, fy, fz, ox, oy, oz, lx, ly, lz, hx, hy, hz,
+                      t_far_max):
+    """Entry distances into the 4 child boxes of `node` (inf for a miss) of a cone of
+    rays from one origin whose inverse directions lie in [lx, hx] x [ly, hy] x [lz, hz],
+    all in one octant: the nearest entry of any of them, or inf if none can enter.
+    Over the cone, a plane at signed distance d from the origin is reached between
+    d·l and d·h: the near planes at the smaller, the far planes at the larger."""
+    out = []
+    for j in range(4):
+        tn = 0.0
+        tf = INF
+        for o, near, far, lo, hi in ((ox, nx, fx, lx, hx), (oy, ny, fy, ly, hy), (oz, nz, fz, lz, hz)):
+            d = np.float64(bounds[node, near, j]) - o
+            t = d * (lo if d >= 0.0 else hi)
+            tn = t if t > tn else tn
+            d = np.float64(bounds[node, far, j]) - o
+            t = d * (hi if d >= 0.0 else lo)
+            tf = t if t < tf else tf
+        tf = tf * T_FAR_WIDEN
+        t_cut = t_far_max * TIE_WIDEN
+        tf = tf if tf < t_cut else t_cut
+        out.append(tn if tn <= tf else INF)
+    return out[0], out[1], out[2], out[3]
+
+
+if numba.config.DISABLE_JIT:
+    _box4_cone = _box4_cone_python
+else:
+    @intrinsic
+    def _box4_cone(typingctx, bounds, node, nx, ny, nz, fx, fy, fz, ox, oy, oz, lx, ly, lz,
+                   hx, hy, hz, tmax):
+        """`_box4_cone_python` as one SIMD sequence, as `_box4` (whose ordered selects it
+        shares: a NaN slab is ignored)."""
+        if not (isinstance(bounds, numba.types.Array) and bounds.dtype == numba.types.float32
+                and bounds.ndim == 3 and bounds.layout == "C"):
+            return None
+        f64 = numba.types.float64
+        sig = numba.types.UniTuple(f64, 4)(bounds, node, nx, ny, nz, fx, fy, fz, ox, oy, oz,
+                                           lx, ly, lz, hx, hy, hz, tmax)
+
+        def codegen(context, builder, signature, args):
+            ary = context.make_array(signature.args[0])(context, builder, value=args[0])
+            i64 = ir.IntType(64)
+            v4f = ir.VectorType(ir.FloatType(), 4)
+            v4d = ir.VectorType(ir.DoubleType(), 4)
+            argtys = signature.args
+
+            def as_i64(k):
+                return context.cast(builder, args[k], argtys[k], numba.types.int64)
+
+            def as_f64(k):
+                return context.cast(builder, args[k], argtys[k], f64)
+
+            def splat(x):
+                v = ir.Constant(v4d, ir.Undefined)
+                for lane in range(4):
+                    v = builder.insert_element(v, x, ir.Constant(ir.IntType(32), lane))
+                return v
+
+            base = builder.mul(as_i64(1), ir.Constant(i64, 24))
+
+            def plane(k):
+                off = builder.add(base, builder.mul(as_i64(k), ir.Constant(i64, 4)))
+                ptr = builder.gep(ary.data, [off])
+                vec = builder.load(builder.bitcast(ptr, v4f.as_pointer()), align=4)
+                return builder.fpext(vec, v4d)
+
+            zero = splat(ir.Constant(ir.DoubleType(), 0.0))
+            tn = zero
+            tf = splat(ir.Constant(ir.DoubleType(), float("inf")))
+            for a in range(3):
+                o = splat(as_f64(8 + a))
+                lo = splat(as_f64(11 + a))
+                hi = splat(as_f64(14 + a))
+                d = builder.fsub(plane(2 + a), o)
+                ahead = builder.fcmp_ordered(">=", d, zero)
+                t = builder.fmul(d, builder.select(ahead, lo, hi))
+                tn = builder.select(builder.fcmp_ordered(">", t, tn), t, tn)
+                d = builder.fsub(plane(5 + a), o)
+                ahead = builder.fcmp_ordered(">=", d, zero)
+                t = builder.fmul(d, builder.select(ahead, hi, lo))
+                tf = builder.select(builder.fcmp_ordered("<", t, tf), t, tf)
+            tf = builder.fmul(tf, splat(ir.Constant(ir.DoubleType(), T_FAR_WIDEN)))
+            tm = splat(builder.fmul(as_f64(17), ir.Constant(ir.DoubleType(), TIE_WIDEN)))
+            tf = builder.select(builder.fcmp_ordered("<", tf, tm), tf, tm)
+            res = builder.select(builder.fcmp_ordered("<=", tn, tf), tn,
+                                 splat(ir.Constant(ir.DoubleType(), float("inf"))))
+            lanes = [builder.extract_element(res, ir.Constant(ir.IntType(32), lane))
+                     for lane in range(4)]
+            return context.make_tuple(builder, signature.return_type, lanes)
+        return sig, codegen
+
+
 MISS_KEY = 2.0 ** 1023  # `_order4`'s key of a missed box (finite, so its low bits stay a number)
 
 
@@ -1197,12 +1290,51 @@ def _setup_records(f, g, origins, directions, t_max, r0):
                       directions[r, 0], directions[r, 1], directions[r, 2], t_max[r])
 
 
+CONE = 16 * PACKET  # f[CONE .. CONE + 5]: the packet's cone (`_set_cone`)
+
+
 @inline_scalar
-def _box4_packet(node_bounds, ref, f, g, active):
+def _set_cone(f, g):
+    """Do the PACKET rays of records f, g leave one origin in one octant (camera rays)?
+    If so, f[CONE ..] gets the bounds of their inverse directions, per axis the
+    smallest and the largest, and the answer is True: `_box4_packet` can then test a
+    node's boxes once for the cone they span instead of once per ray."""
+    same = True
+    for q in range(1, PACKET):
+        b = 16 * q
+        for k in range(3):
+            same = same and f[b + k] == f[k] and g[b + k] == g[k]
+    for k in range(3):
+        lo = f[3 + k]
+        hi = f[3 + k]
+        for q in range(1, PACKET):
+            x = f[16 * q + 3 + k]
+            lo = x if x < lo else lo
+            hi = x if x > hi else hi
+        f[CONE + k] = lo
+        f[CONE + 3 + k] = hi
+    return same
+
+
+@inline_scalar
+def _box4_packet(node_bounds, node_child, ref, f, g, active, cone):
     """Entry distance of the nearest of the packet's `active` rays (a bit mask over the
     PACKET rays of records f, g) into each of the four child boxes of node `ref` (inf
     where they all miss), and which of them enter each child: bits 4 j .. 4 j + 3 of
-    the last value hold child j's mask."""
+    the last value hold child j's mask. With a `cone` (`_set_cone`), a node whose
+    children are all inner nodes has its boxes tested once for the cone: a lower bound
+    of each entry distance, and every active ray is taken to enter a box the cone
+    enters; the boxes of leaves are tested per ray, so that rays test only the leaves
+    they enter (docs/bvh.md, "Ray packets")."""
+    if cone and ((node_child[ref, 0] >= 0) & (node_child[ref, 1] >= 0)
+                 & (node_child[ref, 2] >= 0) & (node_child[ref, 3] >= 0)):
+        t0, t1, t2, t3 = _box4_cone(node_bounds, ref, g[0], g[1], g[2], g[3], g[4], g[5],
+                                    f[0], f[1], f[2], f[CONE], f[CONE + 1], f[CONE + 2],
+                                    f[CONE + 3], f[CONE + 4], f[CONE + 5],
+                                    _packet_cull(f, active))
+        masks = (int(t0 < INF) | int(t1 < INF) << 4 | int(t2 < INF) << 8
+                 | int(t3 < INF) << 12) * active
+        return t0, t1, t2, t3, masks
     c0 = INF
     c1 = INF
     c2 = INF
@@ -1228,15 +1360,20 @@ def _box4_packet(node_bounds, ref, f, g, active):
 
 
 @inline_scalar
-def _packet_limit(f, active):
+def _packet_cull(f, active):
     """The farthest cull distance (closest hit plus its error bound) among the packet's
-    `active` rays, widened for ties: a subtree they enter beyond it holds nothing closer
-    for any of them."""
+    `active` rays: a subtree they enter beyond it holds nothing closer for any of them."""
     worst = 0.0
     for q in range(PACKET):
         t = f[16 * q + 15] if (active >> q) & 1 else 0.0
         worst = t if t > worst else worst
-    return worst * TIE_WIDEN
+    return worst
+
+
+@inline_scalar
+def _packet_limit(f, active):
+    """`_packet_cull` widened for ties, as `_pop` widens its limit."""
+    return _packet_cull(f, active) * TIE_WIDEN
 
 
 @inline_scalar
@@ -1271,12 +1408,12 @@ def _rays_to_trace(t_max, r0):
 
 
 @inline_scalar
-def _packet_step(node_bounds, node_child, ref, f, g, active, st_t, st_ref, st_mask, sp):
+def _packet_step(node_bounds, node_child, ref, f, g, active, st_t, st_ref, st_mask, sp, cone):
     """One node of a packet's walk: test its four boxes against the `active` rays; if
     any is hit, push the hit children but the nearest, far to near, each with the mask
     of the rays that hit it, and return (True, the nearest child, its mask, the new
     stack size); else (False, ref, active, sp)."""
-    c0, c1, c2, c3, masks = _box4_packet(node_bounds, ref, f, g, active)
+    c0, c1, c2, c3, masks = _box4_packet(node_bounds, node_child, ref, f, g, active, cone)
     _, k1, k2, k3, j0, j1, j2, j3, h = _order4(c0, c1, c2, c3)
     if h == 0:
         return False, ref, active, sp
@@ -1290,7 +1427,7 @@ def _packet_step(node_bounds, node_child, ref, f, g, active, st_t, st_ref, st_ma
 
 @inline_scalar
 def _packet_walk(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id,
-                 f, g, active, first_hit):
+                 f, g, active, first_hit, cone):
     """`mesh_closest` for the PACKET rays of the records f, g at once (docs/bvh.md, "Ray
     packets"): one walk of the tree; a node's four boxes are tested against every ray
     (independent chains, so the tests overlap), a child is entered when any ray hits
@@ -1320,7 +1457,7 @@ def _packet_walk(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
             if ref >= 0:
                 n_box += 4
                 entered, ref, active, sp = _packet_step(node_bounds, node_child, ref, f, g,
-                                                        active, st_t, st_ref, st_mask, sp)
+                                                        active, st_t, st_ref, st_mask, sp, cone)
                 if entered:
                     continue
             else:
@@ -1356,7 +1493,8 @@ def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, 
     g = _new_stack_i32()   # per ray q: g[16 q + ...] nx ny nz fx fy fz kx ky kz best_slot . . . n_tri
     _setup_records(f, g, origins, directions, t_max, r0)
     n_box, _ = _packet_walk(node_bounds, node_child, tri_verts, tri_index, node_offset,
-                            tri_offset, mesh_id, f, g, _rays_to_trace(t_max, r0), False)
+                            tri_offset, mesh_id, f, g, _rays_to_trace(t_max, r0), False,
+                            _set_cone(f, g))
     for q in range(PACKET):
         r = r0 + q
         b = 16 * q
@@ -1529,7 +1667,8 @@ def intersect_any_batch(origins, directions, t_max, node_bounds, node_child, tri
             g = _new_stack_i32()
             _setup_records(f, g, origins, directions, t_max, r0)
             nb, blocked = _packet_walk(node_bounds, node_child, tri_verts, tri_index, node_offset,
-                                       tri_offset, mesh_id, f, g, _rays_to_trace(t_max, r0), True)
+                                       tri_offset, mesh_id, f, g, _rays_to_trace(t_max, r0), True,
+                                       False)
             for q in range(PACKET):
                 hit[r0 + q] = (blocked >> q) & 1
                 boxes[r0 + q] = nb

@@ -327,6 +327,57 @@ def _order4_call(t0, t1, t2, t3):
     return B._order4(t0, t1, t2, t3)
 
 
+@B.scalar
+def _box4_call(bounds, nx, ny, nz, ox, oy, oz, ix, iy, iz, t_max):
+    return B._box4(bounds, 0, nx, ny, nz, 3 - nx, 5 - ny, 7 - nz, ox, oy, oz, ix, iy, iz, t_max)
+
+
+@B.scalar
+def _box4_cone_call(bounds, nx, ny, nz, ox, oy, oz, lx, ly, lz, hx, hy, hz, t_max):
+    return B._box4_cone(bounds, 0, nx, ny, nz, 3 - nx, 5 - ny, 7 - nz, ox, oy, oz,
+                        lx, ly, lz, hx, hy, hz, t_max)
+
+
+@FAST
+@given(seed=st.integers(0, 2**32 - 1), spread=st.sampled_from([0.0, 1e-6, 1e-2, 0.3]),
+       flat=st.booleans())
+def test_a_cones_box_test_is_entered_no_later_than_by_any_of_its_rays(seed, spread, flat):
+    # four rays from one origin in one octant (some direction components 0: infinite
+    # inverses), four child boxes (some flat, some with the origin on a face, some
+    # behind); the cone's entry distance into a box is a lower bound of every ray's, and
+    # finite whenever one of the rays enters; the intrinsic equals its Python version
+    rng = np.random.default_rng(seed)
+    lo = rng.uniform(-2, 2, (3, 4))
+    hi = lo + rng.uniform(0, 2, (3, 4)) * (rng.random((3, 4)) > 0.2 * flat)
+    o = rng.uniform(-3, 3, 3)
+    if flat:
+        o[0] = lo[0, 0]  # on a box face
+    bounds = B._round_outward(np.concatenate([lo, hi])[None].astype(np.float64))
+    j = int(rng.integers(4))
+    base = 0.5 * (lo[:, j] + hi[:, j]) - o + 1e-3  # aimed at a box (not exactly at o)
+    sign = np.sign(base)
+    d = sign * np.abs(base + spread * np.abs(base).max() * rng.normal(size=(4, 3)))
+    zero = rng.random(3) < 0.2
+    d[:, zero] = np.copysign(0.0, sign[zero])  # a zero component in every ray ...
+    d[rng.random(4) < 0.3, int(rng.integers(3))] *= 0.0  # ... or in some (keeps its sign)
+    inv = np.array([[B._safe_inverse(x) for x in row] for row in d])  # 1/±0 = ±inf
+    near = [0 if x >= 0 else 3 for x in inv[0]]
+    if any(([0 if x >= 0 else 3 for x in row] != near) for row in inv):
+        return  # (a packet of mixed octants has no cone: `_set_cone`)
+    t_max = float(rng.choice([np.inf, rng.uniform(0.5, 5)]))
+    per_ray = np.array([_box4_call(bounds, near[0], near[1] + 1, near[2] + 2, *o, *inv[q], t_max)
+                        for q in range(4)])
+    args = (bounds, near[0], near[1] + 1, near[2] + 2, *o, *inv.min(0), *inv.max(0), t_max)
+    cone = np.array(_box4_cone_call(*args))
+    assert tuple(cone) == B._box4_cone_python(bounds, 0, near[0], near[1] + 1, near[2] + 2,
+                                              3 - near[0], 4 - near[1], 5 - near[2], *args[4:])
+    entered = np.isfinite(per_ray).any(axis=0)
+    assert np.isfinite(cone[entered]).all()
+    assert (cone[entered] <= per_ray[:, entered].min(axis=0)).all()
+    if spread == 0.0 and (d == d[0]).all():  # one ray: the cone is that ray
+        np.testing.assert_array_equal(cone, per_ray[0])
+
+
 def test_a_hit_one_ulp_nearer_in_a_later_child_is_found():
     # B (z = 1, float32-exact, tight box) is one ulp nearer than A (z = 1 - 2^-52, a
     # wider box), both boxes entered at t = 1: the distance pushed for B's child must

@@ -224,7 +224,7 @@ def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, pri
         if ref >= 0:
             n_box += 4
             entered, ref, active, sp = _packet_step(top_bounds, top_child, ref, f, g, active,
-                                                    st_t, st_ref, st_mask, sp)
+                                                    st_t, st_ref, st_mask, sp, False)
             if entered:
                 continue
         else:
@@ -242,7 +242,7 @@ def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, pri
                         go[16 * q + 9] = TIES_WIN if i < inst[r] else TIES_LOSE
                     boxes, blocked = _packet_walk(node_bounds, node_child, tri_verts, tri_index,
                                                   node_offset, tri_offset, inst_mesh[i], fo, go,
-                                                  active, first_hit)
+                                                  active, first_hit, False)
                     n_box += boxes
                     for q in range(PACKET):
                         r = r0 + q
