@@ -619,68 +619,6 @@ def _box4_python(bounds, node, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t
             _slab(bounds, node, 3, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_far_max))
 
 
-if numba.config.DISABLE_JIT:
-    _box4 = _box4_python
-else:
-    @intrinsic
-    def _box4(typingctx, bounds, node, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, tmax):
-        """`_box4_python` as one SIMD sequence: each of the six planes is a <4 x float>
-        load widened to <4 x double>; the comparisons are the same ordered selects as
-        `_slab` (so a NaN slab is ignored). Needs float32 C-contiguous (m, 6, 4) bounds."""
-        if not (isinstance(bounds, numba.types.Array) and bounds.dtype == numba.types.float32
-                and bounds.ndim == 3 and bounds.layout == "C"):
-            return None
-        f64 = numba.types.float64
-        sig = numba.types.UniTuple(f64, 4)(bounds, node, nx, ny, nz, fx, fy, fz,
-                                           ox, oy, oz, ix, iy, iz, tmax)
-
-        def codegen(context, builder, signature, args):
-            ary = context.make_array(signature.args[0])(context, builder, value=args[0])
-            i64 = ir.IntType(64)
-            v4f = ir.VectorType(ir.FloatType(), 4)
-            v4d = ir.VectorType(ir.DoubleType(), 4)
-            argtys = signature.args
-
-            def as_i64(k):
-                return context.cast(builder, args[k], argtys[k], numba.types.int64)
-
-            def as_f64(k):
-                return context.cast(builder, args[k], argtys[k], f64)
-
-            def splat(x):
-                v = ir.Constant(v4d, ir.Undefined)
-                for lane in range(4):
-                    v = builder.insert_element(v, x, ir.Constant(ir.IntType(32), lane))
-                return v
-
-            base = builder.mul(as_i64(1), ir.Constant(i64, 24))
-
-            def plane(k):
-                off = builder.add(base, builder.mul(as_i64(k), ir.Constant(i64, 4)))
-                ptr = builder.gep(ary.data, [off])
-                vec = builder.load(builder.bitcast(ptr, v4f.as_pointer()), align=4)
-                return builder.fpext(vec, v4d)
-
-            tn = splat(ir.Constant(ir.DoubleType(), 0.0))
-            tf = splat(ir.Constant(ir.DoubleType(), float("inf")))
-            for a in range(3):
-                o = splat(as_f64(8 + a))
-                inv = splat(as_f64(11 + a))
-                t = builder.fmul(builder.fsub(plane(2 + a), o), inv)
-                tn = builder.select(builder.fcmp_ordered(">", t, tn), t, tn)
-                t = builder.fmul(builder.fsub(plane(5 + a), o), inv)
-                tf = builder.select(builder.fcmp_ordered("<", t, tf), t, tf)
-            tf = builder.fmul(tf, splat(ir.Constant(ir.DoubleType(), T_FAR_WIDEN)))
-            tm = splat(builder.fmul(as_f64(14), ir.Constant(ir.DoubleType(), TIE_WIDEN)))
-            tf = builder.select(builder.fcmp_ordered("<", tf, tm), tf, tm)
-            res = builder.select(builder.fcmp_ordered("<=", tn, tf), tn,
-                                 splat(ir.Constant(ir.DoubleType(), float("inf"))))
-            lanes = [builder.extract_element(res, ir.Constant(ir.IntType(32), lane))
-                     for lane in range(4)]
-            return context.make_tuple(builder, signature.return_type, lanes)
-        return sig, codegen
-
-
 def _box4_cone_python(bounds, node, nx, ny, nz, fx, fy, fz, ox, oy, oz, lx, ly, lz, hx, hy, hz,
                       t_far_max):
     """Entry distances into the 4 child boxes of `node` (inf for a miss) of a cone of
@@ -706,72 +644,96 @@ def _box4_cone_python(bounds, node, nx, ny, nz, fx, fy, fz, ox, oy, oz, lx, ly, 
     return out[0], out[1], out[2], out[3]
 
 
+def _box4_codegen(cone):
+    """The LLVM of `_box4` (cone False; arguments bounds, node, nx .. fz, ox, oy, oz,
+    ix, iy, iz, t_max) or of `_box4_cone` (cone True; the inverse direction bounds
+    lx, ly, lz, hx, hy, hz in place of ix, iy, iz). Each of the six planes is a
+    <4 x float> load widened to <4 x double>; the comparisons are `_slab`'s ordered
+    selects, so a NaN slab is ignored."""
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, value=args[0])
+        i64 = ir.IntType(64)
+        v4f = ir.VectorType(ir.FloatType(), 4)
+        v4d = ir.VectorType(ir.DoubleType(), 4)
+        argtys = signature.args
+
+        def as_i64(k):
+            return context.cast(builder, args[k], argtys[k], numba.types.int64)
+
+        def as_f64(k):
+            return context.cast(builder, args[k], argtys[k], numba.types.float64)
+
+        def splat(x):
+            v = ir.Constant(v4d, ir.Undefined)
+            for lane in range(4):
+                v = builder.insert_element(v, x, ir.Constant(ir.IntType(32), lane))
+            return v
+
+        base = builder.mul(as_i64(1), ir.Constant(i64, 24))
+
+        def plane(k):
+            off = builder.add(base, builder.mul(as_i64(k), ir.Constant(i64, 4)))
+            ptr = builder.gep(ary.data, [off])
+            vec = builder.load(builder.bitcast(ptr, v4f.as_pointer()), align=4)
+            return builder.fpext(vec, v4d)
+
+        zero = splat(ir.Constant(ir.DoubleType(), 0.0))
+        tn = zero
+        tf = splat(ir.Constant(ir.DoubleType(), float("inf")))
+        for a in range(3):
+            o = splat(as_f64(8 + a))
+            dn = builder.fsub(plane(2 + a), o)
+            df = builder.fsub(plane(5 + a), o)
+            if cone:  # the cone's first entry and last exit (`_box4_cone_python`)
+                lo = splat(as_f64(11 + a))
+                hi = splat(as_f64(14 + a))
+                inv_n = builder.select(builder.fcmp_ordered(">=", dn, zero), lo, hi)
+                inv_f = builder.select(builder.fcmp_ordered(">=", df, zero), hi, lo)
+            else:
+                inv_n = inv_f = splat(as_f64(11 + a))
+            t = builder.fmul(dn, inv_n)
+            tn = builder.select(builder.fcmp_ordered(">", t, tn), t, tn)
+            t = builder.fmul(df, inv_f)
+            tf = builder.select(builder.fcmp_ordered("<", t, tf), t, tf)
+        tf = builder.fmul(tf, splat(ir.Constant(ir.DoubleType(), T_FAR_WIDEN)))
+        tm = splat(builder.fmul(as_f64(len(args) - 1), ir.Constant(ir.DoubleType(), TIE_WIDEN)))
+        tf = builder.select(builder.fcmp_ordered("<", tf, tm), tf, tm)
+        res = builder.select(builder.fcmp_ordered("<=", tn, tf), tn,
+                             splat(ir.Constant(ir.DoubleType(), float("inf"))))
+        lanes = [builder.extract_element(res, ir.Constant(ir.IntType(32), lane))
+                 for lane in range(4)]
+        return context.make_tuple(builder, signature.return_type, lanes)
+    return codegen
+
+
+def _float32_boxes(bounds):
+    """Does the intrinsic get what it reads: float32 C-contiguous (m, 6, 4) bounds?"""
+    return (isinstance(bounds, numba.types.Array) and bounds.dtype == numba.types.float32
+            and bounds.ndim == 3 and bounds.layout == "C")
+
+
 if numba.config.DISABLE_JIT:
+    _box4 = _box4_python
     _box4_cone = _box4_cone_python
 else:
     @intrinsic
+    def _box4(typingctx, bounds, node, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, tmax):
+        """`_box4_python` as one SIMD sequence (`_box4_codegen`)."""
+        if not _float32_boxes(bounds):
+            return None
+        sig = numba.types.UniTuple(numba.types.float64, 4)(
+            bounds, node, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, tmax)
+        return sig, _box4_codegen(cone=False)
+
+    @intrinsic
     def _box4_cone(typingctx, bounds, node, nx, ny, nz, fx, fy, fz, ox, oy, oz, lx, ly, lz,
                    hx, hy, hz, tmax):
-        """`_box4_cone_python` as one SIMD sequence, as `_box4` (whose ordered selects it
-        shares: a NaN slab is ignored)."""
-        if not (isinstance(bounds, numba.types.Array) and bounds.dtype == numba.types.float32
-                and bounds.ndim == 3 and bounds.layout == "C"):
+        """`_box4_cone_python` as one SIMD sequence (`_box4_codegen`)."""
+        if not _float32_boxes(bounds):
             return None
-        f64 = numba.types.float64
-        sig = numba.types.UniTuple(f64, 4)(bounds, node, nx, ny, nz, fx, fy, fz, ox, oy, oz,
-                                           lx, ly, lz, hx, hy, hz, tmax)
-
-        def codegen(context, builder, signature, args):
-            ary = context.make_array(signature.args[0])(context, builder, value=args[0])
-            i64 = ir.IntType(64)
-            v4f = ir.VectorType(ir.FloatType(), 4)
-            v4d = ir.VectorType(ir.DoubleType(), 4)
-            argtys = signature.args
-
-            def as_i64(k):
-                return context.cast(builder, args[k], argtys[k], numba.types.int64)
-
-            def as_f64(k):
-                return context.cast(builder, args[k], argtys[k], f64)
-
-            def splat(x):
-                v = ir.Constant(v4d, ir.Undefined)
-                for lane in range(4):
-                    v = builder.insert_element(v, x, ir.Constant(ir.IntType(32), lane))
-                return v
-
-            base = builder.mul(as_i64(1), ir.Constant(i64, 24))
-
-            def plane(k):
-                off = builder.add(base, builder.mul(as_i64(k), ir.Constant(i64, 4)))
-                ptr = builder.gep(ary.data, [off])
-                vec = builder.load(builder.bitcast(ptr, v4f.as_pointer()), align=4)
-                return builder.fpext(vec, v4d)
-
-            zero = splat(ir.Constant(ir.DoubleType(), 0.0))
-            tn = zero
-            tf = splat(ir.Constant(ir.DoubleType(), float("inf")))
-            for a in range(3):
-                o = splat(as_f64(8 + a))
-                lo = splat(as_f64(11 + a))
-                hi = splat(as_f64(14 + a))
-                d = builder.fsub(plane(2 + a), o)
-                ahead = builder.fcmp_ordered(">=", d, zero)
-                t = builder.fmul(d, builder.select(ahead, lo, hi))
-                tn = builder.select(builder.fcmp_ordered(">", t, tn), t, tn)
-                d = builder.fsub(plane(5 + a), o)
-                ahead = builder.fcmp_ordered(">=", d, zero)
-                t = builder.fmul(d, builder.select(ahead, hi, lo))
-                tf = builder.select(builder.fcmp_ordered("<", t, tf), t, tf)
-            tf = builder.fmul(tf, splat(ir.Constant(ir.DoubleType(), T_FAR_WIDEN)))
-            tm = splat(builder.fmul(as_f64(17), ir.Constant(ir.DoubleType(), TIE_WIDEN)))
-            tf = builder.select(builder.fcmp_ordered("<", tf, tm), tf, tm)
-            res = builder.select(builder.fcmp_ordered("<=", tn, tf), tn,
-                                 splat(ir.Constant(ir.DoubleType(), float("inf"))))
-            lanes = [builder.extract_element(res, ir.Constant(ir.IntType(32), lane))
-                     for lane in range(4)]
-            return context.make_tuple(builder, signature.return_type, lanes)
-        return sig, codegen
+        sig = numba.types.UniTuple(numba.types.float64, 4)(
+            bounds, node, nx, ny, nz, fx, fy, fz, ox, oy, oz, lx, ly, lz, hx, hy, hz, tmax)
+        return sig, _box4_codegen(cone=True)
 
 
 MISS_KEY = 2.0 ** 1023  # `_order4`'s key of a missed box (finite, so its low bits stay a number)
