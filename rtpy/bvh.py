@@ -1374,7 +1374,7 @@ def _packet_step(node_bounds, node_child, ref, f, g, active, st_t, st_ref, st_ma
     """One node of a packet's walk: test its four boxes against the `active` rays; if
     any is hit, push the hit children but the nearest, far to near, each with the mask
     of the rays that hit it, and return (True, the nearest child, its mask, the new
-    stack size); else (False, ref, active, sp)."""
+    stack size); else (False, ref, active, sp). `cone`: as in `_box4_packet`."""
     c0, c1, c2, c3, masks = _box4_packet(node_bounds, node_child, ref, f, g, active, cone)
     _, k1, k2, k3, j0, j1, j2, j3, h = _order4(c0, c1, c2, c3)
     if h == 0:
@@ -1401,7 +1401,9 @@ def _packet_walk(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
     record's slot starts as TIES_LOSE or TIES_WIN), but for the limit of docs/bvh.md,
     "Ties". With `first_hit` it is `mesh_any` for the packet: a ray leaves the packet
     at its first hit (the t_max of its record becomes 0, so `_pop_masked` drops the
-    entries only it still needed), and the walk ends when every ray has hit.
+    entries only it still needed), and the walk ends when every ray has hit. With
+    `cone` (`_set_cone` said the rays share an origin and wrote their cone), nodes above
+    the leaves are tested once for the cone (`_box4_packet`); the renderer passes False.
     Returns (the box tests of each ray: all four are tested at every node the packet
     visits; with `first_hit`, the mask of the rays that hit)."""
     st_ref = _new_stack_i32()
