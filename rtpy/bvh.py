@@ -126,9 +126,13 @@ def _half_area(x0, y0, z0, x1, y1, z1):
 
 
 @scalar
-def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect, block):
+def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect, block, max_depth):
     """Binned-SAH binary BVH. Node i: box (b_lo[i], b_hi[i]); count[i] > 0 is a leaf over
-    order[first[i] : first[i] + count[i]], else children first[i], second[i]."""
+    order[first[i] : first[i] + count[i]], else children first[i], second[i].
+
+    No leaf lies deeper than `max_depth` levels (the root is level 1): a node whose
+    primitives could not all be split in halves within that depth is split at the median
+    centroid instead of by the SAH (docs/bvh.md, "Depth")."""
     n = lo.shape[0]
     order = np.arange(n).astype(np.int32)
     # boxes and centroids are permuted along with `order`, so every scan below reads
@@ -145,6 +149,7 @@ def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect, block):
     t_node = np.empty(cap + 1, np.int32)
     t_start = np.empty(cap + 1, np.int32)
     t_end = np.empty(cap + 1, np.int32)
+    t_depth = np.empty(cap + 1, np.int32)
     bin_cnt = np.zeros((3, n_bins), np.int64)
     bin_box = np.empty((3, n_bins, 6))
     right_area = np.empty(n_bins)
@@ -153,6 +158,7 @@ def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect, block):
     t_node[0] = 0
     t_start[0] = 0
     t_end[0] = n
+    t_depth[0] = 1
     sp = 1
     if n == 0:
         b_lo[0, :] = INF
@@ -164,6 +170,7 @@ def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect, block):
         node = t_node[sp]
         s = t_start[sp]
         e = t_end[sp]
+        depth = t_depth[sp]
         # node bounds and centroid bounds
         x0 = y0 = z0 = INF
         x1 = y1 = z1 = -INF
@@ -194,9 +201,19 @@ def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect, block):
         count[node] = cnt
         if cnt <= 1:
             continue
-        # binning
         c_min = (cx0, cy0, cz0)
         c_ext = (cx1 - cx0, cy1 - cy0, cz1 - cz0)
+        # halving from here ends ceil(log2 cnt) levels down: once that reaches the limit,
+        # halve (it stays reached along every halving, so no leaf goes deeper)
+        if depth + _ceil_log2(cnt) >= max_depth:
+            if cnt <= max_leaf:
+                continue
+            mid = _median_split(lo, hi, cen, order, s, e, c_ext)
+            n_nodes = _push_children(node, s, mid, e, depth, n_nodes, first, second, count,
+                                     t_node, t_start, t_end, t_depth, sp)
+            sp += 2
+            continue
+        # binning
         area = _half_area(x0, y0, z0, x1, y1, z1)
         best_cost = INF
         best_axis = -1
@@ -286,21 +303,56 @@ def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect, block):
                         cen[j, k] = x
                     j -= 1
             mid = i
-        left = n_nodes
-        right = n_nodes + 1
-        n_nodes += 2
-        count[node] = 0
-        first[node] = left
-        second[node] = right
-        t_node[sp] = right
-        t_start[sp] = mid
-        t_end[sp] = e
-        sp += 1
-        t_node[sp] = left
-        t_start[sp] = s
-        t_end[sp] = mid
-        sp += 1
+        n_nodes = _push_children(node, s, mid, e, depth, n_nodes, first, second, count,
+                                 t_node, t_start, t_end, t_depth, sp)
+        sp += 2
     return b_lo, b_hi, first, second, count, order, n_nodes
+
+
+@inline_scalar
+def _push_children(node, s, mid, e, depth, n_nodes, first, second, count,
+                   t_node, t_start, t_end, t_depth, sp):
+    """Make `node` inner over [s, mid) and [mid, e) and push both as tasks at sp, sp + 1
+    (the left on top); returns the new node count."""
+    left = n_nodes
+    right = n_nodes + 1
+    count[node] = 0
+    first[node] = left
+    second[node] = right
+    t_node[sp] = right
+    t_start[sp] = mid
+    t_end[sp] = e
+    t_depth[sp] = depth + 1
+    t_node[sp + 1] = left
+    t_start[sp + 1] = s
+    t_end[sp + 1] = mid
+    t_depth[sp + 1] = depth + 1
+    return n_nodes + 2
+
+
+@scalar
+def _ceil_log2(n):
+    k = 0
+    while (1 << k) < n:
+        k += 1
+    return k
+
+
+@inline_scalar
+def _median_split(lo, hi, cen, order, s, e, c_ext):
+    """Sort primitives s..e-1 by centroid along the axis of largest centroid extent
+    (together with their boxes and `order`) and return the middle index."""
+    a = 0
+    for k in range(1, 3):
+        if c_ext[k] > c_ext[a]:
+            a = k
+    if c_ext[a] > 0.0:
+        idx = np.argsort(cen[s:e, a], kind="mergesort") + s
+        order[s:e] = order[idx]
+        lo[s:e] = lo[idx]
+        hi[s:e] = hi[idx]
+        cen[s:e] = cen[idx]
+    return (s + e) // 2
 
 
 # ---------------------------------------------------------------- build: collapse to wide
@@ -389,6 +441,17 @@ def _round_outward(bounds):
     return out
 
 
+def _fits_stack(depth, width):
+    """A walk pushes at most width - 1 entries per level; the last entry is a scratch slot."""
+    return (width - 1) * depth + 2 <= STACK_SIZE
+
+
+def max_binary_depth(width):
+    """Levels of a binary tree whose `width`-wide collapse always fits the traversal
+    stack: collapsing never adds levels."""
+    return (STACK_SIZE - 2) // (width - 1)
+
+
 def build_bvh(lo, hi, *, width=WIDTH, max_leaf=MAX_LEAF, n_bins=N_BINS,
               c_trav=C_TRAV, c_isect=C_ISECT, block=1):
     """Binned-SAH BVH over the boxes [lo[i], hi[i]] (arrays (n, 3) float64).
@@ -404,12 +467,17 @@ def build_bvh(lo, hi, *, width=WIDTH, max_leaf=MAX_LEAF, n_bins=N_BINS,
         raise ValueError(f"max_leaf must be in 1..{1 << LEAF_BITS}")
     if lo.shape[0] >= 1 << (31 - LEAF_BITS):
         raise ValueError("too many primitives for the leaf encoding")
-    b_lo, b_hi, first, second, count, order, n_nodes = _build_binary(
-        lo, hi, max_leaf, n_bins, c_trav, c_isect, block)
-    bounds, child, depth = _collapse(b_lo, b_hi, first, second, count, max(n_nodes, 1), width)
-    bounds = _round_outward(bounds)
-    if (width - 1) * depth + 2 > STACK_SIZE:  # the last entry is a scratch slot
+    # The SAH tree; if it is too deep for the traversal stack (a chain of nested boxes,
+    # each split off the rest), build again with the binary depth limited.
+    for max_depth in (1 << 30, max_binary_depth(width)):
+        b_lo, b_hi, first, second, count, order, n_nodes = _build_binary(
+            lo, hi, max_leaf, n_bins, c_trav, c_isect, block, max_depth)
+        bounds, child, depth = _collapse(b_lo, b_hi, first, second, count, max(n_nodes, 1), width)
+        if _fits_stack(depth, width):
+            break
+    else:  # only for width > 4 and more primitives than halving can fit in that depth
         raise ValueError(f"BVH too deep ({depth} levels) for the traversal stack")
+    bounds = _round_outward(bounds)
     return BVH(bounds=bounds, child=child, prim_order=order, depth=int(depth))
 
 

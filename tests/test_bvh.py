@@ -164,6 +164,59 @@ def test_every_node_contains_its_children_and_primitives(seed, n, width, dup):
     assert bvh.bounds.shape == (len(bvh.child), 6, width)
 
 
+def nested_triangles(n, ratio, rng):
+    """n triangles sharing the corner at the origin, each `ratio` times the size of the one
+    before, tilted at random: nested boxes, which the SAH splits one off the rest at a
+    time, a chain about as deep as there are triangles."""
+    s = ratio ** np.arange(n)
+    tilt = rng.random((n, 2))
+    v = np.zeros((n, 3, 3))
+    v[:, 1] = s[:, None] * np.stack([np.ones(n), np.zeros(n), tilt[:, 0]], 1)
+    v[:, 2] = s[:, None] * np.stack([np.zeros(n), np.ones(n), tilt[:, 1]], 1)
+    return v.reshape(-1, 3), np.arange(3 * n, dtype=np.int32).reshape(-1, 3), s
+
+
+def sah_depth(lo, hi, width, max_leaf, block):
+    """Levels of the SAH tree without the depth limit (what build_bvh tries first)."""
+    b_lo, b_hi, first, second, count, _, n_nodes = B._build_binary(
+        lo, hi, max_leaf, B.N_BINS, B.C_TRAV, B.C_ISECT, block, 1 << 30)
+    return B._collapse(b_lo, b_hi, first, second, count, max(n_nodes, 1), width)[2]
+
+
+@pytest.mark.parametrize("width", [2, 4])
+def test_a_chain_of_nested_triangles_too_deep_for_the_stack_is_rebuilt_within_it(width):
+    rng = np.random.default_rng(7)
+    v, f, s = nested_triangles(1000, 0.9, rng)
+    lo, hi = v.reshape(-1, 3, 3).min(1), v.reshape(-1, 3, 3).max(1)
+    if width == 4:  # the SAH alone used to raise "BVH too deep"
+        assert not B._fits_stack(sah_depth(lo, hi, 4, 1, B.LANES), 4)
+    mesh = B.build_mesh_bvh(v, f, width=width, max_leaf=1)
+    assert B._fits_stack(mesh.bvh.depth, width)
+    # rays at every scale of the chain: from and towards points as small as its triangles
+    p = B.pack_meshes([mesh])
+    scale = s[rng.integers(0, 1000, 3000)][:, None]
+    o = scale * rng.uniform(-1.0, 2.0, (3000, 3))
+    d = scale * rng.uniform(0.0, 1.0, (3000, 3)) - o
+    tm = np.full(3000, np.inf)
+    a = closest(p, o, d, tm)
+    assert_same_closest(a, brute(p, o, d, tm))
+    assert (a[1] >= 0).mean() > 0.2  # 30%: the test has hits to compare
+    hit, _, _ = B.intersect_any_batch(o, d, tm, *p.arrays, 0)
+    np.testing.assert_array_equal(hit, a[1] >= 0)
+
+
+def test_a_chain_of_nested_instance_boxes_builds_one_per_leaf_within_the_stack():
+    n = 1000
+    s = 0.9 ** np.arange(n)
+    lo, hi = np.zeros((n, 3)), np.stack([s, s, s], 1)
+    assert not B._fits_stack(sah_depth(lo, hi, 4, 1, 1), 4)
+    bvh = B.build_bvh(lo, hi, max_leaf=1)   # the top level's settings (compile/world.py)
+    assert B._fits_stack(bvh.depth, 4)
+    seen = []
+    _check_node(bvh, 0, -np.inf, np.inf, seen, lo, hi)
+    assert sorted(seen) == list(range(n))
+
+
 def test_packed_meshes_report_original_face_index_per_mesh():
     rng = np.random.default_rng(5)
     meshes, raw = [], []
