@@ -318,7 +318,10 @@ def intersect_closest(rays: RayBatch, geometry: tuple, use_bounds: bool) -> tupl
 
 
 def intersect_any(rays: RayBatch, geometry: tuple, use_bounds: bool) -> tuple[np.ndarray, int, int]:
-    """Whether anything blocks each ray before its t_max (shadow rays)."""
+    """Whether anything blocks each ray before its t_max: the shadow-ray query over a
+    stored batch. The renderer's shadow rays are made and traced in one kernel instead
+    (`shading/lights.py: cast_shadow_rays`, through the same `trace_packet` and
+    `trace_ray`); tests check that against this, with -n."""
     hits, box_tests, prim_tests = _trace(rays, geometry, use_bounds, True)
     return hits.inst >= 0, box_tests, prim_tests
 

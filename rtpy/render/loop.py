@@ -1,7 +1,7 @@
 """The wavefront loop: the image in 20 bands of rows, each traced as one wave.
 
     generate_camera_rays → intersect_closest → (misses) add_background
-                         → surface_frames → spawn_shadow_rays → intersect_any
+                         → surface_frames → cast_shadow_rays
                          → shade_direct → spawn_refracted_rays, spawn_reflected_rays
                          → compact → (next bounce: intersect_closest ...)
 
@@ -19,14 +19,14 @@ import numpy as np
 from ..compile.world import World, build_world
 from ..scene.job import RenderJob
 from ..shading.background import add_background
-from ..shading.lights import spawn_shadow_rays, visible_fraction
+from ..shading.lights import cast_shadow_rays
 from ..shading.phong import shade_direct
 from ..shading.secondary import spawn_reflected_rays, spawn_refracted_rays
 from ..shading.surface import surface_frames
 from .camera_rays import generate_camera_rays
 from .accumulate import accumulate
 from .film import PngStream
-from .intersect import intersect_any, intersect_closest
+from .intersect import intersect_closest
 from .options import RenderOptions
 from .progress import Progress
 from .records import RayBatch, concatenate
@@ -120,15 +120,12 @@ def trace(rays: RayBatch, world: World, stages: Stages, options: RenderOptions,
             surfaces = surface_frames(rays, hits, world, options.smooth)
         visible = np.ones((surfaces.size, world.n_lights))
         if stages.shadows:
-            with stats.stage("spawn_shadow_rays"):
-                shadow_rays, index, counts = spawn_shadow_rays(
-                    surfaces, rays.path[surfaces.ray], bounce, world, options.shadow_grid)
-            stats.shadow_rays += shadow_rays.size
-            with stats.stage("intersect_any"):
-                occluded, box_tests, prim_tests = intersect_any(shadow_rays, world.geometry,
-                                                                options.use_bounds)
+            with stats.stage("cast_shadow_rays"):
+                visible, n_shadow, box_tests, prim_tests = cast_shadow_rays(
+                    surfaces, rays.path[surfaces.ray], bounce, world, options.shadow_grid,
+                    options.use_bounds)
+            stats.shadow_rays += n_shadow
             stats.count_tests(box_tests, prim_tests)
-            visible = visible_fraction(surfaces.size, index, occluded, counts)
         secondary = bounce < options.depth and (stages.reflection or stages.refraction)
         with stats.stage("shade_direct"):
             colour = shade_direct(surfaces, visible, world, combine=secondary)

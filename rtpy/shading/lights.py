@@ -6,15 +6,22 @@ jitter, so the visible fraction V ∈ [0, 1] is the share of unblocked samples.
 -s 1 aims at the centre (a hard shadow, like a point light there); -s 0 casts
 no rays and leaves plane lights unshadowed. Samples behind the surface count as
 blocked. Shadow rays stop just short of the light: lights are not geometry.
+
+The rays are made and traced in one stage (`cast_shadow_rays`), four at a time, and
+never stored: a shadow ray is used once, only to say whether it reaches its light.
 """
 import math
 
 import numpy as np
 from numba import prange
 
-from ..jit import inline_scalar, kernel, scalar
-from ..render.records import RayBatch, SurfaceBatch
+from ..bvh import PACKET, _coherent
+from ..jit import inline_scalar, kernel
+from ..render.intersect import trace_packet, trace_ray
+from ..render.records import SurfaceBatch
 from ..render.sampling import uniform
+
+CHUNK = 64  # surface points per task of `_shadow_kernel` (its scratch is made once per task)
 
 
 def samples_per_light(world, grid: int) -> np.ndarray:
@@ -49,96 +56,111 @@ def _faces(n, ng, s, lx, ly, lz):
             and ng[s, 0] * lx + ng[s, 1] * ly + ng[s, 2] * lz > 0.0)
 
 
-@kernel
-def _count_kernel(p, n, ng, scale, path, bounce, corner, edge1, edge2, is_area, grid,
-                  first_sample, count):
-    """Pass 1: how many shadow rays each surface point s casts to each light k, count[k, s]."""
-    for s in prange(p.shape[0]):
-        for k in range(corner.shape[0]):
-            c = 0
-            for j in range(first_sample[k + 1] - first_sample[k]):
-                ox, oy, oz, lx, ly, lz = _to_sample(p, ng, scale, s, path, bounce, corner, edge1,
-                                                    edge2, is_area, grid, k, j)
-                c += _faces(n, ng, s, lx, ly, lz)
-            count[k, s] = c
+@inline_scalar
+def _trace_queued(geometry, packets, use_bounds, m, origin, direction, t_max, owner, k,
+                  reached, t, inst, prim, b1, b2, boxes, prims):
+    """Trace the m <= PACKET shadow rays queued in origin, direction, t_max (owner: the
+    surface point of each) to light k, as one packet when there are PACKET of them and
+    they may share a walk (`bvh._coherent`), else one by one; reached[owner, k] += 1 for
+    each that nothing blocks. Returns (box tests, primitive tests)."""
+    n_box = 0
+    n_prim = 0
+    if packets and m == PACKET and _coherent(origin, direction, t_max, 0):
+        trace_packet(geometry, True, origin, direction, t_max, 0, t, inst, prim, b1, b2,
+                     boxes, prims)
+        for q in range(PACKET):
+            n_box += boxes[q]
+            n_prim += prims[q]
+    else:
+        for q in range(m):
+            _, inst[q], _, _, _, nb, npr = trace_ray(
+                geometry, use_bounds, True, origin[q, 0], origin[q, 1], origin[q, 2],
+                direction[q, 0], direction[q, 1], direction[q, 2], t_max[q])
+            n_box += nb
+            n_prim += npr
+    for q in range(m):
+        if inst[q] < 0:
+            reached[owner[q], k] += 1.0
+    return n_box, n_prim
 
 
 @kernel
-def _fill_kernel(p, n, ng, scale, path, bounce, corner, edge1, edge2, is_area, grid,
-                 first_sample, start, origin, direction, t_max, sample):
-    """Pass 2: write the rays of surface s to light k from row start[k, s] on, with their
-    dense sample index s·S + first_sample[k] + j."""
-    per_surface = first_sample[corner.shape[0]]
-    for s in prange(p.shape[0]):
+def _shadow_kernel(p, n, ng, scale, path, bounce, corner, edge1, edge2, is_area, grid,
+                   first_sample, geometry, use_bounds, reached, cast, box_tests, prim_tests):
+    """For each light k and each surface point s of a chunk of CHUNK points, the shadow
+    rays of the samples s faces, queued in that order and traced four at a time
+    (`_trace_queued`): consecutive rays leave one point for one plane light, or
+    neighbouring points for one light, and go as packets. reached[s, k] counts those
+    that reach the light; cast, box_tests and prim_tests get each chunk's totals."""
+    n_points = p.shape[0]
+    packets = use_bounds and geometry[3].shape[2] == PACKET and geometry[6].shape[2] == PACKET
+    for c in prange((n_points + CHUNK - 1) // CHUNK):
+        origin = np.empty((PACKET, 3))
+        direction = np.empty((PACKET, 3))
+        t_max = np.empty(PACKET)
+        owner = np.empty(PACKET, np.int64)
+        t = np.empty(PACKET)
+        inst = np.empty(PACKET, np.int32)
+        prim = np.empty(PACKET, np.int32)
+        b1 = np.empty(PACKET)
+        b2 = np.empty(PACKET)
+        boxes = np.empty(PACKET, np.int64)
+        prims = np.empty(PACKET, np.int64)
+        n_cast = 0
+        n_box = 0
+        n_prim = 0
         for k in range(corner.shape[0]):
-            r = start[k, s]
-            for j in range(first_sample[k + 1] - first_sample[k]):
-                ox, oy, oz, lx, ly, lz = _to_sample(p, ng, scale, s, path, bounce, corner, edge1,
-                                                    edge2, is_area, grid, k, j)
-                if not _faces(n, ng, s, lx, ly, lz):
-                    continue
-                d = math.sqrt(lx * lx + ly * ly + lz * lz)
-                origin[r, 0], origin[r, 1], origin[r, 2] = ox, oy, oz
-                direction[r, 0], direction[r, 1], direction[r, 2] = lx / d, ly / d, lz / d
-                t_max[r] = d * (1.0 - 1e-9)  # stop short of the light itself
-                sample[r] = s * per_surface + first_sample[k] + j
-                r += 1
+            m = 0
+            for s in range(c * CHUNK, min((c + 1) * CHUNK, n_points)):
+                for j in range(first_sample[k + 1] - first_sample[k]):
+                    ox, oy, oz, lx, ly, lz = _to_sample(p, ng, scale, s, path, bounce, corner,
+                                                        edge1, edge2, is_area, grid, k, j)
+                    if not _faces(n, ng, s, lx, ly, lz):
+                        continue
+                    d = math.sqrt(lx * lx + ly * ly + lz * lz)
+                    origin[m, 0], origin[m, 1], origin[m, 2] = ox, oy, oz
+                    direction[m, 0], direction[m, 1], direction[m, 2] = lx / d, ly / d, lz / d
+                    t_max[m] = d * (1.0 - 1e-9)  # stop short of the light itself
+                    owner[m] = s
+                    m += 1
+                    if m == PACKET:
+                        nb, npr = _trace_queued(geometry, packets, use_bounds, m, origin,
+                                                direction, t_max, owner, k, reached, t, inst,
+                                                prim, b1, b2, boxes, prims)
+                        n_cast += m
+                        n_box += nb
+                        n_prim += npr
+                        m = 0
+            if m > 0:
+                nb, npr = _trace_queued(geometry, packets, use_bounds, m, origin, direction,
+                                        t_max, owner, k, reached, t, inst, prim, b1, b2,
+                                        boxes, prims)
+                n_cast += m
+                n_box += nb
+                n_prim += npr
+        cast[c] = n_cast
+        box_tests[c] = n_box
+        prim_tests[c] = n_prim
 
 
-def spawn_shadow_rays(surfaces: SurfaceBatch, paths: np.ndarray, bounce: int, world,
-                      grid: int) -> tuple[RayBatch, np.ndarray, np.ndarray]:
-    """Shadow rays of every surface point to every light sample it faces, written
-    compactly in two passes (count, then fill) so no dense buffer of all the
-    samples is ever gathered. They are written light by light (all the rays to
-    light 0, in the order of the surface points, then light 1's, ...): consecutive
-    rays then leave nearby points for one light, and go as packets
-    (render/intersect.py, `bvh._coherent`).
-
-    Returns the rays, the dense index (surface·S + sample) of each ray, and the
-    per-light sample counts (S = their sum)."""
+def cast_shadow_rays(surfaces: SurfaceBatch, paths: np.ndarray, bounce: int, world,
+                     grid: int, use_bounds: bool) -> tuple[np.ndarray, int, int, int]:
+    """V (n_surfaces, L): the share of each light's samples that reach it from each
+    surface point (a sample behind the surface, never cast, counts as blocked; a light
+    of no samples, -s 0, as seen). Also returns the number of shadow rays cast and
+    their box and primitive tests. Each ray is made, traced (`render/intersect.py:
+    trace_packet`, `trace_ray`, as shadow rays: the first hit before t_max blocks it)
+    and counted in one kernel; none is stored."""
     counts = samples_per_light(world, grid)
     first = np.concatenate([[0], np.cumsum(counts)])
-    light = (paths, bounce, world.light_corner, world.light_edge1, world.light_edge2,
-             world.light_is_area, grid, first)
-    per_light = np.empty((counts.size, surfaces.size), np.int64)
-    _count_kernel(surfaces.p, surfaces.n, surfaces.ng, surfaces.scale, *light, per_light)
-    ends = np.cumsum(per_light).reshape(per_light.shape)  # light-major, as per_light is laid out
-    start = ends - per_light
-    total = int(ends[-1, -1]) if ends.size else 0
-    origin, direction = np.empty((total, 3)), np.empty((total, 3))
-    t_max, sample = np.empty(total), np.empty(total, np.int64)
-    _fill_kernel(surfaces.p, surfaces.n, surfaces.ng, surfaces.scale, *light, start,
-                 origin, direction, t_max, sample)
-    # shadow rays carry no radiance and spawn nothing: their weight and path are
-    # read-only views of one value, not (total, 3) and (total,) buffers filled per band
-    rays = RayBatch(origin, direction, t_max, sample, np.broadcast_to(1.0, (total, 3)),
-                    np.broadcast_to(np.int64(0), (total,)))
-    return rays, sample, counts
-
-
-@scalar
-def _count_reached(index, occluded, first, reached):
-    """reached[s, k] += 1 for every shadow ray that reaches its light: ray r has the
-    dense sample index s·S + first[k] + j. Serial: rays of one surface point are
-    scattered over the wave (light by light), so two threads could add to one entry."""
-    per_surface = first[first.shape[0] - 1]
-    for r in range(index.shape[0]):
-        if occluded[r]:
-            continue
-        s = index[r] // per_surface
-        j = index[r] - s * per_surface
-        k = 0
-        while j >= first[k + 1]:
-            k += 1
-        reached[s, k] += 1.0
-
-
-def visible_fraction(n_surfaces: int, index: np.ndarray, occluded: np.ndarray,
-                     counts: np.ndarray) -> np.ndarray:
-    """V (n_surfaces, L): the share of each light's samples that reach it (a sample
-    behind the surface, never cast, counts as blocked; a light of no samples, -s 0, as
-    seen)."""
-    first = np.concatenate([[0], np.cumsum(counts)])
-    reached = np.zeros((n_surfaces, counts.size))
-    _count_reached(index, occluded, first, reached)
-    return np.where(counts > 0, reached / np.maximum(counts, 1), 1.0)
+    reached = np.zeros((surfaces.size, counts.size))
+    n_chunks = (surfaces.size + CHUNK - 1) // CHUNK
+    cast = np.zeros(n_chunks, np.int64)
+    box_tests = np.zeros(n_chunks, np.int64)
+    prim_tests = np.zeros(n_chunks, np.int64)
+    _shadow_kernel(surfaces.p, surfaces.n, surfaces.ng, surfaces.scale, paths, bounce,
+                   world.light_corner, world.light_edge1, world.light_edge2,
+                   world.light_is_area, grid, first, world.geometry, use_bounds, reached,
+                   cast, box_tests, prim_tests)
+    visible = np.where(counts > 0, reached / np.maximum(counts, 1), 1.0)
+    return visible, int(cast.sum()), int(box_tests.sum()), int(prim_tests.sum())

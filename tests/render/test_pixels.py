@@ -143,7 +143,7 @@ def test_background_is_a_gradient_and_known_at_a_pixel(tmp_path):
         np.testing.assert_allclose(image[y, 3], background(pixel_ray(3, y)), rtol=1e-12)
     assert not np.allclose(image[0, 0], image[8, 0])  # not a flat colour
     assert pixel_ray(3, 0)[1] > 0 > pixel_ray(3, 8)[1]  # (sky and ground both checked)
-    assert stats.shadow_rays == 0 and "intersect_any" not in stats.stages_ran
+    assert stats.shadow_rays == 0 and "cast_shadow_rays" not in stats.stages_ran
 
 
 def test_statistics_count_rays_and_tests(tmp_path):

@@ -11,8 +11,8 @@ from rtpy.render.loop import render
 from rtpy.render.options import RenderOptions
 from rtpy.render.records import RayBatch
 from rtpy.compile.world import build_world
-from rtpy.render.intersect import intersect_any, intersect_closest
-from rtpy.shading.lights import spawn_shadow_rays, visible_fraction
+from rtpy.render.intersect import intersect_closest
+from rtpy.shading.lights import cast_shadow_rays
 from rtpy.shading.secondary import spawn_refracted_rays
 from rtpy.shading.surface import surface_frames
 
@@ -194,9 +194,8 @@ def floor_visibility(tmp_path, xs, grid):
     hits, *_ = intersect_closest(rays, world.geometry, True)
     surfaces = surface_frames(rays, hits, world, False)
     np.testing.assert_allclose(surfaces.p[:, 1], 0.0, atol=1e-12)
-    shadow, index, counts = spawn_shadow_rays(surfaces, rays.path, 0, world, grid)
-    occluded, *_ = intersect_any(shadow, world.geometry, True)
-    return visible_fraction(n, index, occluded, counts)[:, 0]
+    visible, *_ = cast_shadow_rays(surfaces, rays.path, 0, world, grid, True)
+    return visible[:, 0]
 
 
 def test_penumbra_width_matches_geometry(tmp_path):

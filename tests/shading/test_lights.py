@@ -1,28 +1,111 @@
-"""Visible fractions from shadow rays, against the dense reference they replace."""
+"""Shadow rays: cast_shadow_rays against each sample's ray built here and traced alone
+by brute force (-n)."""
 import numpy as np
-from hypothesis import given, settings, strategies as st
+import pytest
 
-from rtpy.shading.lights import visible_fraction
+from rtpy.compile.world import build_world
+from rtpy.lua.runtime import load_scene
+from rtpy.render.intersect import intersect_any, intersect_closest
+from rtpy.render.records import RayBatch
+from rtpy.render.sampling import uniform
+from rtpy.shading.lights import CHUNK, cast_shadow_rays, samples_per_light
+from rtpy.shading.surface import surface_frames
+
+# A floor under spheres and a tetrahedron, lit by a plane light and a point light.
+SCENE = """
+root = gr.node('root')
+grey = gr.material({0.5, 0.5, 0.5}, {0, 0, 0}, 0)
+f = gr.cube('floor')
+f:scale(20, 1, 20)
+f:translate(-10, -1, -10)
+f:set_material(grey)
+root:add_child(f)
+for i = 0, 5 do
+  s = gr.sphere('s' .. i)
+  s:scale(0.4, 0.4, 0.4)
+  s:translate(-2.5 + i, 1 + 0.3 * i, 0.5 * (i % 3) - 0.5)
+  s:set_material(grey)
+  root:add_child(s)
+end
+t = gr.mesh('tetra', {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}},
+            {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}})
+t:translate(-0.5, 0.5, 1.5)
+t:set_material(grey)
+root:add_child(t)
+lamp = gr.planelight({-1, 4, -1}, {1, 4, -1}, {-1, 4, 1}, {1, 1, 1}, {1, 0, 0})
+bulb = gr.light({3, 3, 2}, {1, 1, 1}, {1, 0, 0})
+gr.render(root, 'out.png', 8, 8, {0, 10, 0}, {0, -1, 0}, {0, 0, -1}, 30, {0, 0, 0}, {lamp, bulb})
+"""
 
 
-@settings(max_examples=40, deadline=None)
-@given(seed=st.integers(0, 2 ** 32 - 1), n=st.integers(0, 30),
-       counts=st.lists(st.sampled_from([0, 1, 4, 9]), min_size=1, max_size=4))
-def test_visible_fraction_is_the_share_of_each_lights_samples_that_reach_it(seed, n, counts):
-    # some samples are never cast (behind the surface: blocked), the rest blocked or not,
-    # in any order (they come light by light); a light of no samples (-s 0) is seen
+def world_and_surfaces(tmp_path, n=700, seed=3):
+    """The scene's world and the surface points that n rays straight down meet (more than
+    ten chunks of the kernel, so its tasks and their boundaries are exercised)."""
+    (tmp_path / "scene.lua").write_text(SCENE)
+    # (tables for gr.mesh read as the 2005 framework; the transforms here are 2015 order)
+    world = build_world(load_scene(tmp_path / "scene.lua", era="2015", echo=lambda *a: None)[0])
     rng = np.random.default_rng(seed)
-    counts = np.array(counts, np.int64)
-    per_surface = int(counts.sum())
-    cast = rng.random(n * per_surface) < 0.8
-    index = rng.permutation(np.flatnonzero(cast))
-    occluded = rng.random(index.size) < 0.5
-    dense = np.zeros(n * per_surface)
-    dense[index] = ~occluded
-    dense = dense.reshape(n, per_surface)
-    first = np.concatenate([[0], np.cumsum(counts)])
-    want = np.ones((n, counts.size))
-    for k, c in enumerate(counts):
-        if c:
-            want[:, k] = dense[:, first[k]:first[k + 1]].mean(axis=1)
-    np.testing.assert_array_equal(visible_fraction(n, index, occluded, counts), want)
+    xz = rng.uniform(-4, 4, (n, 2))
+    origin = np.stack([xz[:, 0], np.full(n, 6.0), xz[:, 1]], axis=1)
+    down = np.tile([0.0, -1.0, 0.0], (n, 1))
+    rays = RayBatch(origin, down, np.full(n, np.inf), np.arange(n, dtype=np.int64),
+                    np.ones((n, 3)), rng.integers(0, 2 ** 40, n))
+    hits, *_ = intersect_closest(rays, world.geometry, True)
+    surfaces = surface_frames(rays, hits, world, False)
+    assert surfaces.size == n
+    return world, surfaces, rays.path[surfaces.ray]
+
+
+def reference(world, surfaces, paths, bounce, grid):
+    """V by hand: every sample's ray from p + scale·n_g, kept where both normals face it,
+    traced alone by brute force; and the number of rays."""
+    counts = samples_per_light(world, grid)
+    p, n, ng, scale = surfaces.p, surfaces.n, surfaces.ng, surfaces.scale
+    o = p + scale[:, None] * ng
+    visible = np.ones((surfaces.size, counts.size))
+    cast = 0
+    for k, count in enumerate(counts):
+        if count == 0:
+            continue
+        reached = np.zeros(surfaces.size)
+        for j in range(count):
+            if world.light_is_area[k] and grid > 1:
+                u = np.array([(j % grid + uniform(q, 1024 * bounce + k, 2 * j)) / grid for q in paths])
+                v = np.array([(j // grid + uniform(q, 1024 * bounce + k, 2 * j + 1)) / grid for q in paths])
+            else:
+                u = v = np.full(surfaces.size, 0.5 if world.light_is_area[k] else 0.0)
+            c, e1, e2 = world.light_corner[k], world.light_edge1[k], world.light_edge2[k]
+            lx, ly, lz = (c[a] + u * e1[a] + v * e2[a] - o[:, a] for a in range(3))
+            faces = ((n[:, 0] * lx + n[:, 1] * ly + n[:, 2] * lz > 0)
+                     & (ng[:, 0] * lx + ng[:, 1] * ly + ng[:, 2] * lz > 0))
+            d = np.sqrt(lx * lx + ly * ly + lz * lz)
+            idx = np.flatnonzero(faces)
+            rays = RayBatch(o[idx], np.stack([lx, ly, lz], 1)[idx] / d[idx, None],
+                            d[idx] * (1.0 - 1e-9), idx.astype(np.int64), np.ones((idx.size, 3)),
+                            idx.astype(np.int64))
+            blocked, _, _ = intersect_any(rays, world.geometry, False)
+            reached[idx[~blocked]] += 1
+            cast += idx.size
+        visible[:, k] = reached / count
+    return visible, cast
+
+
+@pytest.mark.parametrize("grid", [0, 1, 3, 4])
+@pytest.mark.parametrize("use_bounds", [True, False])
+def test_visible_fractions_are_those_of_every_samples_ray_traced_alone(tmp_path, grid, use_bounds):
+    world, surfaces, paths = world_and_surfaces(tmp_path)
+    assert surfaces.size > 10 * CHUNK
+    want, want_cast = reference(world, surfaces, paths, 2, grid)
+    visible, cast, box_tests, prim_tests = cast_shadow_rays(surfaces, paths, 2, world, grid,
+                                                            use_bounds)
+    np.testing.assert_array_equal(visible, want)
+    assert cast == want_cast
+    assert prim_tests > 0 and (box_tests > 0) == use_bounds
+    # the scene has shadows, penumbrae and lit points, for both lights
+    for k in range(2):
+        if k == 0 and grid == 0:
+            assert (visible[:, 0] == 1).all()  # -s 0: the plane light casts no rays
+            continue
+        assert (visible[:, k] == 0).any() and (visible[:, k] == 1).any()
+    if grid >= 3:
+        assert ((visible[:, 0] > 0) & (visible[:, 0] < 1)).any()
