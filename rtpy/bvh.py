@@ -130,9 +130,10 @@ def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect, block, max_depth):
     """Binned-SAH binary BVH. Node i: box (b_lo[i], b_hi[i]); count[i] > 0 is a leaf over
     order[first[i] : first[i] + count[i]], else children first[i], second[i].
 
-    No leaf lies deeper than `max_depth` levels (the root is level 1): a node whose
-    primitives could not all be split in halves within that depth is split at the median
-    centroid instead of by the SAH (docs/bvh.md, "Depth")."""
+    No leaf lies deeper than `max_depth` levels (the root is level 1) if halving the
+    root's n primitives fits, 1 + ceil(log2 n) <= max_depth: a node whose primitives
+    could not all be split in halves within that depth is split at the median centroid
+    instead of by the SAH (docs/bvh.md, "Depth")."""
     n = lo.shape[0]
     order = np.arange(n).astype(np.int32)
     # boxes and centroids are permuted along with `order`, so every scan below reads

@@ -183,13 +183,14 @@ def sah_depth(lo, hi, width, max_leaf, block):
     return B._collapse(b_lo, b_hi, first, second, count, max(n_nodes, 1), width)[2]
 
 
-@pytest.mark.parametrize("width", [2, 4])
+@pytest.mark.parametrize("width", [2, 4, 8])
 def test_a_chain_of_nested_triangles_too_deep_for_the_stack_is_rebuilt_within_it(width):
     rng = np.random.default_rng(7)
     v, f, s = nested_triangles(1000, 0.9, rng)
     lo, hi = v.reshape(-1, 3, 3).min(1), v.reshape(-1, 3, 3).max(1)
-    if width == 4:  # the SAH alone used to raise "BVH too deep"
-        assert not B._fits_stack(sah_depth(lo, hi, 4, 1, B.LANES), 4)
+    # the SAH alone: 56 levels, too deep for 4 and 8 wide trees (it used to raise "BVH too
+    # deep"), within the 126 levels a binary tree may have, so that one is built once
+    assert B._fits_stack(sah_depth(lo, hi, width, 1, B.LANES), width) == (width == 2)
     mesh = B.build_mesh_bvh(v, f, width=width, max_leaf=1)
     assert B._fits_stack(mesh.bvh.depth, width)
     # rays at every scale of the chain: from and towards points as small as its triangles
@@ -203,6 +204,51 @@ def test_a_chain_of_nested_triangles_too_deep_for_the_stack_is_rebuilt_within_it
     assert (a[1] >= 0).mean() > 0.2  # 30%: the test has hits to compare
     hit, _, _ = B.intersect_any_batch(o, d, tm, *p.arrays, 0)
     np.testing.assert_array_equal(hit, a[1] >= 0)
+
+
+def subtree_ranges(first, second, count, n_nodes):
+    """Per node of `_build_binary`'s tree: its level (root 1) and the range [s, e) of
+    primitive slots its leaves hold (children are numbered after their parents)."""
+    level = np.zeros(n_nodes, np.int64)
+    level[0] = 1
+    for i in range(n_nodes):
+        if count[i] == 0:
+            level[first[i]] = level[second[i]] = level[i] + 1
+    s, e = np.zeros(n_nodes, np.int64), np.zeros(n_nodes, np.int64)
+    for i in range(n_nodes - 1, -1, -1):
+        if count[i] > 0:
+            s[i], e[i] = first[i], first[i] + count[i]
+        else:
+            s[i], e[i] = s[first[i]], e[second[i]]
+    return level, s, e
+
+
+@pytest.mark.parametrize("max_depth", [12, 20, 42])
+def test_no_leaf_lies_below_the_depth_limit_and_the_nodes_near_it_split_at_the_median(max_depth):
+    rng = np.random.default_rng(max_depth)
+    n = 1000
+    size = 0.9 ** rng.permutation(n)  # the chain of nested boxes, in shuffled order
+    lo = rng.normal(scale=1e-3, size=(n, 3)) * size[:, None]
+    hi = lo + size[:, None] * rng.uniform(0.5, 1.0, (n, 3))
+    b_lo, b_hi, first, second, count, order, n_nodes = B._build_binary(
+        lo, hi, 1, B.N_BINS, B.C_TRAV, B.C_ISECT, 1, max_depth)
+    level, s, e = subtree_ranges(first, second, count, n_nodes)
+    leaf = count[:n_nodes] > 0
+    assert level[leaf].max() == max_depth  # the chain reaches the limit, and no deeper
+    assert sorted(order) == list(range(n))
+    cen = 0.5 * (lo + hi)[order]
+    medians = 0
+    for i in np.flatnonzero(~leaf):
+        m = e[i] - s[i]
+        if level[i] + math.ceil(math.log2(m)) < max_depth:
+            continue  # an SAH split
+        medians += 1
+        mid = s[first[i]], e[first[i]]
+        assert mid == (s[i], (s[i] + e[i]) // 2)  # the left child holds the lower half ...
+        c = cen[s[i]:e[i]]
+        a = np.argmax(c.max(0) - c.min(0))  # ... of the centroids along the longest axis
+        assert c[: m // 2, a].max() <= c[m // 2:, a].min()
+    assert medians > 10
 
 
 def test_a_chain_of_nested_instance_boxes_builds_one_per_leaf_within_the_stack():

@@ -7,7 +7,6 @@ import sys
 import textwrap
 from pathlib import Path
 
-import pytest
 
 from rtpy import jit
 
@@ -23,6 +22,11 @@ MODULE = textwrap.dedent("""\
     @scalar
     def twice(x):
         return 2 * x
+
+
+    @scalar
+    def thrice(x):  # its cache is disabled before its first call
+        return 3 * x
 
 
     @kernel
@@ -41,12 +45,17 @@ SCRIPT = textwrap.dedent("""\
     sys.path.insert(0, sys.argv[1])
     from numba.core.registry import cpu_target
     import cached_kernels as m
+    cache_path = m.squares_doubled.stats.cache_path  # before the cache is opened
+    m.thrice._cache.disable()
     values = m.squares_doubled(5).tolist()
     refreshed = len(cpu_target.target_context._registries) > 0
+    m.thrice(2.0)
     print(json.dumps({
         "values": values,
         "refreshed_before_compiling": refreshed,
         "hits": sum(m.squares_doubled.stats.cache_hits.values()),
+        "cache_path": cache_path,
+        "disabled_hits": sum(m.thrice.stats.cache_hits.values()),
         "twice": m.twice({"int": int, "float": float}[sys.argv[2]](1.25)),
         "refreshed_after_compiling": len(cpu_target.target_context._registries) > 0,
     }))
@@ -62,7 +71,12 @@ def _run(folder: Path, cache: Path, signature_type: str) -> dict:
     return json.loads(done.stdout.splitlines()[-1])
 
 
-@pytest.mark.skipif(not jit._WARM_START, reason="this numba lacks the cache internals rtpy.jit uses")
+def test_this_numba_has_the_cache_internals_the_warm_start_uses():
+    # without them rtpy still runs (plain numba caching), 0.13 s slower per start: a new
+    # numba that moved them should be noticed, not silently accepted
+    assert jit._WARM_START
+
+
 def test_a_cached_kernel_loads_without_the_registry_refresh_and_computes_the_same(tmp_path):
     (tmp_path / "cached_kernels.py").write_text(MODULE)
     cold = _run(tmp_path, tmp_path / "cache", "int")
@@ -72,6 +86,9 @@ def test_a_cached_kernel_loads_without_the_registry_refresh_and_computes_the_sam
     assert cold["hits"] == 0 and cold["refreshed_before_compiling"]
     assert warm["hits"] == 1 and not warm["refreshed_before_compiling"]
     assert cold["twice"] == 2 and warm["twice"] == 2.5 and warm["refreshed_after_compiling"]
+    # opened late, the cache still says where it is, and a disabled one neither saves nor loads
+    assert Path(warm["cache_path"]).is_relative_to(tmp_path / "cache")
+    assert cold["disabled_hits"] == warm["disabled_hits"] == 0
 
 
 def test_without_the_jit_the_decorators_return_the_plain_function():

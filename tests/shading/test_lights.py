@@ -56,18 +56,20 @@ def world_and_surfaces(tmp_path, n=700, seed=3):
     return world, surfaces, rays.path[surfaces.ray]
 
 
-def reference(world, surfaces, paths, bounce, grid):
+def reference(world, surfaces, paths, bounce, grid, use_bounds):
     """V by hand: every sample's ray from p + scale·n_g, kept where both normals face it,
-    traced alone by brute force; and the number of rays."""
+    and traced as a stored batch (`intersect_any`) per light and per chunk of CHUNK
+    points, in the order point, sample: the batches the kernel's tasks queue, so that
+    their packets and box tests are the same. Returns V, the rays, box and primitive tests."""
     counts = samples_per_light(world, grid)
     p, n, ng, scale = surfaces.p, surfaces.n, surfaces.ng, surfaces.scale
     o = p + scale[:, None] * ng
     visible = np.ones((surfaces.size, counts.size))
-    cast = 0
+    cast = boxes = prims = 0
     for k, count in enumerate(counts):
         if count == 0:
             continue
-        reached = np.zeros(surfaces.size)
+        rays = []  # (point, origin, unnormalised direction) per facing sample, point-major
         for j in range(count):
             if world.light_is_area[k] and grid > 1:
                 u = np.array([(j % grid + uniform(q, 1024 * bounce + k, 2 * j)) / grid for q in paths])
@@ -78,16 +80,26 @@ def reference(world, surfaces, paths, bounce, grid):
             lx, ly, lz = (c[a] + u * e1[a] + v * e2[a] - o[:, a] for a in range(3))
             faces = ((n[:, 0] * lx + n[:, 1] * ly + n[:, 2] * lz > 0)
                      & (ng[:, 0] * lx + ng[:, 1] * ly + ng[:, 2] * lz > 0))
-            d = np.sqrt(lx * lx + ly * ly + lz * lz)
-            idx = np.flatnonzero(faces)
-            rays = RayBatch(o[idx], np.stack([lx, ly, lz], 1)[idx] / d[idx, None],
-                            d[idx] * (1.0 - 1e-9), idx.astype(np.int64), np.ones((idx.size, 3)),
-                            idx.astype(np.int64))
-            blocked, _, _ = intersect_any(rays, world.geometry, False)
-            reached[idx[~blocked]] += 1
+            for i in np.flatnonzero(faces):
+                rays.append((i, j, lx[i], ly[i], lz[i]))
+        rays.sort(key=lambda r: (r[0], r[1]))
+        reached = np.zeros(surfaces.size)
+        for chunk in range(0, surfaces.size, CHUNK):
+            batch = [r for r in rays if chunk <= r[0] < chunk + CHUNK]
+            if not batch:
+                continue
+            idx = np.array([r[0] for r in batch])
+            vec = np.array([r[2:] for r in batch])
+            d = np.sqrt(vec[:, 0] * vec[:, 0] + vec[:, 1] * vec[:, 1] + vec[:, 2] * vec[:, 2])
+            stored = RayBatch(o[idx], vec / d[:, None], d * (1.0 - 1e-9), idx, np.ones((idx.size, 3)),
+                              idx)
+            blocked, b, q = intersect_any(stored, world.geometry, use_bounds)
+            np.add.at(reached, idx[~blocked], 1)
             cast += idx.size
+            boxes += b
+            prims += q
         visible[:, k] = reached / count
-    return visible, cast
+    return visible, cast, boxes, prims
 
 
 @pytest.mark.parametrize("grid", [0, 1, 3, 4])
@@ -95,12 +107,11 @@ def reference(world, surfaces, paths, bounce, grid):
 def test_visible_fractions_are_those_of_every_samples_ray_traced_alone(tmp_path, grid, use_bounds):
     world, surfaces, paths = world_and_surfaces(tmp_path)
     assert surfaces.size > 10 * CHUNK
-    want, want_cast = reference(world, surfaces, paths, 2, grid)
-    visible, cast, box_tests, prim_tests = cast_shadow_rays(surfaces, paths, 2, world, grid,
-                                                            use_bounds)
-    np.testing.assert_array_equal(visible, want)
-    assert cast == want_cast
-    assert prim_tests > 0 and (box_tests > 0) == use_bounds
+    want = reference(world, surfaces, paths, 2, grid, use_bounds)
+    got = cast_shadow_rays(surfaces, paths, 2, world, grid, use_bounds)
+    np.testing.assert_array_equal(got[0], want[0])
+    assert got[1:] == want[1:]  # rays, box tests (packets as the kernel makes them), primitive tests
+    visible = got[0]
     # the scene has shadows, penumbrae and lit points, for both lights
     for k in range(2):
         if k == 0 and grid == 0:
