@@ -106,3 +106,28 @@ def test_every_top_level_leaf_holds_one_instance(tmp_path):
     w = build_world(load_scene(tmp_path / "scene.lua", echo=lambda *a: None)[0])
     leaves = w.top.child[w.top.child < 0]
     assert len(leaves) == 12 and ((~leaves) & 15 == 0).all()  # count - 1 in the low 4 bits
+
+
+def test_a_mesh_of_nested_triangles_too_deep_for_the_sah_renders(tmp_path):
+    """1000 triangles sharing a corner, each 0.9 times the last (one OBJ): the SAH chain
+    was 46 levels deep and `rtpy render` stopped with "BVH too deep" (bvh.py, "Depth")."""
+    from rtpy.render.loop import render
+    from rtpy.render.options import RenderOptions
+    rng = np.random.default_rng(7)
+    lines = []
+    for i, (tx, ty) in enumerate(rng.random((1000, 2)).tolist()):
+        s = 0.9 ** i
+        lines += ["v 0 0 0", f"v {s!r} 0 {s * tx!r}", f"v 0 {s!r} {s * ty!r}"]
+    lines += [f"f {3 * i + 1} {3 * i + 2} {3 * i + 3}" for i in range(1000)]
+    (tmp_path / "chain.obj").write_text("\n".join(lines) + "\n")
+    (tmp_path / "scene.lua").write_text("""
+root = gr.node('root')
+c = gr.mesh('chain', 'chain.obj')
+c:set_material(gr.material({1, 0, 0}, {0, 0, 0}, 0))
+root:add_child(c)
+gr.render(root, 'out.png', 16, 16, {0.25, 0.25, 3}, {0, 0, -1}, {0, 1, 0}, 20, {1, 1, 1}, {})
+""")
+    job = load_scene(tmp_path / "scene.lua", echo=lambda *a: None)[0]
+    image, stats = render(job, RenderOptions())
+    assert (image[8, 8] == [1.0, 0.0, 0.0]).all()  # the chain's red, lit by the ambient alone
+    assert stats.primitive_tests > 0
