@@ -652,6 +652,20 @@ def _safe_inverse(d):
 
 
 @inline_scalar
+def _slab_setup(dx, dy, dz):
+    """A ray's constants for `_slab` and `_box4`: its inverse direction (`_safe_inverse`),
+    and per axis the row of the near plane (lo where 1/d >= 0: 0, 1, 2; else hi: 3, 4, 5)
+    and of the far one: (ix, iy, iz, nx, ny, nz, fx, fy, fz)."""
+    ix = _safe_inverse(dx)
+    iy = _safe_inverse(dy)
+    iz = _safe_inverse(dz)
+    nx = 0 if ix >= 0.0 else 3
+    ny = 1 if iy >= 0.0 else 4
+    nz = 2 if iz >= 0.0 else 5
+    return ix, iy, iz, nx, ny, nz, 3 - nx, 5 - ny, 7 - nz
+
+
+@inline_scalar
 def _slab(bounds, node, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_far_max):
     """Entry distance of the ray into child box j of `node`, or inf if it misses.
 
@@ -1104,15 +1118,7 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
     plus the error bound of the hit that set t_max, returned as that of the hit found).
     """
     width = node_bounds.shape[2]
-    ix = _safe_inverse(dx)
-    iy = _safe_inverse(dy)
-    iz = _safe_inverse(dz)
-    nx = 0 if ix >= 0.0 else 3
-    ny = 1 if iy >= 0.0 else 4
-    nz = 2 if iz >= 0.0 else 5
-    fx = 3 - nx
-    fy = 5 - ny
-    fz = 7 - nz
+    ix, iy, iz, nx, ny, nz, fx, fy, fz = _slab_setup(dx, dy, dz)
     kx, ky, kz, sx, sy, sz, okx, oky, okz = _ray_setup(ox, oy, oz, dx, dy, dz)
     st_ref = _new_stack_i32()
     st_t = _new_stack_f64()
@@ -1175,15 +1181,7 @@ def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_off
     that single rays, packets and closest hits agree on a triangle just before t_max in
     a box entered just after it."""
     width = node_bounds.shape[2]
-    ix = _safe_inverse(dx)
-    iy = _safe_inverse(dy)
-    iz = _safe_inverse(dz)
-    nx = 0 if ix >= 0.0 else 3
-    ny = 1 if iy >= 0.0 else 4
-    nz = 2 if iz >= 0.0 else 5
-    fx = 3 - nx
-    fy = 5 - ny
-    fz = 7 - nz
+    ix, iy, iz, nx, ny, nz, fx, fy, fz = _slab_setup(dx, dy, dz)
     kx, ky, kz, sx, sy, sz, okx, oky, okz = _ray_setup(ox, oy, oz, dx, dy, dz)
     st_ref = _new_stack_i32()
     n_box = 0
@@ -1268,9 +1266,7 @@ def _setup_box_record(f, g, b, ox, oy, oz, dx, dy, dz, t_max):
     """What `_box4_packet` reads of one ray's record (entries b.. of f and g): origin,
     inverse direction, near and far planes, closest hit so far (f[b + 12]) and the
     distance its boxes are culled beyond (f[b + 15]: that t plus its error bound)."""
-    ix = _safe_inverse(dx)
-    iy = _safe_inverse(dy)
-    iz = _safe_inverse(dz)
+    ix, iy, iz, nx, ny, nz, fx, fy, fz = _slab_setup(dx, dy, dz)
     f[b + 0] = ox
     f[b + 1] = oy
     f[b + 2] = oz
@@ -1279,15 +1275,12 @@ def _setup_box_record(f, g, b, ox, oy, oz, dx, dy, dz, t_max):
     f[b + 5] = iz
     f[b + 12] = t_max
     f[b + 15] = t_max
-    nx = 0 if ix >= 0.0 else 3
-    ny = 1 if iy >= 0.0 else 4
-    nz = 2 if iz >= 0.0 else 5
     g[b + 0] = nx
     g[b + 1] = ny
     g[b + 2] = nz
-    g[b + 3] = 3 - nx
-    g[b + 4] = 5 - ny
-    g[b + 5] = 7 - nz
+    g[b + 3] = fx
+    g[b + 4] = fy
+    g[b + 5] = fz
 
 
 @inline_scalar

@@ -23,7 +23,7 @@ from ..shapes.torus import intersect_torus
 from ..bvh import (LEAF_BITS, PACKET, TIE_WIDEN, TIES_LOSE, TIES_WIN, _coherent,
                    _new_stack_f64, _new_stack_i32,
                    _packet_step, _packet_walk, _pop_masked, _rays_to_trace, _setup_box_record,
-                   _setup_record, _slab, mesh_any, mesh_any_brute, mesh_closest,
+                   _setup_record, _slab, _slab_setup, mesh_any, mesh_any_brute, mesh_closest,
                    mesh_closest_brute)
 from .records import HitBatch, RayBatch
 
@@ -139,8 +139,7 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
     t_cull = t_max  # boxes beyond it are skipped: best_t plus its error bound (bvh.mesh_closest)
     box_tests, prim_tests = 0, 0
     n = inst_type.shape[0]
-    ix, iy, iz = 1.0 / dx, 1.0 / dy, 1.0 / dz
-    nx, ny, nz = (0 if ix >= 0.0 else 3), (1 if iy >= 0.0 else 4), (2 if iz >= 0.0 else 5)
+    ix, iy, iz, nx, ny, nz, _, _, _ = _slab_setup(dx, dy, dz)
     stack_ref, stack_t = _new_stack_i32(), _new_stack_f64()
     sp, first, count = 0, 0, 0
     if not use_bounds:  # -n: one pass over all instances, as if they were one leaf
