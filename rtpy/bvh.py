@@ -210,8 +210,8 @@ def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect, block, max_depth):
             if cnt <= max_leaf:
                 continue
             mid = _median_split(lo, hi, cen, order, s, e, c_ext)
-            n_nodes = _push_children(node, s, mid, e, depth, n_nodes, first, second, count,
-                                     t_node, t_start, t_end, t_depth, sp)
+            n_nodes = _split_into_tasks(node, s, mid, e, depth, n_nodes, first, second,
+                                        count, t_node, t_start, t_end, t_depth, sp)
             sp += 2
             continue
         # binning
@@ -304,15 +304,15 @@ def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect, block, max_depth):
                         cen[j, k] = x
                     j -= 1
             mid = i
-        n_nodes = _push_children(node, s, mid, e, depth, n_nodes, first, second, count,
-                                 t_node, t_start, t_end, t_depth, sp)
+        n_nodes = _split_into_tasks(node, s, mid, e, depth, n_nodes, first, second, count,
+                                    t_node, t_start, t_end, t_depth, sp)
         sp += 2
     return b_lo, b_hi, first, second, count, order, n_nodes
 
 
 @inline_scalar
-def _push_children(node, s, mid, e, depth, n_nodes, first, second, count,
-                   t_node, t_start, t_end, t_depth, sp):
+def _split_into_tasks(node, s, mid, e, depth, n_nodes, first, second, count,
+                      t_node, t_start, t_end, t_depth, sp):
     """Make `node` inner over [s, mid) and [mid, e) and push both as tasks at sp, sp + 1
     (the left on top); returns the new node count."""
     left = n_nodes

@@ -292,13 +292,19 @@ def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, pri
         box_tests[r] = n_box
 
 
+@inline_scalar
+def packets_apply(geometry, use_bounds):
+    """May rays go four at a time through `trace_packet`? With bounds (not -n), and where
+    both trees, the top level and the meshes', are 4 wide."""
+    return use_bounds and geometry[3].shape[2] == PACKET and geometry[6].shape[2] == PACKET
+
+
 @kernel
 def _trace_kernel(origin, direction, t_max, geometry, use_bounds, first_hit,
                   t, inst, prim, b1, b2, box_tests, prim_tests):
     """The closest hit of every ray, or with `first_hit` any hit (shadow rays)."""
     n = origin.shape[0]
-    # rays from one point or nearby points in packets, where both trees are 4 wide
-    packets = use_bounds and geometry[3].shape[2] == 4 and geometry[6].shape[2] == 4
+    packets = packets_apply(geometry, use_bounds)  # rays from one or nearby points
     for grp in prange((n + PACKET - 1) // PACKET):
         r0 = grp * PACKET
         if packets and r0 + PACKET <= n and _coherent(origin, direction, t_max, r0):

@@ -17,7 +17,7 @@ from numba import prange
 
 from ..bvh import PACKET, _coherent
 from ..jit import inline_scalar, kernel
-from ..render.intersect import trace_packet, trace_ray
+from ..render.intersect import packets_apply, trace_packet, trace_ray
 from ..render.records import SurfaceBatch
 from ..render.sampling import uniform
 
@@ -93,7 +93,7 @@ def _shadow_kernel(p, n, ng, scale, path, bounce, corner, edge1, edge2, is_area,
     neighbouring points for one light, and go as packets. reached[s, k] counts those
     that reach the light; cast, box_tests and prim_tests get each chunk's totals."""
     n_points = p.shape[0]
-    packets = use_bounds and geometry[3].shape[2] == PACKET and geometry[6].shape[2] == PACKET
+    packets = packets_apply(geometry, use_bounds)
     for c in prange((n_points + CHUNK - 1) // CHUNK):
         origin = np.empty((PACKET, 3))
         direction = np.empty((PACKET, 3))
