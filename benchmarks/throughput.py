@@ -10,11 +10,13 @@ bytes per triangle for soups and UV spheres of 10^3..10^6 triangles, and time pe
 across sizes (embreex's beside it, each size in a process of its own).
 rtpy's incoherent figures come from `intersect_closest_sorted`, which sorts the rays by
 entry point first when the mesh takes at least bvh.SORT_MIN_BYTES (sorting time
-included); the figure of `intersect_closest_batch` alone is reported beside it
-("unsort"). Under that policy the icosphere (7 MB) is not sorted, so both its columns
-time the same code.
-rtpy's coherent figures come from `intersect_closest_batch`, which traces camera rays
-(shared origin) as packets of 4 by itself.
+included). Its coherent figures come from `intersect_closest_image`, told that the rays
+are a 1000-pixel-wide image in scanline order (as all three tracers get them); at a mesh
+that big it traces them in bvh.image_order, 2×2 pixels per packet (ordering, copying and
+copying back included). Each figure of `intersect_closest_batch` on the rays as given is
+reported beside it ("given"). Under both policies the icosphere (7 MB) keeps the order
+given, so its columns time the same code; camera rays of shared origin go as packets of
+4 in any order.
 A peer that cannot be imported is reported as unavailable; rtpy's figures still run.
 Each tracer is timed on each scene in a fresh process of its own, one at a time, because a
 peer's worker threads measurably slowed another tracer's figures in one process (embreex's
@@ -149,12 +151,18 @@ class Rtpy:
     def prepare(self, o, d):
         return (np.ascontiguousarray(o), np.ascontiguousarray(d), np.full(len(o), np.inf))
 
-    def run(self, rays, threads, sort=False):
-        """Incoherent batches go through the sorting policy (sorting time included)."""
+    def run(self, rays, threads, order=None):
+        """order "sort": incoherent rays through the sorting policy; "image": camera rays
+        through the image-order policy (each one's time included); None: as given."""
         numba.set_num_threads(threads)
         o, d, tm = rays
-        trace = B.intersect_closest_sorted if sort else B.intersect_closest_batch
-        t, tri, nb, nt = trace(o, d, tm, *self.packed.arrays, 0)
+        if order == "sort":
+            t, tri, nb, nt = B.intersect_closest_sorted(o, d, tm, *self.packed.arrays, 0)
+        elif order == "image":
+            width = int(round(len(o) ** 0.5))
+            t, tri, nb, nt = B.intersect_closest_image(o, d, tm, *self.packed.arrays, 0, width)
+        else:
+            t, tri, nb, nt = B.intersect_closest_batch(o, d, tm, *self.packed.arrays, 0)
         return tri >= 0
 
 
@@ -241,11 +249,12 @@ def measure(tracer, sname, n_rays, threads, repeats):
         prepared = tr.prepare(o, d)
         fig = {}
         for th in threads:
-            if tracer == "rtpy" and rname == "incoherent":
-                sec = median_time(lambda: tr.run(prepared, th, sort=True), repeats)
+            if tracer == "rtpy":
+                order = "sort" if rname == "incoherent" else "image"
+                sec = median_time(lambda: tr.run(prepared, th, order), repeats)
                 fig[f"rtpy_{th}t_mrays"] = len(o) / sec / 1e6
                 sec = median_time(lambda: tr.run(prepared, th), repeats)
-                fig[f"rtpy_unsorted_{th}t_mrays"] = len(o) / sec / 1e6
+                fig[f"rtpy_as_given_{th}t_mrays"] = len(o) / sec / 1e6
                 continue
             sec = median_time(lambda: tr.run(prepared, th), repeats)
             fig[f"{tracer}_{th}t_mrays"] = len(o) / sec / 1e6
@@ -318,7 +327,7 @@ def print_row(row, threads):
             k = f"{name}_{th}t_mrays"
             s += f" {row[k]:8.2f}" if k in row else "      --"
     for th in threads:
-        k = f"rtpy_unsorted_{th}t_mrays"
+        k = f"rtpy_as_given_{th}t_mrays"
         s += f" {row[k]:8.2f}" if k in row else "      --"
     for peer in ("embreex", "mitsuba"):
         k = f"ratio_{peer}_{threads[0]}t"
@@ -425,7 +434,7 @@ def main(argv=None):
         hdr = f"{'scene':>9} {'rays':>10}" + "".join(
             f" {n[:5] + '/' + str(t):>8}" for n in ("rtpy", "embreex", "mitsuba") for t in args.threads)
         print("Mrays/s closest hit; ratios rtpy/peer at", args.threads[0], "thread(s); hit/miss agreement")
-        hdr += "".join(f" {'unsort/' + str(t):>8}" for t in args.threads)
+        hdr += "".join(f" {'given/' + str(t):>8}" for t in args.threads)
         print(hdr + " r/embr r/mits  agree_em  agree_mi")
         out["throughput"] = throughput(args, notes)
         for row in out["throughput"]:

@@ -1744,6 +1744,42 @@ def _spread3(x):
     return x
 
 
+@scalar
+def _even_bits(m):
+    """Bits 0, 2, 4 .. of m packed into bits 0, 1, 2 .. (the x of a 2-D Morton code)."""
+    m &= 0x5555555555555555
+    m = (m | (m >> 1)) & 0x3333333333333333
+    m = (m | (m >> 2)) & 0x0F0F0F0F0F0F0F0F
+    m = (m | (m >> 4)) & 0x00FF00FF00FF00FF
+    m = (m | (m >> 8)) & 0x0000FFFF0000FFFF
+    m = (m | (m >> 16)) & 0x00000000FFFFFFFF
+    return m
+
+
+@scalar
+def image_order(width, height):
+    """The pixels y·width + x of a width × height image in Z (Morton) order within square
+    tiles of side s, the largest power of two that fits both sides, the tiles in scanline
+    order. Every 4 pixels in it are a 2×2 square, every 16 a 4×4 one and so on: camera
+    rays traced in this order go in square packets, and each packet's neighbours in the
+    image come soon after it (docs/bvh.md, "Ray order"). int32, a permutation of
+    0 .. width·height - 1."""
+    s = 1
+    while 2 * s <= width and 2 * s <= height:
+        s *= 2
+    order = np.empty(width * height, np.int32)
+    k = 0
+    for ty in range(0, height, s):
+        for tx in range(0, width, s):
+            for m in range(s * s):
+                x = tx + _even_bits(m)
+                y = ty + _even_bits(m >> 1)
+                if x < width and y < height:
+                    order[k] = y * width + x
+                    k += 1
+    return order
+
+
 @kernel
 def ray_sort_keys(origins, directions, lo, hi):
     """30-bit Morton key of the point where each ray enters the box [lo, hi] (rays that
@@ -1837,7 +1873,26 @@ def mesh_bounds(packed, mesh_id):
     return b[0:3].min(axis=1), b[3:6].max(axis=1)
 
 
-SORT_MIN_BYTES = 8 * 2 ** 20  # 8 MiB; smaller meshes are traced unsorted (docs/bvh.md, "Ray reordering")
+SORT_MIN_BYTES = 8 * 2 ** 20  # 8 MiB; rays at smaller meshes are traced as given (docs/bvh.md, "Ray reordering")
+
+
+def _in_caches(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id,
+               min_bytes):
+    """Do mesh `mesh_id`'s nodes and triangles take less than `min_bytes`? Its rays then
+    find them in the caches whatever their order, and reordering them costs more than
+    it saves."""
+    nodes = node_offset[mesh_id + 1] - node_offset[mesh_id]
+    slots = tri_offset[mesh_id + 1] - tri_offset[mesh_id]
+    size = nodes * (node_bounds[0].nbytes + node_child[0].nbytes) + slots * (
+        tri_verts[0].nbytes // LANES + tri_index.itemsize)
+    return size < min_bytes
+
+
+def _closest_in_order(order, origins, directions, t_max, *mesh):
+    """`intersect_closest_batch` of the rays taken in `order` (copied into that order
+    first, so the traversal reads them one after another), results in the caller's order."""
+    o, d, tm = _gather_rays(order, origins, directions, t_max)
+    return _scatter_closest(order, *intersect_closest_batch(o, d, tm, *mesh))
 
 
 def intersect_closest_sorted(origins, directions, t_max, node_bounds, node_child, tri_verts,
@@ -1847,17 +1902,24 @@ def intersect_closest_sorted(origins, directions, t_max, node_bounds, node_child
     the mesh's box (`ray_sort_keys`), trace in that order, return in the caller's order.
     A mesh whose nodes and triangles take less than `min_bytes` stays in the caches
     without the sort, which would cost more than it saves: its rays are traced as given."""
-    nodes = node_offset[mesh_id + 1] - node_offset[mesh_id]
-    slots = tri_offset[mesh_id + 1] - tri_offset[mesh_id]
-    size = nodes * (node_bounds[0].nbytes + node_child[0].nbytes) + slots * (
-        tri_verts[0].nbytes // LANES + tri_index.itemsize)
-    if size < min_bytes:
-        return intersect_closest_batch(origins, directions, t_max, node_bounds, node_child,
-                                       tri_verts, tri_index, node_offset, tri_offset, mesh_id)
+    mesh = (node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id)
+    if _in_caches(*mesh, min_bytes):
+        return intersect_closest_batch(origins, directions, t_max, *mesh)
     b = node_bounds[node_offset[mesh_id]].astype(np.float64)
     lo, hi = b[0:3].min(axis=1), b[3:6].max(axis=1)
-    perm = radix_argsort(ray_sort_keys(origins, directions, lo, hi))
-    o, d, tm = _gather_rays(perm, origins, directions, t_max)
-    res = intersect_closest_batch(o, d, tm, node_bounds, node_child, tri_verts, tri_index,
-                                  node_offset, tri_offset, mesh_id)
-    return _scatter_closest(perm, *res)
+    order = radix_argsort(ray_sort_keys(origins, directions, lo, hi))
+    return _closest_in_order(order, origins, directions, t_max, *mesh)
+
+
+def intersect_closest_image(origins, directions, t_max, node_bounds, node_child, tri_verts,
+                            tri_index, node_offset, tri_offset, mesh_id, width,
+                            min_bytes=SORT_MIN_BYTES):
+    """`intersect_closest_batch` for the rays of a camera, pixel y·width + x in scanline
+    order: at a mesh of `min_bytes` or more they are traced in `image_order`, so that
+    each packet of 4 is a 2×2 square of pixels (fewer box tests than 4 of one row) and
+    the packets after it are its neighbours, whose nodes are still in the caches."""
+    mesh = (node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id)
+    n = origins.shape[0]
+    if _in_caches(*mesh, min_bytes) or n % width:
+        return intersect_closest_batch(origins, directions, t_max, *mesh)
+    return _closest_in_order(image_order(width, n // width), origins, directions, t_max, *mesh)

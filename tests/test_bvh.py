@@ -334,6 +334,50 @@ def test_sorted_batch_returns_the_same_hits_in_the_callers_order():
 
 
 @FAST
+@given(width=st.integers(1, 70), height=st.integers(1, 70))
+def test_image_order_is_a_permutation_of_square_blocks(width, height):
+    order = B.image_order(width, height)
+    np.testing.assert_array_equal(np.sort(order), np.arange(width * height))
+    x, y = order % width, order // width
+    s = 1 << int(math.log2(min(width, height)))  # the tile side
+    # inside each full tile, every aligned run of 4^j pixels is a 2^j x 2^j square
+    full = [(tx, ty) for ty in range(0, height - s + 1, s) for tx in range(0, width - s + 1, s)]
+    for tx, ty in full:
+        k = np.flatnonzero((x >= tx) & (x < tx + s) & (y >= ty) & (y < ty + s))
+        assert np.all(np.diff(k) == 1)  # a tile's pixels come together
+        for j in range(1, int(math.log2(s)) + 1):
+            side = 1 << j
+            for run in k.reshape(-1, side * side):
+                assert np.ptp(x[run]) == side - 1 and np.ptp(y[run]) == side - 1
+    # the tiles in scanline order: the first pixel of each tile in row-major tile order
+    firsts = [order[i] for i in range(0, len(order)) if x[i] % s == 0 and y[i] % s == 0]
+    assert firsts == sorted(firsts, key=lambda q: (q // width // s, q % width))
+
+
+@pytest.mark.parametrize("width, height", [(64, 64), (48, 20), (31, 9)])
+def test_camera_rays_traced_in_image_order_return_the_same_hits(width, height):
+    rng = np.random.default_rng(5)
+    v, f = soup(rng, 3000, 0.05)
+    p = B.pack_meshes([B.build_mesh_bvh(v, f)])
+    eye = np.array([0.5, 0.5, 3.0])
+    X, Y = np.meshgrid(np.linspace(-0.15, 0.15, width), np.linspace(0.15, -0.15, height))
+    d = np.stack([X.ravel(), Y.ravel(), np.full(X.size, -1.0)], -1)
+    o = np.broadcast_to(eye, d.shape).copy()
+    tm = np.full(len(o), np.inf)
+    b = closest(p, o, d, tm)
+    assert (b[1] >= 0).mean() > 0.3
+    # in image order, with min_bytes=0 (the mesh is small): same hits, fewer box tests
+    a = B.intersect_closest_image(o, d, tm, *p.arrays, 0, width, min_bytes=0)
+    for x, y in zip(a[:2], b[:2]):
+        np.testing.assert_array_equal(x, y)
+    if width == height == 64:  # whole tiles: every packet a 2×2 square, not 4 of one row
+        assert a[2].sum() < 0.97 * b[2].sum()
+    given = B.intersect_closest_image(o, d, tm, *p.arrays, 0, width)  # small: as given
+    for x, y in zip(given, b):
+        np.testing.assert_array_equal(x, y)
+
+
+@FAST
 @given(keys=st.lists(st.integers(0, 2**32 - 1), max_size=300))
 def test_radix_argsort_is_a_stable_sort(keys):
     k = np.array(keys, np.uint32)
