@@ -233,6 +233,9 @@ SCENES = {
 
 # ---------------------------------------------------------------- main
 
+RTPY_ORDER = {"coherent": "image", "incoherent": "sort"}  # the order policy rtpy is timed with
+
+
 def measure(tracer, sname, n_rays, threads, repeats):
     """Build scene `sname` and `tracer`, time both ray sets at every thread count.
 
@@ -250,16 +253,16 @@ def measure(tracer, sname, n_rays, threads, repeats):
         fig = {}
         for th in threads:
             if tracer == "rtpy":
-                order = "sort" if rname == "incoherent" else "image"
-                sec = median_time(lambda: tr.run(prepared, th, order), repeats)
+                sec = median_time(lambda: tr.run(prepared, th, RTPY_ORDER[rname]), repeats)
                 fig[f"rtpy_{th}t_mrays"] = len(o) / sec / 1e6
                 sec = median_time(lambda: tr.run(prepared, th), repeats)
                 fig[f"rtpy_as_given_{th}t_mrays"] = len(o) / sec / 1e6
                 continue
             sec = median_time(lambda: tr.run(prepared, th), repeats)
             fig[f"{tracer}_{th}t_mrays"] = len(o) / sec / 1e6
-        out["rays"][rname] = {"n_rays": len(o), "figures": fig,
-                              "hits": tr.run(prepared, threads[0])}
+        run = (lambda th: tr.run(prepared, th, RTPY_ORDER[rname])) if tracer == "rtpy" else (
+            lambda th: tr.run(prepared, th))
+        out["rays"][rname] = {"n_rays": len(o), "figures": fig, "hits": run(threads[0])}
     return out
 
 

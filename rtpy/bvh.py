@@ -1760,10 +1760,14 @@ def _even_bits(m):
 def image_order(width, height):
     """The pixels y·width + x of a width × height image in Z (Morton) order within square
     tiles of side s, the largest power of two that fits both sides, the tiles in scanline
-    order. Every 4 pixels in it are a 2×2 square, every 16 a 4×4 one and so on: camera
-    rays traced in this order go in square packets, and each packet's neighbours in the
-    image come soon after it (docs/bvh.md, "Ray order"). int32, a permutation of
-    0 .. width·height - 1."""
+    order (docs/bvh.md, "Ray order"). Where both sides are multiples of 2^j (2^j ≤ s),
+    every aligned run of 4^j pixels in it is a 2^j × 2^j square: with even sides, camera
+    rays traced in this order go in square packets of 4, and each packet's neighbours in
+    the image come soon after it. (An odd side leaves 2×2 blocks cut by the image's edge,
+    and the runs after them out of step.) int32, a permutation of 0 .. width·height - 1;
+    empty unless both sides are ≥ 1."""
+    if width < 1 or height < 1:
+        return np.empty(0, np.int32)
     s = 1
     while 2 * s <= width and 2 * s <= height:
         s *= 2
@@ -1917,9 +1921,14 @@ def intersect_closest_image(origins, directions, t_max, node_bounds, node_child,
     """`intersect_closest_batch` for the rays of a camera, pixel y·width + x in scanline
     order: at a mesh of `min_bytes` or more they are traced in `image_order`, so that
     each packet of 4 is a 2×2 square of pixels (fewer box tests than 4 of one row) and
-    the packets after it are its neighbours, whose nodes are still in the caches."""
+    the packets after it are its neighbours, whose nodes are still in the caches. Rays
+    that are not an image of even sides (n not a multiple of 2·width, or width odd) are
+    traced as given: `image_order` would not make them square packets."""
+    if int(width) != width or width < 1:
+        raise ValueError(f"an image's width must be a whole number >= 1, got {width!r}")
     mesh = (node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id)
     n = origins.shape[0]
-    if _in_caches(*mesh, min_bytes) or n % width:
+    width = int(width)
+    if width % 2 or n % (2 * width) or _in_caches(*mesh, min_bytes):
         return intersect_closest_batch(origins, directions, t_max, *mesh)
     return _closest_in_order(image_order(width, n // width), origins, directions, t_max, *mesh)

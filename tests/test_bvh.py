@@ -352,9 +352,13 @@ def test_image_order_is_a_permutation_of_square_blocks(width, height):
     # the tiles in scanline order: the first pixel of each tile in row-major tile order
     firsts = [order[i] for i in range(0, len(order)) if x[i] % s == 0 and y[i] % s == 0]
     assert firsts == sorted(firsts, key=lambda q: (q // width // s, q % width))
+    if width % 2 == 0 and height % 2 == 0:  # every packet a 2×2 square, edge tiles too
+        for run in range(0, len(order), 4):
+            xs, ys = x[run:run + 4], y[run:run + 4]
+            assert np.ptp(xs) == 1 and np.ptp(ys) == 1 and xs.min() % 2 == 0 == ys.min() % 2
 
 
-@pytest.mark.parametrize("width, height", [(64, 64), (48, 20), (31, 9)])
+@pytest.mark.parametrize("width, height", [(64, 64), (48, 20), (31, 9), (30, 9), (50, 1)])
 def test_camera_rays_traced_in_image_order_return_the_same_hits(width, height):
     rng = np.random.default_rng(5)
     v, f = soup(rng, 3000, 0.05)
@@ -374,6 +378,21 @@ def test_camera_rays_traced_in_image_order_return_the_same_hits(width, height):
         assert a[2].sum() < 0.97 * b[2].sum()
     given = B.intersect_closest_image(o, d, tm, *p.arrays, 0, width)  # small: as given
     for x, y in zip(given, b):
+        np.testing.assert_array_equal(x, y)
+    if width % 2 or height % 2:  # odd sides: no square packets, traced as given
+        np.testing.assert_array_equal(a[2], b[2])
+
+
+def test_image_order_of_no_image():
+    assert B.image_order(0, 5).size == 0 and B.image_order(-3, -4).size == 0
+    rng = np.random.default_rng(6)
+    p = B.pack_meshes([B.build_mesh_bvh(*soup(rng, 50))])
+    o, d, tm = random_rays(rng, 12)
+    for width in (0, -4, 2.5):
+        with pytest.raises(ValueError, match="width"):
+            B.intersect_closest_image(o, d, tm, *p.arrays, 0, width, min_bytes=0)
+    for x, y in zip(B.intersect_closest_image(o, d, tm, *p.arrays, 0, 24, min_bytes=0),
+                    closest(p, o, d, tm)):  # wider than the rays: as given
         np.testing.assert_array_equal(x, y)
 
 
