@@ -340,20 +340,48 @@ def _ceil_log2(n):
 
 
 @inline_scalar
+def _swap_prims(lo, hi, cen, order, i, j):
+    for k in range(3):
+        lo[i, k], lo[j, k] = lo[j, k], lo[i, k]
+        hi[i, k], hi[j, k] = hi[j, k], hi[i, k]
+        cen[i, k], cen[j, k] = cen[j, k], cen[i, k]
+    order[i], order[j] = order[j], order[i]
+
+
+@inline_scalar
 def _median_split(lo, hi, cen, order, s, e, c_ext):
-    """Sort primitives s..e-1 by centroid along the axis of largest centroid extent
-    (together with their boxes and `order`) and return the middle index."""
+    """Move primitives s..e-1 (their boxes and `order` with them) so that those before
+    the middle index have centroids no greater, along the axis of largest centroid
+    extent, than those from it on, and return the middle index. Quickselect with Hoare's
+    partition: no full sort is needed, and loops keep the kernel's machine code small
+    (numba's argsort and fancy indexing doubled it, 10 ms more to load in every render)."""
     a = 0
     for k in range(1, 3):
         if c_ext[k] > c_ext[a]:
             a = k
+    mid = (s + e) // 2
     if c_ext[a] > 0.0:
-        idx = np.argsort(cen[s:e, a], kind="mergesort") + s
-        order[s:e] = order[idx]
-        lo[s:e] = lo[idx]
-        hi[s:e] = hi[idx]
-        cen[s:e] = cen[idx]
-    return (s + e) // 2
+        left, right = s, e - 1
+        while left < right:
+            x = cen[(left + right) // 2, a]
+            i, j = left, right
+            while i <= j:
+                while cen[i, a] < x:
+                    i += 1
+                while cen[j, a] > x:
+                    j -= 1
+                if i <= j:
+                    _swap_prims(lo, hi, cen, order, i, j)
+                    i += 1
+                    j -= 1
+            # left..j are <= x, i..right are >= x, j+1..i-1 equal x
+            if mid <= j:
+                right = j
+            elif mid >= i:
+                left = i
+            else:
+                break
+    return mid
 
 
 # ---------------------------------------------------------------- build: collapse to wide

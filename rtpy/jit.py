@@ -7,7 +7,10 @@ exception (numba #1256). fastmath stays off: it deletes NaN/inf checks that the
 geometry relies on (NUMERICS.md §8). With NUMBA_DISABLE_JIT=1 everything runs as
 plain Python, so a reader can step through a kernel in a debugger.
 """
+import hashlib
 import os
+import pickle
+import sys
 
 # OpenMP threads that spin between parallel regions steal the core the other
 # thread needs whenever the machine has any other load: measured 2.6 s instead of
@@ -17,14 +20,89 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 import numba  # noqa: E402  (after the environment it reads)
 
 try:  # numba internals; without them kernels cache the ordinary way
+    import llvmlite
+    import llvmlite.binding as ll
+    from numba.core import config
     from numba.core.caching import FunctionCache
     from numba.core.dispatcher import Dispatcher
+    from numba.core.runtime import _nrt_python, nrtdynmod
     from numba.core.runtime.nrt import rtsys
     _WARM_START = all(hasattr(FunctionCache, name) for name in
                       ("_load_overload", "_guard_against_spurious_io_errors")) \
         and hasattr(rtsys, "_init")
+    _NRT_CACHE = hasattr(rtsys, "_init") and hasattr(type(rtsys), "library") \
+        and hasattr(_nrt_python, "c_helpers") and hasattr(nrtdynmod, "compile_nrt_functions")
 except ImportError:  # pragma: no cover
-    _WARM_START = False
+    _WARM_START = _NRT_CACHE = False
+
+
+def _nrt_anchor():
+    """Names the cache folder of NRT's machine code: numba's folder for this module."""
+
+
+def _nrt_cache_file(codegen) -> str:
+    """Where NRT's machine code for this numba, llvmlite, Python and CPU is kept."""
+    key = repr((1, numba.__version__, llvmlite.__version__, sys.version_info[:2],
+                codegen.magic_tuple()))
+    digest = hashlib.sha256(key.encode()).hexdigest()[:16]
+    return os.path.join(FunctionCache(_nrt_anchor)._cache_path, f"jit.nrt-{digest}.nbo")
+
+
+def _compile_nrt(target_context):
+    """numba's `nrtdynmod.compile_nrt_functions`, keeping the machine code (a library
+    caches its object code only when asked to before it is finalised)."""
+    codegen = target_context.codegen()
+    create_library = codegen.create_library
+
+    def create_caching_library(name, **options):
+        library = create_library(name, **options)
+        library.enable_object_caching()
+        return library
+    codegen.create_library = create_caching_library  # (an instance attribute, removed below)
+    try:
+        return nrtdynmod.compile_nrt_functions(target_context)
+    finally:
+        del codegen.create_library
+
+
+def initialize_runtime(target_context) -> None:
+    """numba's `rtsys.initialize`, with NRT's own LLVM module (its atomic reference counts)
+    loaded from machine code cached beside rtpy's kernels instead of compiled in every
+    process: 3 ms instead of 18 (docs/architecture.md, "Start-up"). The file is written
+    the first time, and anything wrong with it means a compilation, as numba does it."""
+    if rtsys._init:
+        return
+    if not _NRT_CACHE:  # pragma: no cover
+        rtsys.initialize(target_context)
+        return
+    if config.NRT_STATS:
+        _nrt_python.memsys_enable_stats()
+    for name, address in _nrt_python.c_helpers.items():  # before the module is linked
+        ll.add_symbol(name if name.startswith("_") else "NRT_" + name, address)
+    codegen = target_context.codegen()
+    try:
+        path = _nrt_cache_file(codegen)
+    except Exception:  # no writable cache folder: numba's own caching fails the same way
+        path = None
+    library = None
+    if path is not None:
+        try:
+            with open(path, "rb") as f:
+                library = codegen.unserialize_library(pickle.load(f))
+        except Exception:  # absent, truncated, or from another numba: compile it
+            library = None
+    if library is None:
+        library = _compile_nrt(target_context)
+        if path is not None:
+            try:
+                part = f"{path}.{os.getpid()}.part"
+                with open(part, "wb") as f:
+                    pickle.dump(library.serialize_using_object_code(), f)
+                os.replace(part, path)  # whole or not at all, whoever writes at once
+            except OSError:
+                pass
+    rtsys._library = library
+    rtsys._init = True
 
 
 if _WARM_START:
@@ -38,7 +116,7 @@ if _WARM_START:
         cached kernel is machine code that needs none of them, only numba's runtime
         (NRT) for the arrays it allocates, so that alone is initialised here. A
         compilation (a cache miss, a new signature) refreshes the registries itself
-        (numba's `CompilerBase`). Opening the cache late also skips locating the
+        (numba's `CompilerBase`). NRT's own module is cached too (`initialize_runtime`). Opening the cache late also skips locating the
         cache folder (a test file written there) for the ~160 functions that a render
         never calls from Python."""
 
@@ -57,8 +135,7 @@ if _WARM_START:
 
         def load_overload(self, sig, target_context):
             self._open()
-            if not rtsys._init:
-                rtsys.initialize(target_context)
+            initialize_runtime(target_context)
             with self._guard_against_spurious_io_errors():
                 return self._load_overload(sig, target_context)
 

@@ -99,3 +99,58 @@ def test_without_the_jit_the_decorators_return_the_plain_function():
     done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                           text=True, timeout=120)
     assert done.returncode == 0, done.stderr
+
+
+NRT_SCRIPT = textwrap.dedent("""\
+    import json, sys
+    sys.path.insert(0, sys.argv[1])
+    from numba.core.runtime import nrtdynmod, rtsys
+    if sys.argv[2] == "warm":  # NRT's module must come from the cache, not be compiled
+        def refuse(ctx):
+            raise AssertionError("NRT compiled although its machine code was cached")
+        nrtdynmod.compile_nrt_functions = refuse
+    import cached_kernels as m
+    values = m.squares_doubled(5).tolist()
+    total = 0.0
+    for n in range(1, 50):  # arrays made and dropped: every reference count must balance
+        total += m.squares_doubled(n)[-1]
+    stats = rtsys.get_allocation_stats()
+    print(json.dumps({"values": values, "total": total,
+                      "unfreed": stats.alloc - stats.free, "mi_unfreed": stats.mi_alloc - stats.mi_free}))
+    """)
+
+
+def test_nrt_machine_code_is_cached_and_counts_references_as_the_compiled_one(tmp_path):
+    (tmp_path / "cached_kernels.py").write_text(MODULE)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), PYTHONPATH=str(ROOT),
+               NUMBA_NRT_STATS="1")
+    env.pop("NUMBA_DISABLE_JIT", None)
+    runs = {}
+    for run in ("cold", "warm"):
+        done = subprocess.run([sys.executable, "-c", NRT_SCRIPT, str(tmp_path), run], env=env,
+                              capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stderr
+        runs[run] = json.loads(done.stdout.splitlines()[-1])
+        if run == "cold":  # written by the first process, beside rtpy's own cache
+            assert len(list((tmp_path / "cache").rglob("jit.nrt-*.nbo"))) == 1
+    expected = sum(2.0 * (n - 1) ** 2 for n in range(1, 50))
+    for got in runs.values():
+        assert got["values"] == [2.0 * i * i for i in range(5)] and got["total"] == expected
+        assert got["unfreed"] == 0 and got["mi_unfreed"] == 0
+
+
+def test_a_broken_nrt_cache_file_is_compiled_again(tmp_path):
+    (tmp_path / "cached_kernels.py").write_text(MODULE)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), PYTHONPATH=str(ROOT),
+               NUMBA_NRT_STATS="1")
+    env.pop("NUMBA_DISABLE_JIT", None)
+    for damage in (None, b"", b"not a pickle"):
+        if damage is not None:
+            (path,) = (tmp_path / "cache").rglob("jit.nrt-*.nbo")
+            path.write_bytes(damage)
+        done = subprocess.run([sys.executable, "-c", NRT_SCRIPT, str(tmp_path), "cold"], env=env,
+                              capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stderr
+        assert json.loads(done.stdout.splitlines()[-1])["values"] == [2.0 * i * i for i in range(5)]
+    (path,) = (tmp_path / "cache").rglob("jit.nrt-*.nbo")
+    assert path.stat().st_size > 1000  # written whole again
