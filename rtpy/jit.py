@@ -7,6 +7,7 @@ exception (numba #1256). fastmath stays off: it deletes NaN/inf checks that the
 geometry relies on (NUMERICS.md §8). With NUMBA_DISABLE_JIT=1 everything runs as
 plain Python, so a reader can step through a kernel in a debugger.
 """
+import contextlib
 import hashlib
 import os
 import pickle
@@ -65,6 +66,23 @@ def _compile_nrt(target_context):
         del codegen.create_library
 
 
+@contextlib.contextmanager
+def _untimed_llvm_calls():
+    """numba hooks every llvmlite call to time the LLVM work of its compilations: two
+    events per call, a few µs each. Loading a cached kernel makes hundreds of calls (740
+    for the trace kernel, 3 000 in a small render: 10 ms) and has nothing to time."""
+    lock = getattr(getattr(ll.ffi, "lib", None), "_lock", None)
+    hooks = getattr(lock, "_cblist", None)
+    if not isinstance(hooks, list):  # pragma: no cover  (another llvmlite)
+        yield
+        return
+    lock._cblist = []
+    try:
+        yield
+    finally:
+        lock._cblist = hooks
+
+
 def initialize_runtime(target_context) -> None:
     """numba's `rtsys.initialize`, with NRT's own LLVM module (its atomic reference counts)
     loaded from machine code cached beside rtpy's kernels instead of compiled in every
@@ -116,7 +134,8 @@ if _WARM_START:
         cached kernel is machine code that needs none of them, only numba's runtime
         (NRT) for the arrays it allocates, so that alone is initialised here. A
         compilation (a cache miss, a new signature) refreshes the registries itself
-        (numba's `CompilerBase`). NRT's own module is cached too (`initialize_runtime`). Opening the cache late also skips locating the
+        (numba's `CompilerBase`). NRT's own module is cached too (`initialize_runtime`),
+        and a load's llvmlite calls go unobserved by numba's compile timers. Opening the cache late also skips locating the
         cache folder (a test file written there) for the ~160 functions that a render
         never calls from Python."""
 
@@ -135,9 +154,10 @@ if _WARM_START:
 
         def load_overload(self, sig, target_context):
             self._open()
-            initialize_runtime(target_context)
-            with self._guard_against_spurious_io_errors():
-                return self._load_overload(sig, target_context)
+            with _untimed_llvm_calls():
+                initialize_runtime(target_context)
+                with self._guard_against_spurious_io_errors():
+                    return self._load_overload(sig, target_context)
 
         def save_overload(self, sig, data):
             self._open()

@@ -47,12 +47,18 @@ SCRIPT = textwrap.dedent("""\
     import cached_kernels as m
     cache_path = m.squares_doubled.stats.cache_path  # before the cache is opened
     m.thrice._cache.disable()
-    values = m.squares_doubled(5).tolist()
+    import llvmlite.binding as ll
+    from numba.core import event
+    hooks = list(ll.ffi.lib._lock._cblist)  # numba's timing of llvmlite calls
+    with event.install_recorder("numba:llvm_lock") as llvm_calls:
+        values = m.squares_doubled(5).tolist()
+    assert ll.ffi.lib._lock._cblist == hooks != []  # off during the load, then back
     refreshed = len(cpu_target.target_context._registries) > 0
     m.thrice(2.0)
     print(json.dumps({
         "values": values,
         "refreshed_before_compiling": refreshed,
+        "llvm_call_events": len(llvm_calls.buffer),
         "hits": sum(m.squares_doubled.stats.cache_hits.values()),
         "cache_path": cache_path,
         "disabled_hits": sum(m.thrice.stats.cache_hits.values()),
@@ -85,6 +91,8 @@ def test_a_cached_kernel_loads_without_the_registry_refresh_and_computes_the_sam
     assert cold["values"] == warm["values"] == expected
     assert cold["hits"] == 0 and cold["refreshed_before_compiling"]
     assert warm["hits"] == 1 and not warm["refreshed_before_compiling"]
+    # a load's llvmlite calls are not timed (a compilation's are)
+    assert cold["llvm_call_events"] > 1000 and warm["llvm_call_events"] == 0
     assert cold["twice"] == 2 and warm["twice"] == 2.5 and warm["refreshed_after_compiling"]
     # opened late, the cache still says where it is, and a disabled one neither saves nor loads
     assert Path(warm["cache_path"]).is_relative_to(tmp_path / "cache")
