@@ -353,8 +353,9 @@ def _median_split(lo, hi, cen, order, s, e, c_ext):
     """Move primitives s..e-1 (their boxes and `order` with them) so that those before
     the middle index have centroids no greater, along the axis of largest centroid
     extent, than those from it on, and return the middle index. Quickselect with Hoare's
-    partition: no full sort is needed, and loops keep the kernel's machine code small
-    (numba's argsort and fancy indexing doubled it, 10 ms more to load in every render)."""
+    partition about a median of three: no full sort is needed, and loops keep the
+    kernel's machine code small (numba's argsort and fancy indexing doubled it, 10 ms
+    more to load in every render)."""
     a = 0
     for k in range(1, 3):
         if c_ext[k] > c_ext[a]:
@@ -363,7 +364,14 @@ def _median_split(lo, hi, cen, order, s, e, c_ext):
     if c_ext[a] > 0.0:
         left, right = s, e - 1
         while left < right:
-            x = cen[(left + right) // 2, a]
+            # the median of the values at a quarter, half and three quarters: the middle
+            # one alone is the peak of an "organ pipe" (a ring of faces listed from one
+            # side), which would cut off a few at a time
+            q = (right - left) // 4
+            x0, x, x1 = cen[left + q, a], cen[(left + right) // 2, a], cen[right - q, a]
+            if x0 > x1:
+                x0, x1 = x1, x0
+            x = min(max(x, x0), x1)
             i, j = left, right
             while i <= j:
                 while cen[i, a] < x:

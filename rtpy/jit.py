@@ -12,6 +12,7 @@ import hashlib
 import os
 import pickle
 import sys
+import tempfile
 
 # OpenMP threads that spin between parallel regions steal the core the other
 # thread needs whenever the machine has any other load: measured 2.6 s instead of
@@ -25,6 +26,8 @@ try:  # numba internals; without them kernels cache the ordinary way
     import llvmlite.binding as ll
     from numba.core import config
     from numba.core.caching import FunctionCache
+    from numba.core.codegen import CPUCodeLibrary, Codegen
+    from numba.core.compiler_lock import global_compiler_lock
     from numba.core.dispatcher import Dispatcher
     from numba.core.runtime import _nrt_python, nrtdynmod
     from numba.core.runtime.nrt import rtsys
@@ -32,9 +35,13 @@ try:  # numba internals; without them kernels cache the ordinary way
                       ("_load_overload", "_guard_against_spurious_io_errors")) \
         and hasattr(rtsys, "_init")
     _NRT_CACHE = hasattr(rtsys, "_init") and hasattr(type(rtsys), "library") \
-        and hasattr(_nrt_python, "c_helpers") and hasattr(nrtdynmod, "compile_nrt_functions")
+        and hasattr(_nrt_python, "c_helpers") and hasattr(nrtdynmod, "create_nrt_module") \
+        and hasattr(config, "NRT_STATS") and hasattr(Codegen, "unserialize_library") \
+        and all(hasattr(CPUCodeLibrary, name) for name in
+                ("enable_object_caching", "serialize_using_object_code"))
 except ImportError:  # pragma: no cover
     _WARM_START = _NRT_CACHE = False
+    global_compiler_lock = contextlib.nullcontext()
 
 
 def _nrt_anchor():
@@ -52,18 +59,39 @@ def _nrt_cache_file(codegen) -> str:
 def _compile_nrt(target_context):
     """numba's `nrtdynmod.compile_nrt_functions`, keeping the machine code (a library
     caches its object code only when asked to before it is finalised)."""
-    codegen = target_context.codegen()
-    create_library = codegen.create_library
+    ir_module, library = nrtdynmod.create_nrt_module(target_context)
+    library.enable_object_caching()
+    library.add_ir_module(ir_module)
+    library.finalize()
+    return library
 
-    def create_caching_library(name, **options):
-        library = create_library(name, **options)
-        library.enable_object_caching()
-        return library
-    codegen.create_library = create_caching_library  # (an instance attribute, removed below)
+
+def _read_nrt(path, codegen):
+    """NRT's library from the file at `path`, or None. The file is a SHA-256 of its
+    payload, then the payload: LLVM aborts the process on damaged machine code rather
+    than raising, so damage must be caught before the payload reaches it."""
     try:
-        return nrtdynmod.compile_nrt_functions(target_context)
-    finally:
-        del codegen.create_library
+        with open(path, "rb") as f:
+            digest, payload = f.read(32), f.read()
+        if hashlib.sha256(payload).digest() != digest:
+            return None
+        return codegen.unserialize_library(pickle.loads(payload))
+    except Exception:  # absent, or from another numba: compile it
+        return None
+
+
+def _write_nrt(path, library):
+    """Save NRT's machine code at `path`, whole or not at all, whoever writes at once."""
+    part = None
+    try:
+        payload = pickle.dumps(library.serialize_using_object_code())
+        fd, part = tempfile.mkstemp(dir=os.path.dirname(path), suffix=".part")
+        with os.fdopen(fd, "wb") as f:
+            f.write(hashlib.sha256(payload).digest() + payload)
+        os.replace(part, path)
+    except Exception:  # a read-only or full disk: the next process compiles it again
+        if part is not None and os.path.exists(part):
+            os.remove(part)
 
 
 @contextlib.contextmanager
@@ -83,14 +111,18 @@ def _untimed_llvm_calls():
         lock._cblist = hooks
 
 
+@global_compiler_lock
 def initialize_runtime(target_context) -> None:
     """numba's `rtsys.initialize`, with NRT's own LLVM module (its atomic reference counts)
     loaded from machine code cached beside rtpy's kernels instead of compiled in every
     process: 3 ms instead of 18 (docs/architecture.md, "Start-up"). The file is written
-    the first time, and anything wrong with it means a compilation, as numba does it."""
+    the first time, and anything wrong with it means a compilation, as numba does it.
+    With NUMBA_DEBUG_NRT numba builds a different module (it traces every reference
+    count), so then numba compiles it as usual and no file is read or written."""
     if rtsys._init:
         return
-    if not _NRT_CACHE:  # pragma: no cover
+    if not _NRT_CACHE or getattr(config, "DEBUG_NRT", False) \
+            or getattr(nrtdynmod, "_disable_atomicity", 0):
         rtsys.initialize(target_context)
         return
     if config.NRT_STATS:
@@ -102,25 +134,14 @@ def initialize_runtime(target_context) -> None:
         path = _nrt_cache_file(codegen)
     except Exception:  # no writable cache folder: numba's own caching fails the same way
         path = None
-    library = None
-    if path is not None:
-        try:
-            with open(path, "rb") as f:
-                library = codegen.unserialize_library(pickle.load(f))
-        except Exception:  # absent, truncated, or from another numba: compile it
-            library = None
-    if library is None:
+    library = None if path is None else _read_nrt(path, codegen)
+    compiled = library is None
+    if compiled:
         library = _compile_nrt(target_context)
-        if path is not None:
-            try:
-                part = f"{path}.{os.getpid()}.part"
-                with open(part, "wb") as f:
-                    pickle.dump(library.serialize_using_object_code(), f)
-                os.replace(part, path)  # whole or not at all, whoever writes at once
-            except OSError:
-                pass
     rtsys._library = library
     rtsys._init = True
+    if compiled and path is not None:
+        _write_nrt(path, library)
 
 
 if _WARM_START:

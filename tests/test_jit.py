@@ -2,6 +2,7 @@
 compute what they computed when compiled, and a new signature still compiles after that."""
 import json
 import os
+import pickle
 import subprocess
 import sys
 import textwrap
@@ -117,11 +118,21 @@ NRT_SCRIPT = textwrap.dedent("""\
         def refuse(ctx):
             raise AssertionError("NRT compiled although its machine code was cached")
         nrtdynmod.compile_nrt_functions = refuse
+    import numba, numpy as np
     import cached_kernels as m
     values = m.squares_doubled(5).tolist()
     total = 0.0
     for n in range(1, 50):  # arrays made and dropped: every reference count must balance
         total += m.squares_doubled(n)[-1]
+
+    @numba.njit  # compiled after NRT's module was loaded, and linked with it
+    def fresh(n):
+        parts = [np.arange(k) for k in range(n)]  # a list of arrays, refcounted
+        total = 0
+        for part in parts:
+            total += part.sum()
+        return total
+    total += fresh(10)
     stats = rtsys.get_allocation_stats()
     print(json.dumps({"values": values, "total": total,
                       "unfreed": stats.alloc - stats.free, "mi_unfreed": stats.mi_alloc - stats.mi_free}))
@@ -141,24 +152,48 @@ def test_nrt_machine_code_is_cached_and_counts_references_as_the_compiled_one(tm
         runs[run] = json.loads(done.stdout.splitlines()[-1])
         if run == "cold":  # written by the first process, beside rtpy's own cache
             assert len(list((tmp_path / "cache").rglob("jit.nrt-*.nbo"))) == 1
-    expected = sum(2.0 * (n - 1) ** 2 for n in range(1, 50))
+    expected = (sum(2.0 * (n - 1) ** 2 for n in range(1, 50))
+                + sum(j for k in range(10) for j in range(k)))  # fresh(10)
     for got in runs.values():
         assert got["values"] == [2.0 * i * i for i in range(5)] and got["total"] == expected
         assert got["unfreed"] == 0 and got["mi_unfreed"] == 0
 
 
-def test_a_broken_nrt_cache_file_is_compiled_again(tmp_path):
-    (tmp_path / "cached_kernels.py").write_text(MODULE)
+def _nrt_run(tmp_path, run, **extra_env):
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), PYTHONPATH=str(ROOT),
-               NUMBA_NRT_STATS="1")
+               NUMBA_NRT_STATS="1", **extra_env)
     env.pop("NUMBA_DISABLE_JIT", None)
-    for damage in (None, b"", b"not a pickle"):
-        if damage is not None:
-            (path,) = (tmp_path / "cache").rglob("jit.nrt-*.nbo")
-            path.write_bytes(damage)
-        done = subprocess.run([sys.executable, "-c", NRT_SCRIPT, str(tmp_path), "cold"], env=env,
-                              capture_output=True, text=True, timeout=300)
-        assert done.returncode == 0, done.stderr
-        assert json.loads(done.stdout.splitlines()[-1])["values"] == [2.0 * i * i for i in range(5)]
+    done = subprocess.run([sys.executable, "-c", NRT_SCRIPT, str(tmp_path), run], env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    got = json.loads(done.stdout.splitlines()[-1])
+    assert got["values"] == [2.0 * i * i for i in range(5)] and got["unfreed"] == 0
+    return got
+
+
+def _truncate_machine_code(data: bytes) -> bytes:
+    # the file: SHA-256 of the payload, then the pickled (name, "object", (object code,
+    # bitcode)); a payload that still unpickles, with half its object code, which LLVM
+    # would abort the process on, behind the digest of the intact one
+    name, kind, (code, bitcode) = pickle.loads(data[32:])
+    return data[:32] + pickle.dumps((name, kind, (code[:len(code) // 2], bitcode)))
+
+
+def test_a_broken_nrt_cache_file_is_compiled_again_and_then_loaded(tmp_path):
+    (tmp_path / "cached_kernels.py").write_text(MODULE)
+    _nrt_run(tmp_path, "cold")
     (path,) = (tmp_path / "cache").rglob("jit.nrt-*.nbo")
-    assert path.stat().st_size > 1000  # written whole again
+    good = path.read_bytes()
+    for damage in (b"", b"not a pickle", good[:100], _truncate_machine_code(good)):
+        path.write_bytes(damage)
+        _nrt_run(tmp_path, "cold")  # compiles NRT (a damaged file must not reach LLVM) ...
+        assert path.read_bytes() == good  # ... and writes it whole again
+        _nrt_run(tmp_path, "warm")  # which the next process loads
+    assert not list((tmp_path / "cache").rglob("*.part"))
+
+
+def test_with_nrt_debugging_numba_compiles_its_own_module(tmp_path):
+    # NUMBA_DEBUG_NRT builds NRT with a trace of every reference count: never cached
+    (tmp_path / "cached_kernels.py").write_text(MODULE)
+    _nrt_run(tmp_path, "cold", NUMBA_DEBUG_NRT="1")
+    assert not list((tmp_path / "cache").rglob("jit.nrt-*.nbo"))
