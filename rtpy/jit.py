@@ -41,7 +41,9 @@ try:  # numba internals; without them kernels cache the ordinary way
                 ("enable_object_caching", "serialize_using_object_code"))
 except ImportError:  # pragma: no cover
     _WARM_START = _NRT_CACHE = False
-    global_compiler_lock = contextlib.nullcontext()
+
+    def global_compiler_lock(function):  # (nothing below is called without the internals)
+        return function
 
 
 def _nrt_anchor():
@@ -156,9 +158,9 @@ if _WARM_START:
         (NRT) for the arrays it allocates, so that alone is initialised here. A
         compilation (a cache miss, a new signature) refreshes the registries itself
         (numba's `CompilerBase`). NRT's own module is cached too (`initialize_runtime`),
-        and a load's llvmlite calls go unobserved by numba's compile timers. Opening the cache late also skips locating the
-        cache folder (a test file written there) for the ~160 functions that a render
-        never calls from Python."""
+        and a load's llvmlite calls go unobserved by numba's compile timers. Opening the
+        cache late also skips locating the cache folder (a test file written there) for
+        the ~160 functions that a render never calls from Python."""
 
         def __init__(self, py_func):
             self._py_func = py_func
@@ -175,7 +177,7 @@ if _WARM_START:
 
         def load_overload(self, sig, target_context):
             self._open()
-            with _untimed_llvm_calls():
+            with _untimed_llvm_calls():  # (NRT's module too: loaded, or compiled once)
                 initialize_runtime(target_context)
                 with self._guard_against_spurious_io_errors():
                     return self._load_overload(sig, target_context)
