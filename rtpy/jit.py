@@ -11,6 +11,7 @@ import contextlib
 import hashlib
 import os
 import pickle
+import struct
 import sys
 import tempfile
 
@@ -39,11 +40,79 @@ try:  # numba internals; without them kernels cache the ordinary way
         and hasattr(config, "NRT_STATS") and hasattr(Codegen, "unserialize_library") \
         and all(hasattr(CPUCodeLibrary, name) for name in
                 ("enable_object_caching", "serialize_using_object_code"))
+    _LAZY_BITCODE = all(hasattr(CPUCodeLibrary, name) for name in
+                        ("enable_object_caching", "_set_compiled_object",
+                         "_finalize_final_module", "_get_module_for_linking"))
 except ImportError:  # pragma: no cover
-    _WARM_START = _NRT_CACHE = False
+    _WARM_START = _NRT_CACHE = _LAZY_BITCODE = False
 
     def global_compiler_lock(function):  # (nothing below is called without the internals)
         return function
+
+
+def _elf_defined_symbols(code: bytes):
+    """The names an ELF-64 little-endian object file defines (its symbol table's entries
+    with a section, other than section and file names), or None for any other format."""
+    if code[:4] != b"\x7fELF" or code[4] != 2 or code[5] != 1:
+        return None
+    offset, = struct.unpack_from("<Q", code, 0x28)
+    entry_size, count = struct.unpack_from("<HH", code, 0x3A)
+    sections = [struct.unpack_from("<IIQQQQIIQQ", code, offset + i * entry_size)
+                for i in range(count)]
+    names = set()
+    for _, kind, _, _, start, size, link, _, _, _ in sections:
+        if kind != 2:  # SHT_SYMTAB
+            continue
+        strings = sections[link][4]
+        for name, info, _, section, _, _ in struct.iter_unpack("<IBBHQQ", code[start:start + size]):
+            if name and section and info & 0xF not in (3, 4):  # defined; not STT_SECTION/FILE
+                end = code.index(b"\0", strings + name)
+                names.add(code[strings + name:end].decode())
+    return names
+
+
+def _unserialize_lazily(codegen, state):
+    """numba's `CPUCodeLibrary._unserialize` of cached machine code, without parsing the
+    library's bitcode: 60 ms of a small render's 80 ms of kernel loads. numba parses it
+    for two things. One is linking the library into a later compilation, which a kernel
+    called from Python never is; it is parsed then, if ever. The other is the list of
+    names the library defines, which the machine code's own symbol table gives (the same
+    names, checked by tests/test_jit.py). None where it cannot be done so: numba's way."""
+    name, kind, data = state
+    if kind != "object":
+        return None
+    machine_code, bitcode = data
+    names = _elf_defined_symbols(machine_code)
+    if names is None:
+        return None
+    library = codegen.create_library(name)
+    library.enable_object_caching()
+    library._set_compiled_object(machine_code)
+
+    def module_for_linking():
+        if library._shared_module is None:
+            library._shared_module = ll.parse_bitcode(bitcode)
+        return library._shared_module
+    library._get_module_for_linking = module_for_linking
+    library._finalize_final_module()
+    codegen._engine._defined_symbols |= names
+    return library
+
+
+@contextlib.contextmanager
+def _loading_lazily(codegen):
+    """While a cached kernel loads, numba's `codegen.unserialize_library` is
+    `_unserialize_lazily`."""
+    if not _LAZY_BITCODE or not isinstance(getattr(codegen._engine, "_defined_symbols", None), set):
+        yield  # pragma: no cover  (another numba)
+        return
+    numba_way = codegen.unserialize_library
+    codegen.unserialize_library = lambda state: (_unserialize_lazily(codegen, state)
+                                                 or numba_way(state))
+    try:
+        yield
+    finally:
+        del codegen.unserialize_library
 
 
 def _nrt_anchor():
@@ -77,7 +146,8 @@ def _read_nrt(path, codegen):
             digest, payload = f.read(32), f.read()
         if hashlib.sha256(payload).digest() != digest:
             return None
-        return codegen.unserialize_library(pickle.loads(payload))
+        state = pickle.loads(payload)
+        return _unserialize_lazily(codegen, state) or codegen.unserialize_library(state)
     except Exception:  # absent, or from another numba: compile it
         return None
 
@@ -179,7 +249,8 @@ if _WARM_START:
             self._open()
             with _untimed_llvm_calls():  # (NRT's module too: loaded, or compiled once)
                 initialize_runtime(target_context)
-                with self._guard_against_spurious_io_errors():
+                with self._guard_against_spurious_io_errors(), \
+                        _loading_lazily(target_context.codegen()):
                     return self._load_overload(sig, target_context)
 
         def save_overload(self, sig, data):

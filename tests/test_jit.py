@@ -197,3 +197,56 @@ def test_with_nrt_debugging_numba_compiles_its_own_module(tmp_path):
     (tmp_path / "cached_kernels.py").write_text(MODULE)
     _nrt_run(tmp_path, "cold", NUMBA_DEBUG_NRT="1")
     assert not list((tmp_path / "cache").rglob("jit.nrt-*.nbo"))
+
+
+LAZY_SCRIPT = textwrap.dedent("""\
+    import json, sys
+    sys.path.insert(0, sys.argv[1])
+    import llvmlite.binding as ll
+    import numba
+    from numba.core.registry import cpu_target
+    from rtpy import jit
+    parsed = []
+    parse_bitcode = ll.parse_bitcode
+    ll.parse_bitcode = lambda data, *a: parsed.append(len(data)) or parse_bitcode(data, *a)
+    read = []  # the names read from each machine code's symbol table
+    elf_defined_symbols = jit._elf_defined_symbols
+    jit._elf_defined_symbols = lambda code: read.append(elf_defined_symbols(code)) or read[-1]
+    import cached_kernels as m
+    values = m.squares_doubled(5).tolist()
+    loaded = sum(m.squares_doubled.stats.cache_hits.values()) > 0
+    loaded_without_bitcode = loaded and not parsed
+    library = next(iter(m.squares_doubled.overloads.values())).library
+    names = defined = None
+    if loaded_without_bitcode:
+        names = read[-1]  # (the kernel's, loaded after NRT's)
+        module = library._get_module_for_linking()  # parsed now, when asked for
+        defined = {g.name for gs in (module.functions, module.global_variables) for g in gs
+                   if not g.is_declaration}
+
+    @numba.njit  # links the cached `twice` into a new compilation
+    def uses(n):
+        return m.twice(n) + 1
+    print(json.dumps({"values": values, "loaded": loaded,
+                      "loaded_without_bitcode": loaded_without_bitcode,
+                      "same_names": names is not None and names == defined and len(names) > 3,
+                      "uses": uses(3), "hits": sum(m.twice.stats.cache_hits.values())}))
+    """)
+
+
+def test_a_cached_kernel_loads_without_its_bitcode_and_links_it_when_asked(tmp_path):
+    (tmp_path / "cached_kernels.py").write_text(MODULE)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), PYTHONPATH=str(ROOT))
+    env.pop("NUMBA_DISABLE_JIT", None)
+    runs = []
+    for _ in range(2):
+        done = subprocess.run([sys.executable, "-c", LAZY_SCRIPT, str(tmp_path)], env=env,
+                              capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stderr
+        runs.append(json.loads(done.stdout.splitlines()[-1]))
+    cold, warm = runs
+    assert cold["values"] == warm["values"] == [2.0 * i * i for i in range(5)]
+    assert warm["loaded_without_bitcode"] and not cold["loaded"]
+    # the machine code's symbol table names what the bitcode defines
+    assert warm["same_names"]
+    assert warm["uses"] == 7 and warm["hits"] >= 1  # a loaded library linked, bitcode parsed
