@@ -52,23 +52,36 @@ except ImportError:  # pragma: no cover
 
 def _elf_defined_symbols(code: bytes):
     """The names an ELF-64 little-endian object file defines (its symbol table's entries
-    with a section, other than section and file names), or None for any other format."""
+    with a section, other than section and file names and AArch64's `$x`/`$d` mapping
+    symbols), or None for any other format or anything unexpected in it."""
     if code[:4] != b"\x7fELF" or code[4] != 2 or code[5] != 1:
         return None
-    offset, = struct.unpack_from("<Q", code, 0x28)
-    entry_size, count = struct.unpack_from("<HH", code, 0x3A)
-    sections = [struct.unpack_from("<IIQQQQIIQQ", code, offset + i * entry_size)
-                for i in range(count)]
-    names = set()
-    for _, kind, _, _, start, size, link, _, _, _ in sections:
-        if kind != 2:  # SHT_SYMTAB
-            continue
-        strings = sections[link][4]
-        for name, info, _, section, _, _ in struct.iter_unpack("<IBBHQQ", code[start:start + size]):
-            if name and section and info & 0xF not in (3, 4):  # defined; not STT_SECTION/FILE
-                end = code.index(b"\0", strings + name)
-                names.add(code[strings + name:end].decode())
-    return names
+    try:
+        offset, = struct.unpack_from("<Q", code, 0x28)
+        entry_size, count = struct.unpack_from("<HH", code, 0x3A)
+        sections = [struct.unpack_from("<IIQQQQIIQQ", code, offset + i * entry_size)
+                    for i in range(count)]  # (count 0: 65 280 sections or more, not read)
+        names = set()
+        for _, kind, _, _, start, size, link, _, _, _ in sections:
+            if kind != 2:  # SHT_SYMTAB
+                continue
+            strings = sections[link][4]
+            for name, info, _, section, _, _ in struct.iter_unpack("<IBBHQQ",
+                                                                  code[start:start + size]):
+                if name and section and info & 0xF not in (3, 4):  # not STT_SECTION/FILE
+                    end = code.index(b"\0", strings + name)
+                    symbol = code[strings + name:end].decode()
+                    if not symbol.startswith("$"):
+                        names.add(symbol)
+    except (struct.error, IndexError, ValueError, UnicodeDecodeError):
+        return None
+    return names or None
+
+
+def _loads_lazily(codegen) -> bool:
+    """Does this numba have what `_unserialize_lazily` relies on?"""
+    return _LAZY_BITCODE and isinstance(getattr(getattr(codegen, "_engine", None),
+                                                "_defined_symbols", None), set)
 
 
 def _unserialize_lazily(codegen, state):
@@ -77,9 +90,10 @@ def _unserialize_lazily(codegen, state):
     for two things. One is linking the library into a later compilation, which a kernel
     called from Python never is; it is parsed then, if ever. The other is the list of
     names the library defines, which the machine code's own symbol table gives (the same
-    names, checked by tests/test_jit.py). None where it cannot be done so: numba's way."""
+    names but LLVM's private globals, such as switch tables, which are never looked up;
+    checked by tests/test_jit.py). None where it cannot be done so: numba's way."""
     name, kind, data = state
-    if kind != "object":
+    if kind != "object" or not _loads_lazily(codegen):
         return None
     machine_code, bitcode = data
     names = _elf_defined_symbols(machine_code)
@@ -88,10 +102,11 @@ def _unserialize_lazily(codegen, state):
     library = codegen.create_library(name)
     library.enable_object_caching()
     library._set_compiled_object(machine_code)
+    unparsed = [bitcode]
 
     def module_for_linking():
         if library._shared_module is None:
-            library._shared_module = ll.parse_bitcode(bitcode)
+            library._shared_module = ll.parse_bitcode(unparsed.pop())
         return library._shared_module
     library._get_module_for_linking = module_for_linking
     library._finalize_final_module()
@@ -102,9 +117,9 @@ def _unserialize_lazily(codegen, state):
 @contextlib.contextmanager
 def _loading_lazily(codegen):
     """While a cached kernel loads, numba's `codegen.unserialize_library` is
-    `_unserialize_lazily`."""
-    if not _LAZY_BITCODE or not isinstance(getattr(codegen._engine, "_defined_symbols", None), set):
-        yield  # pragma: no cover  (another numba)
+    `_unserialize_lazily` (a load within a load leaves the outer one's in place)."""
+    if not _loads_lazily(codegen) or "unserialize_library" in vars(codegen):
+        yield
         return
     numba_way = codegen.unserialize_library
     codegen.unserialize_library = lambda state: (_unserialize_lazily(codegen, state)

@@ -222,7 +222,12 @@ LAZY_SCRIPT = textwrap.dedent("""\
         names = read[-1]  # (the kernel's, loaded after NRT's)
         module = library._get_module_for_linking()  # parsed now, when asked for
         defined = {g.name for gs in (module.functions, module.global_variables) for g in gs
-                   if not g.is_declaration}
+                   if not g.is_declaration and g.linkage != ll.Linkage.private}
+    with jit._loading_lazily(cpu_target.target_context.codegen()):  # nested: outer's stays
+        with jit._loading_lazily(cpu_target.target_context.codegen()):
+            pass
+        nested_kept = "unserialize_library" in vars(cpu_target.target_context.codegen())
+    shadow_left = "unserialize_library" in vars(cpu_target.target_context.codegen())
 
     @numba.njit  # links the cached `twice` into a new compilation
     def uses(n):
@@ -230,7 +235,8 @@ LAZY_SCRIPT = textwrap.dedent("""\
     print(json.dumps({"values": values, "loaded": loaded,
                       "loaded_without_bitcode": loaded_without_bitcode,
                       "same_names": names is not None and names == defined and len(names) > 3,
-                      "uses": uses(3), "hits": sum(m.twice.stats.cache_hits.values())}))
+                      "uses": uses(3), "hits": sum(m.twice.stats.cache_hits.values()),
+                      "nested_kept": nested_kept, "shadow_left": shadow_left}))
     """)
 
 
@@ -247,6 +253,7 @@ def test_a_cached_kernel_loads_without_its_bitcode_and_links_it_when_asked(tmp_p
     cold, warm = runs
     assert cold["values"] == warm["values"] == [2.0 * i * i for i in range(5)]
     assert warm["loaded_without_bitcode"] and not cold["loaded"]
-    # the machine code's symbol table names what the bitcode defines
+    # the machine code's symbol table names what the bitcode defines (but private globals)
     assert warm["same_names"]
+    assert warm["nested_kept"] and not warm["shadow_left"]  # numba's own way back after it
     assert warm["uses"] == 7 and warm["hits"] >= 1  # a loaded library linked, bitcode parsed
