@@ -825,6 +825,66 @@ def _box4_codegen(cone):
     return codegen
 
 
+def _box4_shared_origin_python(planes, nx, ny, nz, fx, fy, fz, ix, iy, iz, t_far_max):
+    """`_box4_python` for a ray whose origin o the caller has already subtracted:
+    planes[4 k + j] = plane k of child j minus o's coordinate on that axis
+    (`_planes_minus_origin`). The same operations on the same values, so the same
+    entry distances, bit for bit."""
+    out = []
+    for j in range(4):
+        tn = 0.0
+        tf = INF
+        for near, far, inv in ((nx, fx, ix), (ny, fy, iy), (nz, fz, iz)):
+            t = planes[4 * near + j] * inv
+            tn = t if t > tn else tn
+            t = planes[4 * far + j] * inv
+            tf = t if t < tf else tf
+        tf = tf * T_FAR_WIDEN
+        t_cut = t_far_max * TIE_WIDEN
+        tf = tf if tf < t_cut else t_cut
+        out.append(tn if tn <= tf else INF)
+    return out[0], out[1], out[2], out[3]
+
+
+def _box4_shared_origin_codegen(context, builder, signature, args):
+    """The LLVM of `_box4_shared_origin`: `_box4_codegen`'s sequence with each plane a
+    <4 x double> load of the caller's planes, already minus the origin."""
+    ary = context.make_array(signature.args[0])(context, builder, value=args[0])
+    i64 = ir.IntType(64)
+    v4d = ir.VectorType(ir.DoubleType(), 4)
+    argtys = signature.args
+
+    def as_f64(k):
+        return context.cast(builder, args[k], argtys[k], numba.types.float64)
+
+    def splat(x):
+        v = ir.Constant(v4d, ir.Undefined)
+        for lane in range(4):
+            v = builder.insert_element(v, x, ir.Constant(ir.IntType(32), lane))
+        return v
+
+    def plane(k):
+        row = context.cast(builder, args[k], argtys[k], numba.types.int64)
+        ptr = builder.gep(ary.data, [builder.mul(row, ir.Constant(i64, 4))])
+        return builder.load(builder.bitcast(ptr, v4d.as_pointer()), align=8)
+
+    tn = splat(ir.Constant(ir.DoubleType(), 0.0))
+    tf = splat(ir.Constant(ir.DoubleType(), float("inf")))
+    for a in range(3):
+        inv = splat(as_f64(7 + a))
+        t = builder.fmul(plane(1 + a), inv)
+        tn = builder.select(builder.fcmp_ordered(">", t, tn), t, tn)
+        t = builder.fmul(plane(4 + a), inv)
+        tf = builder.select(builder.fcmp_ordered("<", t, tf), t, tf)
+    tf = builder.fmul(tf, splat(ir.Constant(ir.DoubleType(), T_FAR_WIDEN)))
+    tm = splat(builder.fmul(as_f64(10), ir.Constant(ir.DoubleType(), TIE_WIDEN)))
+    tf = builder.select(builder.fcmp_ordered("<", tf, tm), tf, tm)
+    res = builder.select(builder.fcmp_ordered("<=", tn, tf), tn,
+                         splat(ir.Constant(ir.DoubleType(), float("inf"))))
+    lanes = [builder.extract_element(res, ir.Constant(ir.IntType(32), lane)) for lane in range(4)]
+    return context.make_tuple(builder, signature.return_type, lanes)
+
+
 def _float32_boxes(bounds):
     """Does the intrinsic get what it reads: float32 C-contiguous (m, 6, 4) bounds?"""
     return (isinstance(bounds, numba.types.Array) and bounds.dtype == numba.types.float32
@@ -853,6 +913,21 @@ else:
         sig = numba.types.UniTuple(numba.types.float64, 4)(
             bounds, node, nx, ny, nz, fx, fy, fz, ox, oy, oz, lx, ly, lz, hx, hy, hz, tmax)
         return sig, _box4_codegen(cone=True)
+
+
+if numba.config.DISABLE_JIT:
+    _box4_shared_origin = _box4_shared_origin_python
+else:
+    @intrinsic
+    def _box4_shared_origin(typingctx, planes, nx, ny, nz, fx, fy, fz, ix, iy, iz, tmax):
+        """`_box4_shared_origin_python` as one SIMD sequence."""
+        if not (isinstance(planes, numba.types.Array) and planes.dtype == numba.types.float64
+                and planes.ndim == 1 and planes.layout == "C"):
+            return None
+        sig = numba.types.UniTuple(numba.types.float64, 4)(
+            planes, nx, ny, nz, fx, fy, fz, ix, iy, iz, tmax)
+        return sig, _box4_shared_origin_codegen
+
 
 
 MISS_KEY = 2.0 ** 1023  # `_order4`'s key of a missed box (finite, so its low bits stay a number)
@@ -1630,6 +1705,146 @@ def _closest_interleaved(node_bounds, node_child, tri_verts, tri_index, node_off
         tris[r] = g[b + 13]
 
 
+# ---------------------------------------------------------------- ray streams
+
+STREAM = 64  # rays traced as one stream (`_closest_stream`)
+# a stream's ray lists: one region of 4 lists (one per child) of up to STREAM rays for
+# each level of the path being walked, and a tree is at most this deep (`_fits_stack`)
+STREAM_LISTS = 4 * STREAM * ((STACK_SIZE - 2) // (WIDTH - 1) + 1)
+_new_stream_records_f64 = _stack_constructor(numba.types.float64, 16 * STREAM)
+_new_stream_records_i32 = _stack_constructor(numba.types.int32, 16 * STREAM)
+_new_stream_lists_i32 = _stack_constructor(numba.types.int32, STREAM_LISTS)
+_new_stream_lists_f64 = _stack_constructor(numba.types.float64, STREAM_LISTS)
+_new_stream_stack = _stack_constructor(numba.types.int32, 4 * STACK_SIZE)
+_new_planes = _stack_constructor(numba.types.float64, 24)
+
+
+@inline_scalar
+def _planes_minus_origin(bounds, node, ox, oy, oz, planes):
+    """planes[4 k + j] = plane k (lo x, y, z, hi x, y, z) of child j of `node` minus the
+    origin's coordinate on that axis, as `_box4` computes it for each ray."""
+    for j in range(4):
+        planes[j] = np.float64(bounds[node, 0, j]) - ox
+        planes[4 + j] = np.float64(bounds[node, 1, j]) - oy
+        planes[8 + j] = np.float64(bounds[node, 2, j]) - oz
+        planes[12 + j] = np.float64(bounds[node, 3, j]) - ox
+        planes[16 + j] = np.float64(bounds[node, 4, j]) - oy
+        planes[20 + j] = np.float64(bounds[node, 5, j]) - oz
+
+
+@inline_scalar
+def _closest_stream(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
+                    mesh_id, origins, directions, t_max, order, r0, count,
+                    t_out, tri_out, boxes, tris):
+    """`mesh_closest` for the `count` (<= STREAM) rays order[r0 ..] walking the tree as one
+    stream (docs/bvh.md, "Ray streams"): the walk visits a node once for all the rays
+    that entered it, tests each of them against its four child boxes, and hands each
+    child the list of the rays that enter it (with their entry distances); children are
+    visited nearest first by the nearest entry of any of their rays. A node is loaded
+    once per stream instead of once per ray, and no ray sorts or pushes anything. When
+    all the rays leave one origin, the node's planes minus that origin are computed once
+    (`_box4_shared_origin`). Each ray tests every leaf it enters unless its closest hit
+    so far (plus its error bound) is nearer, with `mesh_closest`'s limits and tie rule,
+    so the hits are `mesh_closest`'s; only the order of the visits differs."""
+    f = _new_stream_records_f64()  # ray q's record from 16 q, as `_setup_record`
+    g = _new_stream_records_i32()
+    ray = _new_stream_lists_i32()  # the lists: ray q (its record) ...
+    entry = _new_stream_lists_f64()  # ... and where it entered the list's node
+    stack = _new_stream_stack()  # 4 per entry: node ref, list start, list length, lists' end
+    planes = _new_planes()
+    for q in range(count):
+        r = order[r0 + q]
+        b = 16 * q
+        _setup_record(f, g, b, origins[r, 0], origins[r, 1], origins[r, 2],
+                      directions[r, 0], directions[r, 1], directions[r, 2], t_max[r])
+        g[b + 12] = 0
+        g[b + 13] = 0
+        ray[q] = q
+        entry[q] = -INF
+    shared = True
+    for q in range(1, count):
+        for k in range(3):
+            shared = shared and f[16 * q + k] == f[k]
+    sp = 0
+    if tri_offset[mesh_id + 1] > tri_offset[mesh_id]:
+        stack[0] = node_offset[mesh_id]
+        stack[1] = 0
+        stack[2] = count
+        stack[3] = count
+        sp = 1
+    while sp > 0:
+        sp -= 1
+        ref = stack[4 * sp]
+        s = stack[4 * sp + 1]
+        e = s + stack[4 * sp + 2]
+        top = stack[4 * sp + 3]
+        if ref < 0:
+            for i in range(s, e):
+                b = 16 * ray[i]
+                if entry[i] < f[b + 15] * TIE_WIDEN:
+                    g[b + 13] += _leaf_record(tri_verts, tri_index, ref, f, g, b)
+            continue
+        if shared:
+            _planes_minus_origin(node_bounds, ref, f[0], f[1], f[2], planes)
+        # child j's list goes to top + j c, c = the most rays it can get
+        c = e - s
+        n0 = 0
+        n1 = 0
+        n2 = 0
+        n3 = 0
+        m0 = INF
+        m1 = INF
+        m2 = INF
+        m3 = INF
+        for i in range(s, e):
+            q = ray[i]
+            b = 16 * q
+            if not entry[i] < f[b + 15] * TIE_WIDEN:  # a closer hit since it entered
+                continue
+            g[b + 12] += 4
+            if shared:
+                t0, t1, t2, t3 = _box4_shared_origin(
+                    planes, g[b], g[b + 1], g[b + 2], g[b + 3], g[b + 4], g[b + 5],
+                    f[b + 3], f[b + 4], f[b + 5], f[b + 15])
+            else:
+                t0, t1, t2, t3 = _box4(
+                    node_bounds, ref, g[b], g[b + 1], g[b + 2], g[b + 3], g[b + 4], g[b + 5],
+                    f[b], f[b + 1], f[b + 2], f[b + 3], f[b + 4], f[b + 5], f[b + 15])
+            # appended whether it enters or not (no branch): only a hit moves the end
+            ray[top + n0] = q
+            entry[top + n0] = t0
+            n0 += t0 < INF
+            m0 = min(m0, t0)
+            ray[top + c + n1] = q
+            entry[top + c + n1] = t1
+            n1 += t1 < INF
+            m1 = min(m1, t1)
+            ray[top + 2 * c + n2] = q
+            entry[top + 2 * c + n2] = t2
+            n2 += t2 < INF
+            m2 = min(m2, t2)
+            ray[top + 3 * c + n3] = q
+            entry[top + 3 * c + n3] = t3
+            n3 += t3 < INF
+            m3 = min(m3, t3)
+        _, _, _, _, j0, j1, j2, j3, h = _order4(m0, m1, m2, m3)
+        for k in range(h - 1, -1, -1):  # far to near: the nearest is popped next
+            j = j0 if k == 0 else (j1 if k == 1 else (j2 if k == 2 else j3))
+            stack[4 * sp] = node_child[ref, j]
+            stack[4 * sp + 1] = top + j * c
+            stack[4 * sp + 2] = n0 if j == 0 else (n1 if j == 1 else (n2 if j == 2 else n3))
+            stack[4 * sp + 3] = top + 4 * c
+            sp += 1
+    for q in range(count):
+        r = order[r0 + q]
+        b = 16 * q
+        slot = g[b + 9]
+        t_out[r] = INF if slot < 0 else f[b + 12]
+        tri_out[r] = -1 if slot < 0 else tri_index[slot]
+        boxes[r] = g[b + 12]
+        tris[r] = g[b + 13]
+
+
 @scalar
 def mesh_closest_brute(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
                        mesh_id, ox, oy, oz, dx, dy, dz, t_max, ties_win, t_cull):
@@ -1768,6 +1983,26 @@ def intersect_closest_brute_batch(origins, directions, t_max, node_bounds, node_
 
 
 # ---------------------------------------------------------------- ray reordering
+
+@kernel
+def intersect_closest_stream(origins, directions, t_max, node_bounds, node_child, tri_verts,
+                             tri_index, node_offset, tri_offset, mesh_id, order):
+    """`intersect_closest_batch` with the rays taken in `order` (a permutation of 0 .. n-1)
+    as streams of STREAM rays (`_closest_stream`); results in the caller's order. The
+    rays are read once and the results written once per ray, so the order costs no
+    copies. For 4-wide trees (`_box4`)."""
+    n = origins.shape[0]
+    t_out = np.empty(n)
+    tri_out = np.empty(n, np.int32)
+    boxes = np.empty(n, np.int32)
+    tris = np.empty(n, np.int32)
+    for grp in numba.prange((n + STREAM - 1) // STREAM):
+        r0 = grp * STREAM
+        _closest_stream(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
+                        mesh_id, origins, directions, t_max, order, r0, min(STREAM, n - r0),
+                        t_out, tri_out, boxes, tris)
+    return t_out, tri_out, boxes, tris
+
 
 @scalar
 def _spread3(x):
@@ -1955,16 +2190,18 @@ def intersect_closest_image(origins, directions, t_max, node_bounds, node_child,
                             tri_index, node_offset, tri_offset, mesh_id, width,
                             min_bytes=SORT_MIN_BYTES):
     """`intersect_closest_batch` for the rays of a camera, pixel y·width + x in scanline
-    order: at a mesh of `min_bytes` or more they are traced in `image_order`, so that
-    each packet of 4 is a 2×2 square of pixels (fewer box tests than 4 of one row) and
-    the packets after it are its neighbours, whose nodes are still in the caches. Rays
-    that are not an image of even sides (n not a multiple of 2·width, or width odd) are
-    traced as given: `image_order` would not make them square packets."""
+    order: at a mesh of `min_bytes` or more they are traced in `image_order` as streams
+    (`intersect_closest_stream`), each an 8×8 square of pixels whose rays share the
+    nodes they visit, and the streams after it its neighbours, whose nodes are still in
+    the caches. Rays that are not an image of even sides (n not a multiple of 2·width,
+    or width odd) and trees not 4 wide are traced as given."""
     if int(width) != width or width < 1:
         raise ValueError(f"an image's width must be a whole number >= 1, got {width!r}")
     mesh = (node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id)
     n = origins.shape[0]
     width = int(width)
-    if width % 2 or n % (2 * width) or _in_caches(*mesh, min_bytes):
+    if (width % 2 or n % (2 * width) or node_bounds.shape[2] != 4
+            or _in_caches(*mesh, min_bytes)):
         return intersect_closest_batch(origins, directions, t_max, *mesh)
-    return _closest_in_order(image_order(width, n // width), origins, directions, t_max, *mesh)
+    return intersect_closest_stream(origins, directions, t_max, *mesh,
+                                    image_order(width, n // width))

@@ -540,6 +540,64 @@ def test_a_cones_box_test_is_entered_no_later_than_by_any_of_its_rays(seed, spre
         np.testing.assert_array_equal(cone, per_ray[0])
 
 
+@B.scalar
+def _box4_shared_origin_call(planes, nx, ny, nz, ix, iy, iz, t_max):
+    return B._box4_shared_origin(planes, nx, ny, nz, 3 - nx, 5 - ny, 7 - nz, ix, iy, iz, t_max)
+
+
+@FAST
+@given(seed=st.integers(0, 2**32 - 1), flat=st.booleans())
+def test_the_shared_origin_box_test_is_the_box_test_bit_for_bit(seed, flat):
+    # a stream's rays from one origin test boxes whose planes had that origin subtracted
+    # once: the entry distances must be `_box4`'s exactly, zero components (NaN slabs),
+    # origins on faces and t_max limits included; the Python version too
+    rng = np.random.default_rng(seed)
+    lo = rng.uniform(-2, 2, (3, 4))
+    hi = lo + rng.uniform(0, 2, (3, 4)) * (rng.random((3, 4)) > 0.2 * flat)
+    bounds = B._round_outward(np.concatenate([lo, hi])[None].astype(np.float64))
+    o = rng.uniform(-3, 3, 3)
+    if flat:
+        o[0] = bounds[0, 0, 0]  # on a box face
+    planes = np.empty(24)
+    B._planes_minus_origin(bounds, 0, *o, planes)
+    for _ in range(8):
+        d = rng.normal(size=3) * (rng.random(3) > 0.2)
+        inv = [B._safe_inverse(x) for x in d]
+        near = [0 if x >= 0 else 3 for x in inv]
+        t_max = float(rng.choice([np.inf, rng.uniform(0.5, 5)]))
+        args = (near[0], near[1] + 1, near[2] + 2)
+        want = _box4_call(bounds, *args, *o, *inv, t_max)
+        assert _box4_shared_origin_call(planes, *args, *inv, t_max) == want
+        with np.errstate(invalid="ignore"):  # 0 · inf: the NaN slab it ignores
+            assert B._box4_shared_origin_python(planes, *args, 3 - args[0], 5 - args[1],
+                                                7 - args[2], *inv, t_max) == want
+
+
+@FAST
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 300), kind=st.sampled_from(["soup", "grid"]),
+       eye=st.sampled_from(["one", "some", "none"]))
+def test_ray_streams_find_what_brute_force_finds_in_the_callers_order(seed, n, kind, eye):
+    # rays in a random order as streams of 64 (the last one short): from one eye
+    # (planes minus the origin once per node), from a few (one ray apart spoils that),
+    # or from anywhere; some with a finite t_max
+    rng = np.random.default_rng(seed)
+    v, f = soup(rng, 500, 0.1) if kind == "soup" else grid_mesh(12)
+    p = B.pack_meshes([B.build_mesh_bvh(v, f, max_leaf=int(rng.integers(1, 9)))])
+    lo, hi = v.min(0), v.max(0)
+    o, _, tm = random_rays(rng, n, lo.min() - 0.5, hi.max() + 0.5)
+    if eye != "none":
+        o[:] = o[0]
+        if eye == "some":
+            o[rng.random(n) < 0.05] = o[-1] + 1e-9
+    d = rng.uniform(lo, hi, (n, 3)) - o
+    tm[::5] = rng.uniform(0.1, 3.0, len(tm[::5]))
+    order = rng.permutation(n).astype(np.int32)  # as `image_order` gives
+    got = B.intersect_closest_stream(o, d, tm, *p.arrays, 0, order)
+    assert_same_closest(got, brute(p, o, d, tm))
+    assert (got[2] >= 4).all()  # every ray tests the root's boxes
+    assert ((got[3] > 0) | (got[1] < 0)).all()  # a hit took a triangle test
+
+
 def test_a_hit_one_ulp_nearer_in_a_later_child_is_found():
     # B (z = 1, float32-exact, tight box) is one ulp nearer than A (z = 1 - 2^-52, a
     # wider box), both boxes entered at t = 1: the distance pushed for B's child must
@@ -584,9 +642,12 @@ def test_of_faces_hit_at_the_same_t_every_walk_takes_the_lowest(seed, kind):
     assert hit.sum() > 40
     np.testing.assert_array_equal(want[1][hit], first_copy[original[want[1][hit]]])
     for got in (closest(p, o, d, tm),  # interleaved
-                B.intersect_closest_sorted(o, d, tm, *p.arrays, 0, min_bytes=0)):
+                B.intersect_closest_sorted(o, d, tm, *p.arrays, 0, min_bytes=0),
+                B.intersect_closest_stream(o, d, tm, *p.arrays, 0, np.arange(400, dtype=np.int32))):
         assert_same_closest(got, want)
     assert_same_closest(closest(p, eye, pd, tm), brute(p, eye, pd, tm))  # packets
+    assert_same_closest(B.intersect_closest_stream(eye, pd, tm, *p.arrays, 0, np.arange(400, dtype=np.int32)),
+                        brute(p, eye, pd, tm))  # streams from one eye
     for r in range(0, 400, 9):
         t1, tri1 = B.mesh_closest(*p.arrays, 0, *o[r], *d[r], tm[r], False, tm[r])[:2]
         assert (t1, tri1) == (want[0][r], want[1][r])
@@ -671,6 +732,11 @@ def test_rays_skimming_big_faces_find_what_brute_force_finds_in_every_walk(seed,
     for got in (closest(p, o, d, tm),  # interleaved
                 B.intersect_closest_sorted(o, d, tm, *p.arrays, 0, min_bytes=0)):
         assert_same_closest(got, want)
+    if width == 4:  # streams, from anywhere and from one point
+        assert_same_closest(B.intersect_closest_stream(o, d, tm, *p.arrays, 0, np.arange(n, dtype=np.int32)), want)
+        eye = np.broadcast_to(o[0], (n, 3)).copy()
+        assert_same_closest(B.intersect_closest_stream(eye, d, tm, *p.arrays, 0, np.arange(n, dtype=np.int32)),
+                            brute(p, eye, d, tm))
     for r in range(0, n, 7):
         assert B.mesh_closest(*p.arrays, 0, *o[r], *d[r], tm[r], False, tm[r])[:2] == (want[0][r], want[1][r])
     eye = np.broadcast_to(o[:n // 4].repeat(4, 0)[:n], (n, 3)).copy()  # packets of 4 from one point
@@ -698,5 +764,6 @@ def test_a_batch_against_an_empty_mesh_misses():
     p = B.pack_meshes([B.build_mesh_bvh(np.zeros((0, 3)), np.zeros((0, 3), np.int32)),
                        B.build_mesh_bvh(*soup(np.random.default_rng(0), 20))])
     o, d, tm = random_rays(np.random.default_rng(1), 9)
-    t, tri, boxes, tris = closest(p, o, d, tm, mesh_id=0)
-    assert (tri == -1).all() and np.isinf(t).all() and (boxes == 0).all() and (tris == 0).all()
+    for t, tri, boxes, tris in (closest(p, o, d, tm, mesh_id=0),
+                                B.intersect_closest_stream(o, d, tm, *p.arrays, 0, np.arange(9, dtype=np.int32))):
+        assert (tri == -1).all() and np.isinf(t).all() and (boxes == 0).all() and (tris == 0).all()
