@@ -763,12 +763,14 @@ def _box4_cone_python(bounds, node, nx, ny, nz, fx, fy, fz, ox, oy, oz, lx, ly, 
     return out[0], out[1], out[2], out[3]
 
 
-def _box4_codegen(cone):
+def _box4_codegen(cone, shared_origin=False):
     """The LLVM of `_box4` (cone False; arguments bounds, node, nx .. fz, ox, oy, oz,
     ix, iy, iz, t_max) or of `_box4_cone` (cone True; the inverse direction bounds
     lx, ly, lz, hx, hy, hz in place of ix, iy, iz). Each of the six planes is a
     <4 x float> load widened to <4 x double>; the comparisons are `_slab`'s ordered
-    selects, so a NaN slab is ignored."""
+    selects, so a NaN slab is ignored. With `shared_origin`, `_box4_shared_origin`
+    (arguments planes, nx .. fz, ix, iy, iz, t_max): each plane minus the origin is a
+    <4 x double> load of the caller's planes, the rest the same."""
     def codegen(context, builder, signature, args):
         ary = context.make_array(signature.args[0])(context, builder, value=args[0])
         i64 = ir.IntType(64)
@@ -788,28 +790,36 @@ def _box4_codegen(cone):
                 v = builder.insert_element(v, x, ir.Constant(ir.IntType(32), lane))
             return v
 
-        base = builder.mul(as_i64(1), ir.Constant(i64, 24))
+        if shared_origin:
+            rows, inv = 1, 7  # argument indices of nx and ix
 
-        def plane(k):
-            off = builder.add(base, builder.mul(as_i64(k), ir.Constant(i64, 4)))
-            ptr = builder.gep(ary.data, [off])
-            vec = builder.load(builder.bitcast(ptr, v4f.as_pointer()), align=4)
-            return builder.fpext(vec, v4d)
+            def minus_origin(k, a):
+                off = builder.mul(as_i64(k), ir.Constant(i64, 4))
+                ptr = builder.gep(ary.data, [off])
+                return builder.load(builder.bitcast(ptr, v4d.as_pointer()), align=8)
+        else:
+            rows, inv = 2, 11
+            base = builder.mul(as_i64(1), ir.Constant(i64, 24))
+
+            def minus_origin(k, a):
+                off = builder.add(base, builder.mul(as_i64(k), ir.Constant(i64, 4)))
+                ptr = builder.gep(ary.data, [off])
+                vec = builder.load(builder.bitcast(ptr, v4f.as_pointer()), align=4)
+                return builder.fsub(builder.fpext(vec, v4d), splat(as_f64(8 + a)))
 
         zero = splat(ir.Constant(ir.DoubleType(), 0.0))
         tn = zero
         tf = splat(ir.Constant(ir.DoubleType(), float("inf")))
         for a in range(3):
-            o = splat(as_f64(8 + a))
-            dn = builder.fsub(plane(2 + a), o)
-            df = builder.fsub(plane(5 + a), o)
+            dn = minus_origin(rows + a, a)
+            df = minus_origin(rows + 3 + a, a)
             if cone:  # the cone's first entry and last exit (`_box4_cone_python`)
-                lo = splat(as_f64(11 + a))
-                hi = splat(as_f64(14 + a))
+                lo = splat(as_f64(inv + a))
+                hi = splat(as_f64(inv + 3 + a))
                 inv_n = builder.select(builder.fcmp_ordered(">=", dn, zero), lo, hi)
                 inv_f = builder.select(builder.fcmp_ordered(">=", df, zero), hi, lo)
             else:
-                inv_n = inv_f = splat(as_f64(11 + a))
+                inv_n = inv_f = splat(as_f64(inv + a))
             t = builder.fmul(dn, inv_n)
             tn = builder.select(builder.fcmp_ordered(">", t, tn), t, tn)
             t = builder.fmul(df, inv_f)
@@ -828,62 +838,11 @@ def _box4_codegen(cone):
 def _box4_shared_origin_python(planes, nx, ny, nz, fx, fy, fz, ix, iy, iz, t_far_max):
     """`_box4_python` for a ray whose origin o the caller has already subtracted:
     planes[4 k + j] = plane k of child j minus o's coordinate on that axis
-    (`_planes_minus_origin`). The same operations on the same values, so the same
-    entry distances, bit for bit."""
-    out = []
-    for j in range(4):
-        tn = 0.0
-        tf = INF
-        for near, far, inv in ((nx, fx, ix), (ny, fy, iy), (nz, fz, iz)):
-            t = planes[4 * near + j] * inv
-            tn = t if t > tn else tn
-            t = planes[4 * far + j] * inv
-            tf = t if t < tf else tf
-        tf = tf * T_FAR_WIDEN
-        t_cut = t_far_max * TIE_WIDEN
-        tf = tf if tf < t_cut else t_cut
-        out.append(tn if tn <= tf else INF)
-    return out[0], out[1], out[2], out[3]
-
-
-def _box4_shared_origin_codegen(context, builder, signature, args):
-    """The LLVM of `_box4_shared_origin`: `_box4_codegen`'s sequence with each plane a
-    <4 x double> load of the caller's planes, already minus the origin."""
-    ary = context.make_array(signature.args[0])(context, builder, value=args[0])
-    i64 = ir.IntType(64)
-    v4d = ir.VectorType(ir.DoubleType(), 4)
-    argtys = signature.args
-
-    def as_f64(k):
-        return context.cast(builder, args[k], argtys[k], numba.types.float64)
-
-    def splat(x):
-        v = ir.Constant(v4d, ir.Undefined)
-        for lane in range(4):
-            v = builder.insert_element(v, x, ir.Constant(ir.IntType(32), lane))
-        return v
-
-    def plane(k):
-        row = context.cast(builder, args[k], argtys[k], numba.types.int64)
-        ptr = builder.gep(ary.data, [builder.mul(row, ir.Constant(i64, 4))])
-        return builder.load(builder.bitcast(ptr, v4d.as_pointer()), align=8)
-
-    tn = splat(ir.Constant(ir.DoubleType(), 0.0))
-    tf = splat(ir.Constant(ir.DoubleType(), float("inf")))
-    for a in range(3):
-        inv = splat(as_f64(7 + a))
-        t = builder.fmul(plane(1 + a), inv)
-        tn = builder.select(builder.fcmp_ordered(">", t, tn), t, tn)
-        t = builder.fmul(plane(4 + a), inv)
-        tf = builder.select(builder.fcmp_ordered("<", t, tf), t, tf)
-    tf = builder.fmul(tf, splat(ir.Constant(ir.DoubleType(), T_FAR_WIDEN)))
-    tm = splat(builder.fmul(as_f64(10), ir.Constant(ir.DoubleType(), TIE_WIDEN)))
-    tf = builder.select(builder.fcmp_ordered("<", tf, tm), tf, tm)
-    res = builder.select(builder.fcmp_ordered("<=", tn, tf), tn,
-                         splat(ir.Constant(ir.DoubleType(), float("inf"))))
-    lanes = [builder.extract_element(res, ir.Constant(ir.IntType(32), lane)) for lane in range(4)]
-    return context.make_tuple(builder, signature.return_type, lanes)
-
+    (`_planes_minus_origin`). It is the cone of one ray (l = h = its inverse direction)
+    from the origin 0, where d - 0 = d: the same operations on the same values as
+    `_box4`, so the same entry distances, bit for bit."""
+    return _box4_cone_python(planes.reshape(1, 6, 4), 0, nx, ny, nz, fx, fy, fz, 0.0, 0.0, 0.0,
+                             ix, iy, iz, ix, iy, iz, t_far_max)
 
 def _float32_boxes(bounds):
     """Does the intrinsic get what it reads: float32 C-contiguous (m, 6, 4) bounds?"""
@@ -926,7 +885,7 @@ else:
             return None
         sig = numba.types.UniTuple(numba.types.float64, 4)(
             planes, nx, ny, nz, fx, fy, fz, ix, iy, iz, tmax)
-        return sig, _box4_shared_origin_codegen
+        return sig, _box4_codegen(cone=False, shared_origin=True)
 
 
 
@@ -1647,6 +1606,15 @@ def _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset, 
 
 
 @inline_scalar
+def _write_result(f, g, b, tri_index, r, t_out, tri_out, boxes, tris):
+    """Ray r's closest hit (t, face, or inf and -1) and counts, from its record at b."""
+    slot = g[b + 9]
+    t_out[r] = INF if slot < 0 else f[b + 12]
+    tri_out[r] = -1 if slot < 0 else tri_index[slot]
+    boxes[r] = g[b + 12]
+    tris[r] = g[b + 13]
+
+@inline_scalar
 def _closest_interleaved(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
                          mesh_id, origins, directions, t_max, r0, t_out, tri_out, boxes, tris):
     """`mesh_closest` for the PACKET independent rays r0.. (docs/bvh.md, "Interleaved
@@ -1696,13 +1664,7 @@ def _closest_interleaved(node_bounds, node_child, tri_verts, tri_index, node_off
             else:  # the ray is done
                 active &= ~(1 << q)
     for q in range(PACKET):
-        r = r0 + q
-        b = 16 * q
-        slot = g[b + 9]
-        t_out[r] = INF if slot < 0 else f[b + 12]
-        tri_out[r] = -1 if slot < 0 else tri_index[slot]
-        boxes[r] = g[b + 12]
-        tris[r] = g[b + 13]
+        _write_result(f, g, 16 * q, tri_index, r0 + q, t_out, tri_out, boxes, tris)
 
 
 # ---------------------------------------------------------------- ray streams
@@ -1836,13 +1798,7 @@ def _closest_stream(node_bounds, node_child, tri_verts, tri_index, node_offset, 
             stack[4 * sp + 3] = top + 4 * c
             sp += 1
     for q in range(count):
-        r = order[r0 + q]
-        b = 16 * q
-        slot = g[b + 9]
-        t_out[r] = INF if slot < 0 else f[b + 12]
-        tri_out[r] = -1 if slot < 0 else tri_index[slot]
-        boxes[r] = g[b + 12]
-        tris[r] = g[b + 13]
+        _write_result(f, g, 16 * q, tri_index, order[r0 + q], t_out, tri_out, boxes, tris)
 
 
 @scalar
