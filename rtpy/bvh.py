@@ -1947,6 +1947,8 @@ def intersect_closest_stream(origins, directions, t_max, node_bounds, node_child
     as streams of STREAM rays (`_closest_stream`); results in the caller's order. The
     rays are read once and the results written once per ray, so the order costs no
     copies. For 4-wide trees (`_box4`)."""
+    if node_bounds.shape[2] != 4:
+        raise ValueError("ray streams walk 4-wide trees only")
     n = origins.shape[0]
     t_out = np.empty(n)
     tri_out = np.empty(n, np.int32)

@@ -598,6 +598,14 @@ def test_ray_streams_find_what_brute_force_finds_in_the_callers_order(seed, n, k
     assert ((got[3] > 0) | (got[1] < 0)).all()  # a hit took a triangle test
 
 
+def test_ray_streams_refuse_trees_that_are_not_4_wide():
+    rng = np.random.default_rng(3)
+    p = B.pack_meshes([B.build_mesh_bvh(*soup(rng, 50), width=8)])
+    o, d, tm = random_rays(rng, 5)
+    with pytest.raises(ValueError, match="4-wide"):
+        B.intersect_closest_stream(o, d, tm, *p.arrays, 0, np.arange(5, dtype=np.int32))
+
+
 def test_a_hit_one_ulp_nearer_in_a_later_child_is_found():
     # B (z = 1, float32-exact, tight box) is one ulp nearer than A (z = 1 - 2^-52, a
     # wider box), both boxes entered at t = 1: the distance pushed for B's child must
