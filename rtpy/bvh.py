@@ -1724,9 +1724,18 @@ def _closest_stream(node_bounds, node_child, tri_verts, tri_index, node_offset, 
         ray[q] = q
         entry[q] = -INF
     shared = True
+    octant = True
     for q in range(1, count):
         for k in range(3):
             shared = shared and f[16 * q + k] == f[k]
+            octant = octant and g[16 * q + k] == g[k]
+    one_way = shared and octant
+    nx = g[0]
+    ny = g[1]
+    nz = g[2]
+    fx = g[3]
+    fy = g[4]
+    fz = g[5]
     sp = 0
     if tri_offset[mesh_id + 1] > tri_offset[mesh_id]:
         stack[0] = node_offset[mesh_id]
@@ -1764,7 +1773,10 @@ def _closest_stream(node_bounds, node_child, tri_verts, tri_index, node_offset, 
             if not entry[i] < f[b + 15] * TIE_WIDEN:  # a closer hit since it entered
                 continue
             g[b + 12] += 4
-            if shared:
+            if one_way:
+                t0, t1, t2, t3 = _box4_shared_origin(
+                    planes, nx, ny, nz, fx, fy, fz, f[b + 3], f[b + 4], f[b + 5], f[b + 15])
+            elif shared:
                 t0, t1, t2, t3 = _box4_shared_origin(
                     planes, g[b], g[b + 1], g[b + 2], g[b + 3], g[b + 4], g[b + 5],
                     f[b + 3], f[b + 4], f[b + 5], f[b + 15])

@@ -575,11 +575,12 @@ def test_the_shared_origin_box_test_is_the_box_test_bit_for_bit(seed, flat):
 
 @FAST
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 300), kind=st.sampled_from(["soup", "grid"]),
-       eye=st.sampled_from(["one", "some", "none"]))
+       eye=st.sampled_from(["one way", "one", "some", "none"]))
 def test_ray_streams_find_what_brute_force_finds_in_the_callers_order(seed, n, kind, eye):
-    # rays in a random order as streams of 64 (the last one short): from one eye
-    # (planes minus the origin once per node), from a few (one ray apart spoils that),
-    # or from anywhere; some with a finite t_max
+    # rays in a random order as streams of 64 (the last one short): from one eye in one
+    # octant (planes minus the origin and near and far rows once per node), from one eye
+    # in any direction, from a few (one ray apart spoils that), or from anywhere; some
+    # with a finite t_max
     rng = np.random.default_rng(seed)
     v, f = soup(rng, 500, 0.1) if kind == "soup" else grid_mesh(12)
     p = B.pack_meshes([B.build_mesh_bvh(v, f, max_leaf=int(rng.integers(1, 9)))])
@@ -590,6 +591,8 @@ def test_ray_streams_find_what_brute_force_finds_in_the_callers_order(seed, n, k
         if eye == "some":
             o[rng.random(n) < 0.05] = o[-1] + 1e-9
     d = rng.uniform(lo, hi, (n, 3)) - o
+    if eye == "one way":
+        d = np.copysign(d, d[0])
     tm[::5] = rng.uniform(0.1, 3.0, len(tm[::5]))
     order = rng.permutation(n).astype(np.int32)  # as `image_order` gives
     got = B.intersect_closest_stream(o, d, tm, *p.arrays, 0, order)
