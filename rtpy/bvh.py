@@ -1757,17 +1757,22 @@ def _closest_stream(node_bounds, node_child, tri_verts, tri_index, node_offset, 
             continue
         if shared:
             _planes_minus_origin(node_bounds, ref, f[0], f[1], f[2], planes)
-        # child j's list goes to top + j c, c = the most rays it can get
+        # child j's list goes to top + j c, c = the most rays it can get; the list
+        # positions are unsigned, which spares each access numba's negative-index check
         c = e - s
-        n0 = 0
-        n1 = 0
-        n2 = 0
-        n3 = 0
+        a0 = np.uint64(top)
+        a1 = a0 + np.uint64(c)
+        a2 = a1 + np.uint64(c)
+        a3 = a2 + np.uint64(c)
+        n0 = np.uint64(0)
+        n1 = np.uint64(0)
+        n2 = np.uint64(0)
+        n3 = np.uint64(0)
         m0 = INF
         m1 = INF
         m2 = INF
         m3 = INF
-        for i in range(s, e):
+        for i in range(np.uint64(s), np.uint64(e)):
             q = ray[i]
             b = 16 * q
             if not entry[i] < f[b + 15] * TIE_WIDEN:  # a closer hit since it entered
@@ -1785,28 +1790,28 @@ def _closest_stream(node_bounds, node_child, tri_verts, tri_index, node_offset, 
                     node_bounds, ref, g[b], g[b + 1], g[b + 2], g[b + 3], g[b + 4], g[b + 5],
                     f[b], f[b + 1], f[b + 2], f[b + 3], f[b + 4], f[b + 5], f[b + 15])
             # appended whether it enters or not (no branch): only a hit moves the end
-            ray[top + n0] = q
-            entry[top + n0] = t0
-            n0 += t0 < INF
+            ray[a0 + n0] = q
+            entry[a0 + n0] = t0
+            n0 += np.uint64(t0 < INF)
             m0 = min(m0, t0)
-            ray[top + c + n1] = q
-            entry[top + c + n1] = t1
-            n1 += t1 < INF
+            ray[a1 + n1] = q
+            entry[a1 + n1] = t1
+            n1 += np.uint64(t1 < INF)
             m1 = min(m1, t1)
-            ray[top + 2 * c + n2] = q
-            entry[top + 2 * c + n2] = t2
-            n2 += t2 < INF
+            ray[a2 + n2] = q
+            entry[a2 + n2] = t2
+            n2 += np.uint64(t2 < INF)
             m2 = min(m2, t2)
-            ray[top + 3 * c + n3] = q
-            entry[top + 3 * c + n3] = t3
-            n3 += t3 < INF
+            ray[a3 + n3] = q
+            entry[a3 + n3] = t3
+            n3 += np.uint64(t3 < INF)
             m3 = min(m3, t3)
         _, _, _, _, j0, j1, j2, j3, h = _order4(m0, m1, m2, m3)
         for k in range(h - 1, -1, -1):  # far to near: the nearest is popped next
             j = j0 if k == 0 else (j1 if k == 1 else (j2 if k == 2 else j3))
             stack[4 * sp] = node_child[ref, j]
             stack[4 * sp + 1] = top + j * c
-            stack[4 * sp + 2] = n0 if j == 0 else (n1 if j == 1 else (n2 if j == 2 else n3))
+            stack[4 * sp + 2] = np.int64(n0 if j == 0 else (n1 if j == 1 else (n2 if j == 2 else n3)))
             stack[4 * sp + 3] = top + 4 * c
             sp += 1
     for q in range(count):
