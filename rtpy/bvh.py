@@ -960,18 +960,21 @@ else:
 def _push_sorted(node_child, ref, st_t, st_ref, sp, scratch, h, k1, k2, k3, j0, j1, j2, j3):
     """After `_order4` with h >= 1 boxes hit: push hits 2..h far to near (a miss goes to
     the scratch slot instead, so there is no branch per child) and return the nearest
-    child, visited next without a trip through the stack, with the new stack size."""
+    child, visited next without a trip through the stack, with the new stack size.
+    The positions are unsigned (never negative here), which spares each access numba's
+    negative-index check (docs/bvh.md, "Ray streams")."""
     top = sp + h - 2
-    p3 = top - 2 if h > 3 else scratch
-    p2 = top - 1 if h > 2 else scratch
-    p1 = top if h > 1 else scratch
+    p3 = np.uint64(top - 2 if h > 3 else scratch)
+    p2 = np.uint64(top - 1 if h > 2 else scratch)
+    p1 = np.uint64(top if h > 1 else scratch)
+    node = np.uint64(ref)
     st_t[p3] = k3
-    st_ref[p3] = node_child[ref, j3]
+    st_ref[p3] = node_child[node, np.uint64(j3)]
     st_t[p2] = k2
-    st_ref[p2] = node_child[ref, j2]
+    st_ref[p2] = node_child[node, np.uint64(j2)]
     st_t[p1] = k1
-    st_ref[p1] = node_child[ref, j1]
-    return node_child[ref, j0], sp + h - 1
+    st_ref[p1] = node_child[node, np.uint64(j1)]
+    return node_child[node, np.uint64(j0)], sp + h - 1
 
 
 @inline_scalar
@@ -983,8 +986,8 @@ def _pop(st_t, st_ref, sp, base, t_limit):
     t_cut = t_limit * TIE_WIDEN
     while sp > base:
         sp -= 1
-        if st_t[sp] < t_cut:
-            return True, st_ref[sp], sp
+        if st_t[np.uint64(sp)] < t_cut:
+            return True, st_ref[np.uint64(sp)], sp
     return False, -1, sp
 
 
