@@ -515,7 +515,22 @@ def build_bvh(lo, hi, *, width=WIDTH, max_leaf=MAX_LEAF, n_bins=N_BINS,
     else:  # only for width > 4 and more primitives than halving can fit in that depth
         raise ValueError(f"BVH too deep ({depth} levels) for the traversal stack")
     bounds = _round_outward(bounds)
-    return BVH(bounds=bounds, child=child, prim_order=order, depth=int(depth))
+    return BVH(bounds=bounds, child=_fill_empty_slots(bounds, child), prim_order=order,
+               depth=int(depth))
+
+
+def _fill_empty_slots(bounds, child):
+    """Point every empty child slot (box lo = +inf, hi = -inf) at a leaf of the tree
+    instead of at node 0. No ray with a finite origin and direction enters such a box,
+    but one whose three slabs are all NaN (no finite origin coordinate, say) enters
+    every box, since a NaN slab is ignored: through node 0 it would walk back to the
+    root for ever, past the end of its stack. Through a leaf it tests a few primitives,
+    hits none, and its walk ends. A tree without leaves (no primitives) keeps node 0."""
+    empty = ~(bounds[:, 0, :] <= bounds[:, 3, :])
+    leaves = child[(child < 0) & ~empty]
+    if leaves.size == 0:
+        return child
+    return np.where(empty, leaves[0], child).astype(np.int32)
 
 
 @scalar
@@ -542,20 +557,22 @@ def _triangle_boxes(vertices, triangles):
 
 
 @scalar
-def _packetize(child, faces, vertices, triangles, lanes):
+def _packetize(child, empty, faces, vertices, triangles, lanes):
     """Triangles in leaf order as SoA packets of `lanes` (docs/bvh.md, "Leaves").
 
     Every leaf starts a new packet; a leaf of n triangles takes ceil(n / lanes) packets,
     the unused lanes of its last packet repeat its last triangle (same result, so the
     packet test needs no lane mask) and have index -1. Returns the packets
     (P, 9, lanes) float64 (row 3 v + k: coordinate k of vertex v), the face index per
-    slot (P * lanes,) int32 and `child` with leaf starts rewritten to slots."""
+    slot (P * lanes,) int32 and `child` with leaf starts rewritten to slots. Empty
+    slots (`empty`, pointing at some leaf: `_fill_empty_slots`) are left for the caller
+    to point at a leaf again."""
     m, width = child.shape
     n_packets = 0
     for w in range(m):
         for j in range(width):
             c = child[w, j]
-            if c < 0:
+            if c < 0 and not empty[w, j]:
                 cnt = ((~c) & ((1 << LEAF_BITS) - 1)) + 1
                 n_packets += (cnt + lanes - 1) // lanes
     packets = np.empty((n_packets, 9, lanes))
@@ -565,7 +582,7 @@ def _packetize(child, faces, vertices, triangles, lanes):
     for w in range(m):
         for j in range(width):
             c = child[w, j]
-            if c >= 0:
+            if c >= 0 or empty[w, j]:
                 continue
             r = ~c
             s = r >> LEAF_BITS
@@ -599,8 +616,10 @@ def build_mesh_bvh(vertices, triangles, **build_options):
     build_options.setdefault("block", LANES)
     bvh = build_bvh(lo[keep], hi[keep], **build_options)
     faces = keep[bvh.prim_order]
-    packets, index, child = _packetize(bvh.child, faces, vertices, triangles, LANES)
-    bvh = BVH(bounds=bvh.bounds, child=child, prim_order=bvh.prim_order, depth=bvh.depth)
+    empty = ~(bvh.bounds[:, 0, :] <= bvh.bounds[:, 3, :])
+    packets, index, child = _packetize(bvh.child, empty, faces, vertices, triangles, LANES)
+    bvh = BVH(bounds=bvh.bounds, child=_fill_empty_slots(bvh.bounds, child),
+              prim_order=bvh.prim_order, depth=bvh.depth)
     return MeshBVH(bvh=bvh, tri_verts=packets, tri_index=index, n_faces=len(triangles))
 
 
@@ -1970,6 +1989,8 @@ def intersect_closest_stream(origins, directions, t_max, node_bounds, node_child
     if node_bounds.shape[2] != 4:
         raise ValueError("ray streams walk 4-wide trees only")
     n = origins.shape[0]
+    if order.shape[0] != n:
+        raise ValueError("the order must list every ray once")
     t_out = np.empty(n)
     tri_out = np.empty(n, np.int32)
     boxes = np.empty(n, np.int32)
@@ -2169,8 +2190,8 @@ def intersect_closest_image(origins, directions, t_max, node_bounds, node_child,
                             min_bytes=SORT_MIN_BYTES):
     """`intersect_closest_batch` for the rays of a camera, pixel y·width + x in scanline
     order: at a mesh of `min_bytes` or more they are traced in `image_order` as streams
-    (`intersect_closest_stream`), each an 8×8 square of pixels whose rays share the
-    nodes they visit, and the streams after it its neighbours, whose nodes are still in
+    (`intersect_closest_stream`), each an 8×8 square of pixels (inside the image's
+    tiles of side 8 or more) whose rays share the nodes they visit, and the streams after it its neighbours, whose nodes are still in
     the caches. Rays that are not an image of even sides (n not a multiple of 2·width,
     or width odd) and trees not 4 wide are traced as given."""
     if int(width) != width or width < 1:

@@ -204,6 +204,9 @@ def test_a_chain_of_nested_triangles_too_deep_for_the_stack_is_rebuilt_within_it
     assert (a[1] >= 0).mean() > 0.2  # 30%: the test has hits to compare
     hit, _, _ = B.intersect_any_batch(o, d, tm, *p.arrays, 0)
     np.testing.assert_array_equal(hit, a[1] >= 0)
+    if width == 4:  # a stream's lists at every level of the deepest tree the build makes
+        order = np.arange(3000, dtype=np.int32)
+        assert_same_closest(B.intersect_closest_stream(o, d, tm, *p.arrays, 0, order), a)
 
 
 def subtree_ranges(first, second, count, n_nodes):
@@ -771,6 +774,29 @@ def test_interleaved_groups_do_exactly_what_single_rays_do():
         assert (t[r], tri[r], boxes[r], tris[r]) == (t1, tri1, nb, nt)
 
 
+@pytest.mark.parametrize("origin, direction", [
+    ((np.nan,) * 3, (0.0, 0.0, -1.0)), ((np.inf, -np.inf, np.nan), (1.0, 2.0, 3.0)),
+    ((0.2, 0.2, 2.0), (np.nan,) * 3), ((0.2, 0.2, 2.0), (np.inf, np.inf, -np.inf))])
+def test_rays_whose_every_slab_is_nan_end_their_walks_and_miss(origin, direction):
+    # such a ray enters every box, the empty slots of part-filled nodes too; those used
+    # to lead back to the root, and the walk ran past its stack (a segfault)
+    v = np.array([(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1), (1, 1, 1)], float)
+    f = np.array([(0, 1, 2), (0, 1, 3), (1, 2, 4)], np.int32)
+    for width in (2, 4, 8):
+        p = B.pack_meshes([B.build_mesh_bvh(v, f, max_leaf=1, width=width)])
+        empty = ~(p.node_bounds[:, 0, :] <= p.node_bounds[:, 3, :])
+        assert (width == 2 or empty.any()) and (p.node_child[empty] < 0).all()  # leaves, not nodes
+        o, d = np.array([origin] * 6), np.array([direction] * 6)
+        tm = np.full(6, np.inf)
+        assert B.mesh_closest(*p.arrays, 0, *origin, *direction, np.inf, False, np.inf)[1] == -1
+        assert not B.mesh_any(*p.arrays, 0, *origin, *direction, np.inf)[0]
+        assert (closest(p, o, d, tm)[1] == -1).all()
+        assert not B.intersect_any_batch(o, d, tm, *p.arrays, 0)[0].any()
+        if width == 4:
+            got = B.intersect_closest_stream(o, d, tm, *p.arrays, 0, np.arange(6, dtype=np.int32))
+            assert (got[1] == -1).all()
+
+
 def test_a_batch_against_an_empty_mesh_misses():
     p = B.pack_meshes([B.build_mesh_bvh(np.zeros((0, 3)), np.zeros((0, 3), np.int32)),
                        B.build_mesh_bvh(*soup(np.random.default_rng(0), 20))])
@@ -778,3 +804,6 @@ def test_a_batch_against_an_empty_mesh_misses():
     for t, tri, boxes, tris in (closest(p, o, d, tm, mesh_id=0),
                                 B.intersect_closest_stream(o, d, tm, *p.arrays, 0, np.arange(9, dtype=np.int32))):
         assert (tri == -1).all() and np.isinf(t).all() and (boxes == 0).all() and (tris == 0).all()
+    order = np.arange(9, dtype=np.int32)  # the second mesh: offsets of nodes and slots
+    assert_same_closest(B.intersect_closest_stream(o, d, tm, *p.arrays, 1, order),
+                        brute(p, o, d, tm, mesh_id=1))
