@@ -1717,6 +1717,15 @@ def _planes_minus_origin(bounds, node, ox, oy, oz, planes):
 
 
 @inline_scalar
+def _append(ray, entry, at, q, t):
+    """Write ray q and its entry distance t at list position `at`, whether it entered
+    (t < inf) or not, so there is no branch: only an entry moves the list's end, by
+    the 1 returned."""
+    ray[at] = q
+    entry[at] = t
+    return np.uint64(t < INF)
+
+@inline_scalar
 def _closest_stream(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
                     mesh_id, origins, directions, t_max, order, r0, count,
                     t_out, tri_out, boxes, tris):
@@ -1811,22 +1820,13 @@ def _closest_stream(node_bounds, node_child, tri_verts, tri_index, node_offset, 
                 t0, t1, t2, t3 = _box4(
                     node_bounds, ref, g[b], g[b + 1], g[b + 2], g[b + 3], g[b + 4], g[b + 5],
                     f[b], f[b + 1], f[b + 2], f[b + 3], f[b + 4], f[b + 5], f[b + 15])
-            # appended whether it enters or not (no branch): only a hit moves the end
-            ray[a0 + n0] = q
-            entry[a0 + n0] = t0
-            n0 += np.uint64(t0 < INF)
+            n0 += _append(ray, entry, a0 + n0, q, t0)
+            n1 += _append(ray, entry, a1 + n1, q, t1)
+            n2 += _append(ray, entry, a2 + n2, q, t2)
+            n3 += _append(ray, entry, a3 + n3, q, t3)
             m0 = min(m0, t0)
-            ray[a1 + n1] = q
-            entry[a1 + n1] = t1
-            n1 += np.uint64(t1 < INF)
             m1 = min(m1, t1)
-            ray[a2 + n2] = q
-            entry[a2 + n2] = t2
-            n2 += np.uint64(t2 < INF)
             m2 = min(m2, t2)
-            ray[a3 + n3] = q
-            entry[a3 + n3] = t3
-            n3 += np.uint64(t3 < INF)
             m3 = min(m3, t3)
         _, _, _, _, j0, j1, j2, j3, h = _order4(m0, m1, m2, m3)
         for k in range(h - 1, -1, -1):  # far to near: the nearest is popped next
