@@ -863,6 +863,7 @@ def _box4_shared_origin_python(planes, nx, ny, nz, fx, fy, fz, ix, iy, iz, t_far
     return _box4_cone_python(planes.reshape(1, 6, 4), 0, nx, ny, nz, fx, fy, fz, 0.0, 0.0, 0.0,
                              ix, iy, iz, ix, iy, iz, t_far_max)
 
+
 def _float32_boxes(bounds):
     """Does the intrinsic get what it reads: float32 C-contiguous (m, 6, 4) bounds?"""
     return (isinstance(bounds, numba.types.Array) and bounds.dtype == numba.types.float32
@@ -905,7 +906,6 @@ else:
         sig = numba.types.UniTuple(numba.types.float64, 4)(
             planes, nx, ny, nz, fx, fy, fz, ix, iy, iz, tmax)
         return sig, _box4_codegen(cone=False, shared_origin=True)
-
 
 
 MISS_KEY = 2.0 ** 1023  # `_order4`'s key of a missed box (finite, so its low bits stay a number)
@@ -1725,6 +1725,7 @@ def _append(ray, entry, at, q, t):
     entry[at] = t
     return np.uint64(t < INF)
 
+
 @inline_scalar
 def _closest_stream(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
                     mesh_id, origins, directions, t_max, order, r0, count,
@@ -1738,7 +1739,8 @@ def _closest_stream(node_bounds, node_child, tri_verts, tri_index, node_offset, 
     all the rays leave one origin, the node's planes minus that origin are computed once
     (`_box4_shared_origin`). Each ray tests every leaf it enters unless its closest hit
     so far (plus its error bound) is nearer, with `mesh_closest`'s limits and tie rule,
-    so the hits are `mesh_closest`'s; only the order of the visits differs."""
+    so the hits are `mesh_closest`'s; only the order of the visits differs (and so,
+    where rounding defeats the error bound, docs/bvh.md "Ties", the face found)."""
     f = _new_stream_records_f64()  # ray q's record from 16 q, as `_setup_record`
     g = _new_stream_records_i32()
     ray = _new_stream_lists_i32()  # the lists: ray q (its record) ...
@@ -1833,7 +1835,8 @@ def _closest_stream(node_bounds, node_child, tri_verts, tri_index, node_offset, 
             j = j0 if k == 0 else (j1 if k == 1 else (j2 if k == 2 else j3))
             stack[4 * sp] = node_child[ref, j]
             stack[4 * sp + 1] = top + j * c
-            stack[4 * sp + 2] = np.int64(n0 if j == 0 else (n1 if j == 1 else (n2 if j == 2 else n3)))
+            n = n0 if j == 0 else (n1 if j == 1 else (n2 if j == 2 else n3))
+            stack[4 * sp + 2] = np.int64(n)
             stack[4 * sp + 3] = top + 4 * c
             sp += 1
     for q in range(count):
@@ -2191,9 +2194,10 @@ def intersect_closest_image(origins, directions, t_max, node_bounds, node_child,
     """`intersect_closest_batch` for the rays of a camera, pixel y·width + x in scanline
     order: at a mesh of `min_bytes` or more they are traced in `image_order` as streams
     (`intersect_closest_stream`), each an 8×8 square of pixels (inside the image's
-    tiles of side 8 or more) whose rays share the nodes they visit, and the streams after it its neighbours, whose nodes are still in
-    the caches. Rays that are not an image of even sides (n not a multiple of 2·width,
-    or width odd) and trees not 4 wide are traced as given."""
+    tiles of side 8 or more) whose rays share the nodes they visit, and the streams
+    after it its neighbours, whose nodes are still in the caches. Rays that are not an
+    image of even sides (n not a multiple of 2·width, or width odd) and trees not 4 wide
+    are traced as given."""
     if int(width) != width or width < 1:
         raise ValueError(f"an image's width must be a whole number >= 1, got {width!r}")
     mesh = (node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id)

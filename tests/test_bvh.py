@@ -577,7 +577,8 @@ def test_the_shared_origin_box_test_is_the_box_test_bit_for_bit(seed, flat):
 
 
 @FAST
-@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 300), kind=st.sampled_from(["soup", "grid"]),
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 300),
+       kind=st.sampled_from(["soup", "grid"]),
        eye=st.sampled_from(["one way", "one", "some", "none"]))
 def test_ray_streams_find_what_brute_force_finds_in_the_callers_order(seed, n, kind, eye):
     # rays in a random order as streams of 64 (the last one short): from one eye in one
@@ -654,13 +655,14 @@ def test_of_faces_hit_at_the_same_t_every_walk_takes_the_lowest(seed, kind):
     want = brute(p, o, d, tm)
     hit = want[1] >= 0
     assert hit.sum() > 40
+    in_turn = np.arange(400, dtype=np.int32)
     np.testing.assert_array_equal(want[1][hit], first_copy[original[want[1][hit]]])
     for got in (closest(p, o, d, tm),  # interleaved
                 B.intersect_closest_sorted(o, d, tm, *p.arrays, 0, min_bytes=0),
-                B.intersect_closest_stream(o, d, tm, *p.arrays, 0, np.arange(400, dtype=np.int32))):
+                B.intersect_closest_stream(o, d, tm, *p.arrays, 0, in_turn)):
         assert_same_closest(got, want)
     assert_same_closest(closest(p, eye, pd, tm), brute(p, eye, pd, tm))  # packets
-    assert_same_closest(B.intersect_closest_stream(eye, pd, tm, *p.arrays, 0, np.arange(400, dtype=np.int32)),
+    assert_same_closest(B.intersect_closest_stream(eye, pd, tm, *p.arrays, 0, in_turn),
                         brute(p, eye, pd, tm))  # streams from one eye
     for r in range(0, 400, 9):
         t1, tri1 = B.mesh_closest(*p.arrays, 0, *o[r], *d[r], tm[r], False, tm[r])[:2]
@@ -747,9 +749,10 @@ def test_rays_skimming_big_faces_find_what_brute_force_finds_in_every_walk(seed,
                 B.intersect_closest_sorted(o, d, tm, *p.arrays, 0, min_bytes=0)):
         assert_same_closest(got, want)
     if width == 4:  # streams, from anywhere and from one point
-        assert_same_closest(B.intersect_closest_stream(o, d, tm, *p.arrays, 0, np.arange(n, dtype=np.int32)), want)
+        in_turn = np.arange(n, dtype=np.int32)
+        assert_same_closest(B.intersect_closest_stream(o, d, tm, *p.arrays, 0, in_turn), want)
         eye = np.broadcast_to(o[0], (n, 3)).copy()
-        assert_same_closest(B.intersect_closest_stream(eye, d, tm, *p.arrays, 0, np.arange(n, dtype=np.int32)),
+        assert_same_closest(B.intersect_closest_stream(eye, d, tm, *p.arrays, 0, in_turn),
                             brute(p, eye, d, tm))
     for r in range(0, n, 7):
         assert B.mesh_closest(*p.arrays, 0, *o[r], *d[r], tm[r], False, tm[r])[:2] == (want[0][r], want[1][r])
@@ -801,9 +804,10 @@ def test_a_batch_against_an_empty_mesh_misses():
     p = B.pack_meshes([B.build_mesh_bvh(np.zeros((0, 3)), np.zeros((0, 3), np.int32)),
                        B.build_mesh_bvh(*soup(np.random.default_rng(0), 20))])
     o, d, tm = random_rays(np.random.default_rng(1), 9)
+    order = np.arange(9, dtype=np.int32)
     for t, tri, boxes, tris in (closest(p, o, d, tm, mesh_id=0),
-                                B.intersect_closest_stream(o, d, tm, *p.arrays, 0, np.arange(9, dtype=np.int32))):
+                                B.intersect_closest_stream(o, d, tm, *p.arrays, 0, order)):
         assert (tri == -1).all() and np.isinf(t).all() and (boxes == 0).all() and (tris == 0).all()
-    order = np.arange(9, dtype=np.int32)  # the second mesh: offsets of nodes and slots
+    # the second mesh: its nodes and slots start after the first's
     assert_same_closest(B.intersect_closest_stream(o, d, tm, *p.arrays, 1, order),
                         brute(p, o, d, tm, mesh_id=1))
