@@ -12,8 +12,8 @@ rtpy's incoherent figures come from `intersect_closest_sorted`, which sorts the 
 entry point first when the mesh takes at least bvh.SORT_MIN_BYTES (sorting time
 included). Its coherent figures come from `intersect_closest_image`, told that the rays
 are a 1000-pixel-wide image in scanline order (as all three tracers get them); at a mesh
-that big it traces them in bvh.image_order, 2×2 pixels per packet (ordering, copying and
-copying back included). Each figure of `intersect_closest_batch` on the rays as given is
+that big it traces them in bvh.image_order as ray streams of 8×8 pixels (the ordering
+included). Each figure of `intersect_closest_batch` on the rays as given is
 reported beside it ("given"). Under both policies the icosphere (7 MB) keeps the order
 given, so its columns time the same code; camera rays of shared origin go as packets of
 4 in any order.

@@ -519,6 +519,11 @@ def build_bvh(lo, hi, *, width=WIDTH, max_leaf=MAX_LEAF, n_bins=N_BINS,
                depth=int(depth))
 
 
+def _empty_slots(bounds):
+    """(m, width) bool: the child slots that hold no box (lo = +inf > hi = -inf)."""
+    return ~(bounds[:, 0, :] <= bounds[:, 3, :])
+
+
 def _fill_empty_slots(bounds, child):
     """Point every empty child slot (box lo = +inf, hi = -inf) at a leaf of the tree
     instead of at node 0. No ray with a finite origin and direction enters such a box,
@@ -526,7 +531,7 @@ def _fill_empty_slots(bounds, child):
     every box, since a NaN slab is ignored: through node 0 it would walk back to the
     root for ever, past the end of its stack. Through a leaf it tests a few primitives,
     hits none, and its walk ends. A tree without leaves (no primitives) keeps node 0."""
-    empty = ~(bounds[:, 0, :] <= bounds[:, 3, :])
+    empty = _empty_slots(bounds)
     leaves = child[(child < 0) & ~empty]
     if leaves.size == 0:
         return child
@@ -616,8 +621,7 @@ def build_mesh_bvh(vertices, triangles, **build_options):
     build_options.setdefault("block", LANES)
     bvh = build_bvh(lo[keep], hi[keep], **build_options)
     faces = keep[bvh.prim_order]
-    empty = ~(bvh.bounds[:, 0, :] <= bvh.bounds[:, 3, :])
-    packets, index, child = _packetize(bvh.child, empty, faces, vertices, triangles, LANES)
+    packets, index, child = _packetize(bvh.child, _empty_slots(bvh.bounds), faces, vertices, triangles, LANES)
     bvh = BVH(bounds=bvh.bounds, child=_fill_empty_slots(bvh.bounds, child),
               prim_order=bvh.prim_order, depth=bvh.depth)
     return MeshBVH(bvh=bvh, tri_verts=packets, tri_index=index, n_faces=len(triangles))
@@ -1636,6 +1640,7 @@ def _write_result(f, g, b, tri_index, r, t_out, tri_out, boxes, tris):
     boxes[r] = g[b + 12]
     tris[r] = g[b + 13]
 
+
 @inline_scalar
 def _closest_interleaved(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
                          mesh_id, origins, directions, t_max, r0, t_out, tri_out, boxes, tris):
@@ -1980,8 +1985,6 @@ def intersect_closest_brute_batch(origins, directions, t_max, node_bounds, node_
     return t_out, tri_out, boxes, tris
 
 
-# ---------------------------------------------------------------- ray reordering
-
 @kernel
 def intersect_closest_stream(origins, directions, t_max, node_bounds, node_child, tri_verts,
                              tri_index, node_offset, tri_offset, mesh_id, order):
@@ -2005,6 +2008,8 @@ def intersect_closest_stream(origins, directions, t_max, node_bounds, node_child
                         t_out, tri_out, boxes, tris)
     return t_out, tri_out, boxes, tris
 
+
+# ---------------------------------------------------------------- ray reordering
 
 @scalar
 def _spread3(x):

@@ -787,7 +787,7 @@ def test_rays_whose_every_slab_is_nan_end_their_walks_and_miss(origin, direction
     f = np.array([(0, 1, 2), (0, 1, 3), (1, 2, 4)], np.int32)
     for width in (2, 4, 8):
         p = B.pack_meshes([B.build_mesh_bvh(v, f, max_leaf=1, width=width)])
-        empty = ~(p.node_bounds[:, 0, :] <= p.node_bounds[:, 3, :])
+        empty = B._empty_slots(p.node_bounds)
         assert (width == 2 or empty.any()) and (p.node_child[empty] < 0).all()  # leaves, not nodes
         o, d = np.array([origin] * 6), np.array([direction] * 6)
         tm = np.full(6, np.inf)

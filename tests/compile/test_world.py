@@ -1,7 +1,7 @@
 """Scene graph → World: instancing, bounds, materials, features, the top level."""
 import numpy as np
 
-from rtpy.bvh import WIDTH
+from rtpy.bvh import WIDTH, _empty_slots
 from rtpy.compile.world import build_world, transform_bounds
 from rtpy.lua.runtime import load_scene
 
@@ -104,8 +104,8 @@ def test_every_top_level_leaf_holds_one_instance(tmp_path):
     lines.append("gr.render(root, 'out.png', 4, 4, {0, 0, 20}, {0, 0, -1}, {0, 1, 0}, 50, {0, 0, 0}, {})")
     (tmp_path / "scene.lua").write_text("\n".join(lines))
     w = build_world(load_scene(tmp_path / "scene.lua", echo=lambda *a: None)[0])
-    used = w.top.bounds[:, 0, :] <= w.top.bounds[:, 3, :]  # (an empty slot points at a leaf too)
-    leaves = w.top.child[(w.top.child < 0) & used]
+    # (an empty slot points at a leaf too)
+    leaves = w.top.child[(w.top.child < 0) & ~_empty_slots(w.top.bounds)]
     assert len(leaves) == 12 and ((~leaves) & 15 == 0).all()  # count - 1 in the low 4 bits
 
 
