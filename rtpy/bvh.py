@@ -40,8 +40,9 @@ C_ISECT = 1.0      # one primitive test
 STACK_SIZE = 128   # traversal stack entries, the last a scratch slot (checked at build)
 LEAF_BITS = 4
 LANES = 4          # triangles per leaf packet (tested as one SIMD batch)
-PACKET = 4         # rays traced together (`_packet_walk`, `_closest_interleaved`, `trace_packet`)
-LANE_STACKS = PACKET * STACK_SIZE  # one traversal stack per ray of `_closest_interleaved`
+PACKET = 4         # rays traced together (`_packet_walk`, `_closest_lanes`, `trace_packet`)
+LANE_STACKS = PACKET * STACK_SIZE  # one traversal stack per lane of `_closest_lanes`
+LANE_CHUNK = 64    # rays of a batch handed to one `_closest_lanes` (a task of the batch's prange)
 # Ize 2013: widen t_far by (1 + 2 gamma_3) so rounding never culls a box the ray touches
 T_FAR_WIDEN = 1.0 + 2.0 * (3 * 2.0 ** -53 / (1 - 3 * 2.0 ** -53))
 # Ties (docs/bvh.md, "Ties"): at equal t the lower face wins, in every walk. Boxes and
@@ -702,6 +703,7 @@ _new_stack_i32 = _stack_constructor(numba.types.int32, STACK_SIZE)
 _new_stack_f64 = _stack_constructor(numba.types.float64, STACK_SIZE)
 _new_lane_stacks_i32 = _stack_constructor(numba.types.int32, LANE_STACKS)
 _new_lane_stacks_f64 = _stack_constructor(numba.types.float64, LANE_STACKS)
+_new_lane_list = _stack_constructor(numba.types.int32, LANE_CHUNK)
 
 
 @scalar
@@ -1382,7 +1384,7 @@ def _setup_box_record(f, g, b, ox, oy, oz, dx, dy, dz, t_max):
 @inline_scalar
 def _setup_record(f, g, b, ox, oy, oz, dx, dy, dz, t_max):
     """The per-ray constants of one ray in the records f (float) and g (int) of
-    `_packet_walk` and `_closest_interleaved`, 16 entries per ray from b: those of
+    `_packet_walk` and `_closest_lanes`, 16 entries per ray from b: those of
     `_setup_box_record`, the triangle test's shear, and the closest hit (t, b1, b2
     and t_cull in f, the triangle slot in g)."""
     _setup_box_record(f, g, b, ox, oy, oz, dx, dy, dz, t_max)
@@ -1642,28 +1644,50 @@ def _write_result(f, g, b, tri_index, r, t_out, tri_out, boxes, tris):
 
 
 @inline_scalar
-def _closest_interleaved(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
-                         mesh_id, origins, directions, t_max, r0, t_out, tri_out, boxes, tris):
-    """`mesh_closest` for the PACKET independent rays r0.. (docs/bvh.md, "Interleaved
-    traversal"): each ray walks the tree on its own stack, and the rays take one step
-    (a node or a leaf) in turn. One ray's walk is a chain of dependent loads and
-    compares that keeps the CPU waiting; the steps of different rays do not depend on
-    each other, so the CPU overlaps them, and their cache misses too. The hits are
-    those of `mesh_closest` (the same tests in the same order for each ray)."""
-    f = _new_stack_f64()   # per ray q: f[16 q + ...] ox oy oz ix iy iz sx sy sz okx oky okz best_t b1 b2 t_cull
-    g = _new_stack_i32()   # per ray q: g[16 q + ...] nx .. kz best_slot ref sp n_box n_tri
-    _setup_records(f, g, origins, directions, t_max, r0)
-    st_ref = _new_lane_stacks_i32()  # ray q's stack: entries q STACK_SIZE ..
+def _start_lane(f, g, q, origins, directions, t_max, r, root):
+    """Lane q of `_closest_lanes` takes ray r: its record at 16 q, at the root, with an
+    empty stack and no tests counted yet."""
+    b = 16 * q
+    _setup_record(f, g, b, origins[r, 0], origins[r, 1], origins[r, 2],
+                  directions[r, 0], directions[r, 1], directions[r, 2], t_max[r])
+    g[b + 10] = root
+    g[b + 11] = q * STACK_SIZE
+    g[b + 12] = 0
+    g[b + 13] = 0
+    g[b + 14] = r
+
+
+@inline_scalar
+def _closest_lanes(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
+                   mesh_id, origins, directions, t_max, rays, count, t_out, tri_out, boxes,
+                   tris):
+    """`mesh_closest` for the independent rays rays[0 .. count - 1] (docs/bvh.md,
+    "Interleaved traversal"): PACKET lanes each walk one ray on a stack of their own,
+    and take one step (a node or a leaf) in turn. One ray's walk is a chain of
+    dependent loads and compares that keeps the CPU waiting; the steps of different
+    rays do not depend on each other, so the CPU overlaps them, and their cache misses
+    too. A lane whose ray is done writes its result and takes the next ray, so PACKET
+    walks overlap until the last rays. The hits and counts are those of `mesh_closest`
+    (the same tests in the same order for each ray)."""
+    f = _new_stack_f64()   # lane q: f[16 q + ...] ox oy oz ix iy iz sx sy sz okx oky okz best_t b1 b2 t_cull
+    g = _new_stack_i32()   # lane q: g[16 q + ...] nx .. kz best_slot ref sp n_box n_tri ray
+    st_ref = _new_lane_stacks_i32()  # lane q's stack: entries q STACK_SIZE ..
     st_t = _new_lane_stacks_f64()    # .. (q + 1) STACK_SIZE - 1, the last a scratch slot
+    root = node_offset[mesh_id]
+    if tri_offset[mesh_id + 1] == tri_offset[mesh_id]:
+        for k in range(count):
+            r = rays[k]
+            t_out[r] = INF
+            tri_out[r] = -1
+            boxes[r] = 0
+            tris[r] = 0
+        return
     active = 0
-    if tri_offset[mesh_id + 1] > tri_offset[mesh_id]:
-        active = (1 << PACKET) - 1
-    for q in range(PACKET):
-        b = 16 * q
-        g[b + 10] = node_offset[mesh_id]
-        g[b + 11] = q * STACK_SIZE
-        g[b + 12] = 0
-        g[b + 13] = 0
+    taken = 0
+    for q in range(min(PACKET, count)):
+        _start_lane(f, g, q, origins, directions, t_max, rays[q], root)
+        active |= 1 << q
+        taken += 1
     while active != 0:
         for q in range(PACKET):
             if not (active >> q) & 1:
@@ -1688,10 +1712,14 @@ def _closest_interleaved(node_bounds, node_child, tri_verts, tri_index, node_off
             if found:
                 g[b + 10] = ref
                 g[b + 11] = sp
-            else:  # the ray is done
+                continue
+            # the ray is done: the lane writes its result and takes the next ray
+            _write_result(f, g, b, tri_index, g[b + 14], t_out, tri_out, boxes, tris)
+            if taken < count:
+                _start_lane(f, g, q, origins, directions, t_max, rays[taken], root)
+                taken += 1
+            else:
                 active &= ~(1 << q)
-    for q in range(PACKET):
-        _write_result(f, g, 16 * q, tri_index, r0 + q, t_out, tri_out, boxes, tris)
 
 
 # ---------------------------------------------------------------- ray streams
@@ -1896,38 +1924,82 @@ def mesh_any_brute(node_bounds, node_child, tri_verts, tri_index, node_offset, t
 
 # ---------------------------------------------------------------- batch kernels
 
+@inline_scalar
+def _closest_one_by_one(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
+                        mesh_id, origins, directions, t_max, r0, r1, t_out, tri_out, boxes,
+                        tris):
+    """`mesh_closest` for rays r0 .. r1 - 1, one after another (trees not 4 wide)."""
+    for r in range(r0, r1):
+        t, tri, _, _, nb, nt, _ = mesh_closest(
+            node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id,
+            origins[r, 0], origins[r, 1], origins[r, 2],
+            directions[r, 0], directions[r, 1], directions[r, 2], t_max[r], False, t_max[r])
+        t_out[r] = t
+        tri_out[r] = tri
+        boxes[r] = nb
+        tris[r] = nt
+
+
 @kernel
 def intersect_closest_batch(origins, directions, t_max, node_bounds, node_child, tri_verts,
                             tri_index, node_offset, tri_offset, mesh_id):
     """Closest hits of n rays with one mesh: (t (n,), tri (n,) int32, box_tests (n,) int32,
-    tri_tests (n,) int32)."""
+    tri_tests (n,) int32). Each task of the prange takes LANE_CHUNK rays: a group of
+    PACKET rays that may share a traversal (`_coherent`) goes as a packet, the others
+    through the lanes of `_closest_lanes`."""
     n = origins.shape[0]
     t_out = np.empty(n)
     tri_out = np.empty(n, np.int32)
     boxes = np.empty(n, np.int32)
     tris = np.empty(n, np.int32)
-    n_groups = (n + PACKET - 1) // PACKET
-    for grp in numba.prange(n_groups):
-        r0 = grp * PACKET
-        if r0 + PACKET <= n and node_bounds.shape[2] == 4:
-            if _coherent(origins, directions, t_max, r0):
+    for c in numba.prange((n + LANE_CHUNK - 1) // LANE_CHUNK):
+        c0 = c * LANE_CHUNK
+        c1 = min(c0 + LANE_CHUNK, n)
+        if node_bounds.shape[2] != 4:
+            _closest_one_by_one(node_bounds, node_child, tri_verts, tri_index, node_offset,
+                                tri_offset, mesh_id, origins, directions, t_max, c0, c1,
+                                t_out, tri_out, boxes, tris)
+            continue
+        rays = _new_lane_list()  # the chunk's rays that are not in a coherent group
+        m = 0
+        for r0 in range(c0, c1, PACKET):
+            if r0 + PACKET <= c1 and _coherent(origins, directions, t_max, r0):
                 _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset,
                                 tri_offset, mesh_id, origins, directions, t_max, r0,
                                 t_out, tri_out, boxes, tris)
-            else:
-                _closest_interleaved(node_bounds, node_child, tri_verts, tri_index, node_offset,
-                                     tri_offset, mesh_id, origins, directions, t_max, r0,
-                                     t_out, tri_out, boxes, tris)
+                continue
+            for r in range(r0, min(r0 + PACKET, c1)):
+                rays[m] = r
+                m += 1
+        _closest_lanes(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
+                       mesh_id, origins, directions, t_max, rays, m, t_out, tri_out, boxes, tris)
+    return t_out, tri_out, boxes, tris
+
+
+@kernel
+def intersect_closest_incoherent(origins, directions, t_max, node_bounds, node_child, tri_verts,
+                                 tri_index, node_offset, tri_offset, mesh_id):
+    """`intersect_closest_batch` for rays known not to be coherent (the caller says so):
+    every ray goes through the lanes of `_closest_lanes`, with no test for packets."""
+    n = origins.shape[0]
+    t_out = np.empty(n)
+    tri_out = np.empty(n, np.int32)
+    boxes = np.empty(n, np.int32)
+    tris = np.empty(n, np.int32)
+    for c in numba.prange((n + LANE_CHUNK - 1) // LANE_CHUNK):
+        c0 = c * LANE_CHUNK
+        c1 = min(c0 + LANE_CHUNK, n)
+        if node_bounds.shape[2] != 4:
+            _closest_one_by_one(node_bounds, node_child, tri_verts, tri_index, node_offset,
+                                tri_offset, mesh_id, origins, directions, t_max, c0, c1,
+                                t_out, tri_out, boxes, tris)
             continue
-        for r in range(r0, min(r0 + PACKET, n)):
-            t, tri, b1, b2, nb, nt, _ = mesh_closest(
-                node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id,
-                origins[r, 0], origins[r, 1], origins[r, 2],
-                directions[r, 0], directions[r, 1], directions[r, 2], t_max[r], False, t_max[r])
-            t_out[r] = t
-            tri_out[r] = tri
-            boxes[r] = nb
-            tris[r] = nt
+        rays = _new_lane_list()
+        for r in range(c0, c1):
+            rays[r - c0] = r
+        _closest_lanes(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
+                       mesh_id, origins, directions, t_max, rays, c1 - c0,
+                       t_out, tri_out, boxes, tris)
     return t_out, tri_out, boxes, tris
 
 
@@ -2171,22 +2243,23 @@ def _in_caches(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_o
 
 
 def _closest_in_order(order, origins, directions, t_max, *mesh):
-    """`intersect_closest_batch` of the rays taken in `order` (copied into that order
+    """`intersect_closest_incoherent` of the rays taken in `order` (copied into that order
     first, so the traversal reads them one after another), results in the caller's order."""
     o, d, tm = _gather_rays(order, origins, directions, t_max)
-    return _scatter_closest(order, *intersect_closest_batch(o, d, tm, *mesh))
+    return _scatter_closest(order, *intersect_closest_incoherent(o, d, tm, *mesh))
 
 
 def intersect_closest_sorted(origins, directions, t_max, node_bounds, node_child, tri_verts,
                              tri_index, node_offset, tri_offset, mesh_id,
                              min_bytes=SORT_MIN_BYTES):
     """`intersect_closest_batch` for incoherent rays: sort the rays by where they enter
-    the mesh's box (`ray_sort_keys`), trace in that order, return in the caller's order.
-    A mesh whose nodes and triangles take less than `min_bytes` stays in the caches
-    without the sort, which would cost more than it saves: its rays are traced as given."""
+    the mesh's box (`ray_sort_keys`), trace in that order (`intersect_closest_incoherent`:
+    no ray packets), return in the caller's order. A mesh whose nodes and triangles take
+    less than `min_bytes` stays in the caches without the sort, which would cost more than
+    it saves: its rays are traced as given."""
     mesh = (node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id)
     if _in_caches(*mesh, min_bytes):
-        return intersect_closest_batch(origins, directions, t_max, *mesh)
+        return intersect_closest_incoherent(origins, directions, t_max, *mesh)
     b = node_bounds[node_offset[mesh_id]].astype(np.float64)
     lo, hi = b[0:3].min(axis=1), b[3:6].max(axis=1)
     order = radix_argsort(ray_sort_keys(origins, directions, lo, hi))

@@ -764,17 +764,28 @@ def test_rays_skimming_big_faces_find_what_brute_force_finds_in_every_walk(seed,
     assert_same_closest(closest(p, eye, pd, tm), brute(p, eye, pd, tm))
 
 
-def test_interleaved_groups_do_exactly_what_single_rays_do():
-    # 1001 incoherent rays: 250 interleaved groups of 4 and a last ray alone; each ray's
-    # hit and its box and triangle counts equal those of mesh_closest
+def test_lanes_do_exactly_what_single_rays_do():
+    # 1001 rays, some in groups of 4 from one eye (packets), the others incoherent: the
+    # lanes take them in chunks of 64 and a lane takes the next ray when its own is done;
+    # each ray's hit and its box and triangle counts equal those of mesh_closest, in the
+    # batch (lanes beside packets, a chunk of 41 at the end) and with no packets at all
     rng = np.random.default_rng(5)
     p = B.pack_meshes([B.build_mesh_bvh(*soup(rng, 3000, 0.05))])
     o, d, tm = random_rays(rng, 1001)
     tm[::7] = rng.uniform(0.1, 2.0, len(tm[::7]))
-    t, tri, boxes, tris = closest(p, o, d, tm)
-    for r in range(len(o)):
-        t1, tri1, _, _, nb, nt, _ = B.mesh_closest(*p.arrays, 0, *o[r], *d[r], tm[r], False, tm[r])
-        assert (t[r], tri[r], boxes[r], tris[r]) == (t1, tri1, nb, nt)
+    packets = np.repeat(rng.random(250) < 0.3, 4)
+    packets = np.append(packets, False)
+    o[packets] = (0.5, 0.5, 3.0)
+    d[packets] = (0.1, 0.1, -1.0) + 0.01 * rng.uniform(-1, 1, (packets.sum(), 3))
+    tm[packets] = np.inf
+    assert all(B._coherent(o, d, tm, r0) == packets[r0] for r0 in range(0, 1000, 4))
+    single = [B.mesh_closest(*p.arrays, 0, *o[r], *d[r], tm[r], False, tm[r]) for r in range(1001)]
+    want = np.array([(t, tri, nb, nt) for t, tri, _, _, nb, nt, _ in single])
+    batch = np.array(closest(p, o, d, tm)).T
+    np.testing.assert_array_equal(batch[~packets], want[~packets])
+    np.testing.assert_array_equal(batch[packets, :2], want[packets, :2])  # (a packet counts its own)
+    np.testing.assert_array_equal(np.array(B.intersect_closest_incoherent(o, d, tm, *p.arrays, 0)).T,
+                                  want)
 
 
 @pytest.mark.parametrize("origin, direction", [
