@@ -982,16 +982,26 @@ else:
 
 
 @inline_scalar
+def _push_slots(sp, scratch, h):
+    """Where `_push_sorted` writes the hits 2, 3, 4 of `_order4` (h of them hit): far to
+    near from stack size sp, a miss to the scratch slot. Written as arithmetic, not as
+    conditional expressions, which numba makes into branches that the CPU mispredicts
+    at every other node (docs/bvh.md, "Interleaved traversal"). The positions are
+    unsigned (never negative here), which spares each access numba's negative-index
+    check (docs/bvh.md, "Ray streams")."""
+    d = sp + h - 2 - scratch  # the nearest pushed hit's slot, from the scratch slot
+    p1 = np.uint64(scratch + (h > 1) * d)
+    p2 = np.uint64(scratch + (h > 2) * (d - 1))
+    p3 = np.uint64(scratch + (h > 3) * (d - 2))
+    return p1, p2, p3
+
+
+@inline_scalar
 def _push_sorted(node_child, ref, st_t, st_ref, sp, scratch, h, k1, k2, k3, j0, j1, j2, j3):
     """After `_order4` with h >= 1 boxes hit: push hits 2..h far to near (a miss goes to
     the scratch slot instead, so there is no branch per child) and return the nearest
-    child, visited next without a trip through the stack, with the new stack size.
-    The positions are unsigned (never negative here), which spares each access numba's
-    negative-index check (docs/bvh.md, "Ray streams")."""
-    top = sp + h - 2
-    p3 = np.uint64(top - 2 if h > 3 else scratch)
-    p2 = np.uint64(top - 1 if h > 2 else scratch)
-    p1 = np.uint64(top if h > 1 else scratch)
+    child, visited next without a trip through the stack, with the new stack size."""
+    p1, p2, p3 = _push_slots(sp, scratch, h)
     node = np.uint64(ref)
     st_t[p3] = k3
     st_ref[p3] = node_child[node, np.uint64(j3)]
@@ -1502,10 +1512,10 @@ def _packet_limit(f, active):
 def _push_masks(st_mask, sp, scratch, h, m1, m2, m3):
     """The masks of the children `_push_sorted` pushes from stack size sp, at the
     same places."""
-    top = sp + h - 2
-    st_mask[top - 2 if h > 3 else scratch] = m3
-    st_mask[top - 1 if h > 2 else scratch] = m2
-    st_mask[top if h > 1 else scratch] = m1
+    p1, p2, p3 = _push_slots(sp, scratch, h)
+    st_mask[p3] = m3
+    st_mask[p2] = m2
+    st_mask[p1] = m1
 
 
 @inline_scalar
