@@ -2284,15 +2284,13 @@ def intersect_closest_image(origins, directions, t_max, node_bounds, node_child,
     (`intersect_closest_stream`), each an 8×8 square of pixels (inside the image's
     tiles of side 8 or more) whose rays share the nodes they visit, and the streams
     after it its neighbours, whose nodes are still in the caches. Rays that are not an
-    image of even sides (n not a multiple of 2·width, or width odd) and trees not 4 wide
-    are traced as given."""
+    image (n not a multiple of width) and trees not 4 wide are traced as given."""
     if int(width) != width or width < 1:
         raise ValueError(f"an image's width must be a whole number >= 1, got {width!r}")
     mesh = (node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id)
     n = origins.shape[0]
     width = int(width)
-    if (width % 2 or n % (2 * width) or node_bounds.shape[2] != 4
-            or _in_caches(*mesh, min_bytes)):
+    if n % width or node_bounds.shape[2] != 4 or _in_caches(*mesh, min_bytes):
         return intersect_closest_batch(origins, directions, t_max, *mesh)
     return intersect_closest_stream(origins, directions, t_max, *mesh,
                                     image_order(width, n // width))

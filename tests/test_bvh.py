@@ -382,8 +382,10 @@ def test_camera_rays_traced_in_image_order_return_the_same_hits(width, height):
     given = B.intersect_closest_image(o, d, tm, *p.arrays, 0, width)  # small: as given
     for x, y in zip(given, b):
         np.testing.assert_array_equal(x, y)
-    if width % 2 or height % 2:  # odd sides: no square packets, traced as given
-        np.testing.assert_array_equal(a[2], b[2])
+    # as streams in image order, odd sides too (partial tiles at the image's edges)
+    streams = B.intersect_closest_stream(o, d, tm, *p.arrays, 0, B.image_order(width, height))
+    for x, y in zip(a, streams):
+        np.testing.assert_array_equal(x, y)
 
 
 def test_image_order_of_no_image():
