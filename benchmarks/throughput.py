@@ -15,8 +15,9 @@ are a 1000-pixel-wide image in scanline order (as all three tracers get them); a
 that big it traces them in bvh.image_order as ray streams of 8×8 pixels (the ordering
 included). Each figure of `intersect_closest_batch` on the rays as given is
 reported beside it ("given"). Under both policies the icosphere (7 MB) keeps the order
-given, so its columns time the same code; camera rays of shared origin go as packets of
-4 in any order.
+given; its coherent columns time the same code (camera rays of shared origin go as
+packets of 4 in any order), its incoherent ones do not: `intersect_closest_sorted` traces
+through `intersect_closest_incoherent`, which skips the test for packets.
 A peer that cannot be imported is reported as unavailable; rtpy's figures still run.
 Each tracer is timed on each scene in a fresh process of its own, one at a time, because a
 peer's worker threads measurably slowed another tracer's figures in one process (embreex's

@@ -1956,7 +1956,8 @@ def intersect_closest_batch(origins, directions, t_max, node_bounds, node_child,
     """Closest hits of n rays with one mesh: (t (n,), tri (n,) int32, box_tests (n,) int32,
     tri_tests (n,) int32). Each task of the prange takes LANE_CHUNK rays: a group of
     PACKET rays that may share a traversal (`_coherent`) goes as a packet, the others
-    through the lanes of `_closest_lanes`."""
+    through the lanes of `_closest_lanes`; with a tree not 4 wide, every ray alone
+    (`_closest_one_by_one`)."""
     n = origins.shape[0]
     t_out = np.empty(n)
     tri_out = np.empty(n, np.int32)
@@ -1990,7 +1991,9 @@ def intersect_closest_batch(origins, directions, t_max, node_bounds, node_child,
 def intersect_closest_incoherent(origins, directions, t_max, node_bounds, node_child, tri_verts,
                                  tri_index, node_offset, tri_offset, mesh_id):
     """`intersect_closest_batch` for rays known not to be coherent (the caller says so):
-    every ray goes through the lanes of `_closest_lanes`, with no test for packets."""
+    every ray goes through the lanes of `_closest_lanes`, with no test for packets
+    (camera rays would go about 4× slower than as packets); with a tree not 4 wide,
+    every ray alone (`_closest_one_by_one`)."""
     n = origins.shape[0]
     t_out = np.empty(n)
     tri_out = np.empty(n, np.int32)
@@ -2121,11 +2124,11 @@ def image_order(width, height):
     """The pixels y·width + x of a width × height image in Z (Morton) order within square
     tiles of side s, the largest power of two that fits both sides, the tiles in scanline
     order (docs/bvh.md, "Ray order"). Where both sides are multiples of 2^j (2^j ≤ s),
-    every aligned run of 4^j pixels in it is a 2^j × 2^j square: with even sides, camera
-    rays traced in this order go in square packets of 4, and each packet's neighbours in
-    the image come soon after it. (An odd side leaves 2×2 blocks cut by the image's edge,
-    and the runs after them out of step.) int32, a permutation of 0 .. width·height - 1;
-    empty unless both sides are ≥ 1."""
+    every aligned run of 4^j pixels in it is a 2^j × 2^j square: where both sides are
+    multiples of 8, the streams of 64 camera rays of `intersect_closest_image` are 8×8
+    squares, and each one's neighbours in the image come soon after it. (A side that is
+    not leaves blocks cut by the image's edge, and the runs after them out of step.)
+    int32, a permutation of 0 .. width·height - 1; empty unless both sides are ≥ 1."""
     if width < 1 or height < 1:
         return np.empty(0, np.int32)
     s = 1
@@ -2281,8 +2284,9 @@ def intersect_closest_image(origins, directions, t_max, node_bounds, node_child,
                             min_bytes=SORT_MIN_BYTES):
     """`intersect_closest_batch` for the rays of a camera, pixel y·width + x in scanline
     order: at a mesh of `min_bytes` or more they are traced in `image_order` as streams
-    (`intersect_closest_stream`), each an 8×8 square of pixels (inside the image's
-    tiles of side 8 or more) whose rays share the nodes they visit, and the streams
+    (`intersect_closest_stream`), each an 8×8 square of pixels where both sides are
+    multiples of 8 (a run cut by the image's edges elsewhere) whose rays share the nodes
+    they visit, and the streams
     after it its neighbours, whose nodes are still in the caches. Rays that are not an
     image (n not a multiple of width) and trees not 4 wide are traced as given."""
     if int(width) != width or width < 1:

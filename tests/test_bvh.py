@@ -377,7 +377,7 @@ def test_camera_rays_traced_in_image_order_return_the_same_hits(width, height):
     a = B.intersect_closest_image(o, d, tm, *p.arrays, 0, width, min_bytes=0)
     for x, y in zip(a[:2], b[:2]):
         np.testing.assert_array_equal(x, y)
-    if width == height == 64:  # whole tiles: every packet a 2×2 square, not 4 of one row
+    if width == height == 64:  # whole tiles: every stream an 8×8 square of rays
         assert a[2].sum() < 0.97 * b[2].sum()
     given = B.intersect_closest_image(o, d, tm, *p.arrays, 0, width)  # small: as given
     for x, y in zip(given, b):
@@ -788,6 +788,14 @@ def test_lanes_do_exactly_what_single_rays_do():
     np.testing.assert_array_equal(batch[packets, :2], want[packets, :2])  # (a packet counts its own)
     np.testing.assert_array_equal(np.array(B.intersect_closest_incoherent(o, d, tm, *p.arrays, 0)).T,
                                   want)
+    for n in (0, 1, 3, 5, 63, 65):  # fewer rays than lanes, and one chunk and a bit
+        k = len(o) - n  # the last n rays
+        got = np.array(B.intersect_closest_incoherent(o[k:], d[k:], tm[k:], *p.arrays, 0))
+        np.testing.assert_array_equal(got.T.reshape(-1, 4), want[k:])
+        got = np.array(closest(p, o[k:], d[k:], tm[k:])).T.reshape(-1, 4)
+        lanes = ~packets[k:]
+        np.testing.assert_array_equal(got[lanes], want[k:][lanes])
+        np.testing.assert_array_equal(got[:, :2], want[k:, :2])
 
 
 @pytest.mark.parametrize("origin, direction", [
@@ -819,6 +827,7 @@ def test_a_batch_against_an_empty_mesh_misses():
     o, d, tm = random_rays(np.random.default_rng(1), 9)
     order = np.arange(9, dtype=np.int32)
     for t, tri, boxes, tris in (closest(p, o, d, tm, mesh_id=0),
+                                B.intersect_closest_incoherent(o, d, tm, *p.arrays, 0),
                                 B.intersect_closest_stream(o, d, tm, *p.arrays, 0, order)):
         assert (tri == -1).all() and np.isinf(t).all() and (boxes == 0).all() and (tris == 0).all()
     # the second mesh: its nodes and slots start after the first's
