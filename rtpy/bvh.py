@@ -1950,40 +1950,54 @@ def _closest_one_by_one(node_bounds, node_child, tri_verts, tri_index, node_offs
         tris[r] = nt
 
 
+@inline_scalar
+def _closest_chunk(c, packets, node_bounds, node_child, tri_verts, tri_index, node_offset,
+                   tri_offset, mesh_id, origins, directions, t_max, t_out, tri_out, boxes, tris):
+    """Chunk c of a batch: its LANE_CHUNK rays. With `packets` (a constant of the
+    caller: without it LLVM drops the packet code, which made the lanes 5% slower), a
+    group of PACKET rays that may share a traversal (`_coherent`) goes as a packet; the
+    other rays go through the lanes of `_closest_lanes`; with a tree not 4 wide, every
+    ray alone (`_closest_one_by_one`)."""
+    c0 = c * LANE_CHUNK
+    c1 = min(c0 + LANE_CHUNK, origins.shape[0])
+    if node_bounds.shape[2] != 4:
+        _closest_one_by_one(node_bounds, node_child, tri_verts, tri_index, node_offset,
+                            tri_offset, mesh_id, origins, directions, t_max, c0, c1,
+                            t_out, tri_out, boxes, tris)
+        return
+    rays = _new_lane_list()  # the chunk's rays that go through the lanes
+    m = 0
+    for r0 in range(c0, c1, PACKET):
+        if packets and r0 + PACKET <= c1 and _coherent(origins, directions, t_max, r0):
+            _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset,
+                            tri_offset, mesh_id, origins, directions, t_max, r0,
+                            t_out, tri_out, boxes, tris)
+            continue
+        for r in range(r0, min(r0 + PACKET, c1)):
+            rays[m] = r
+            m += 1
+    _closest_lanes(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
+                   mesh_id, origins, directions, t_max, rays, m, t_out, tri_out, boxes, tris)
+
+
+@inline_scalar
+def _closest_results(n):
+    """The arrays of a batch's closest hits: t, face, box tests, triangle tests."""
+    return np.empty(n), np.empty(n, np.int32), np.empty(n, np.int32), np.empty(n, np.int32)
+
+
 @kernel
 def intersect_closest_batch(origins, directions, t_max, node_bounds, node_child, tri_verts,
                             tri_index, node_offset, tri_offset, mesh_id):
     """Closest hits of n rays with one mesh: (t (n,), tri (n,) int32, box_tests (n,) int32,
-    tri_tests (n,) int32). Each task of the prange takes LANE_CHUNK rays: a group of
-    PACKET rays that may share a traversal (`_coherent`) goes as a packet, the others
-    through the lanes of `_closest_lanes`; with a tree not 4 wide, every ray alone
-    (`_closest_one_by_one`)."""
-    n = origins.shape[0]
-    t_out = np.empty(n)
-    tri_out = np.empty(n, np.int32)
-    boxes = np.empty(n, np.int32)
-    tris = np.empty(n, np.int32)
-    for c in numba.prange((n + LANE_CHUNK - 1) // LANE_CHUNK):
-        c0 = c * LANE_CHUNK
-        c1 = min(c0 + LANE_CHUNK, n)
-        if node_bounds.shape[2] != 4:
-            _closest_one_by_one(node_bounds, node_child, tri_verts, tri_index, node_offset,
-                                tri_offset, mesh_id, origins, directions, t_max, c0, c1,
-                                t_out, tri_out, boxes, tris)
-            continue
-        rays = _new_lane_list()  # the chunk's rays that are not in a coherent group
-        m = 0
-        for r0 in range(c0, c1, PACKET):
-            if r0 + PACKET <= c1 and _coherent(origins, directions, t_max, r0):
-                _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset,
-                                tri_offset, mesh_id, origins, directions, t_max, r0,
-                                t_out, tri_out, boxes, tris)
-                continue
-            for r in range(r0, min(r0 + PACKET, c1)):
-                rays[m] = r
-                m += 1
-        _closest_lanes(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
-                       mesh_id, origins, directions, t_max, rays, m, t_out, tri_out, boxes, tris)
+    tri_tests (n,) int32). Each task of the prange takes LANE_CHUNK rays
+    (`_closest_chunk`): coherent groups of PACKET rays as packets, the others through
+    the lanes."""
+    t_out, tri_out, boxes, tris = _closest_results(origins.shape[0])
+    for c in numba.prange((origins.shape[0] + LANE_CHUNK - 1) // LANE_CHUNK):
+        _closest_chunk(c, True, node_bounds, node_child, tri_verts, tri_index, node_offset,
+                       tri_offset, mesh_id, origins, directions, t_max,
+                       t_out, tri_out, boxes, tris)
     return t_out, tri_out, boxes, tris
 
 
@@ -1991,27 +2005,12 @@ def intersect_closest_batch(origins, directions, t_max, node_bounds, node_child,
 def intersect_closest_incoherent(origins, directions, t_max, node_bounds, node_child, tri_verts,
                                  tri_index, node_offset, tri_offset, mesh_id):
     """`intersect_closest_batch` for rays known not to be coherent (the caller says so):
-    every ray goes through the lanes of `_closest_lanes`, with no test for packets
-    (camera rays would go about 4× slower than as packets); with a tree not 4 wide,
-    every ray alone (`_closest_one_by_one`)."""
-    n = origins.shape[0]
-    t_out = np.empty(n)
-    tri_out = np.empty(n, np.int32)
-    boxes = np.empty(n, np.int32)
-    tris = np.empty(n, np.int32)
-    for c in numba.prange((n + LANE_CHUNK - 1) // LANE_CHUNK):
-        c0 = c * LANE_CHUNK
-        c1 = min(c0 + LANE_CHUNK, n)
-        if node_bounds.shape[2] != 4:
-            _closest_one_by_one(node_bounds, node_child, tri_verts, tri_index, node_offset,
-                                tri_offset, mesh_id, origins, directions, t_max, c0, c1,
-                                t_out, tri_out, boxes, tris)
-            continue
-        rays = _new_lane_list()
-        for r in range(c0, c1):
-            rays[r - c0] = r
-        _closest_lanes(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
-                       mesh_id, origins, directions, t_max, rays, c1 - c0,
+    every ray goes through the lanes, with no test for packets (camera rays would go
+    about 4× slower than as packets)."""
+    t_out, tri_out, boxes, tris = _closest_results(origins.shape[0])
+    for c in numba.prange((origins.shape[0] + LANE_CHUNK - 1) // LANE_CHUNK):
+        _closest_chunk(c, False, node_bounds, node_child, tri_verts, tri_index, node_offset,
+                       tri_offset, mesh_id, origins, directions, t_max,
                        t_out, tri_out, boxes, tris)
     return t_out, tri_out, boxes, tris
 
@@ -2082,10 +2081,7 @@ def intersect_closest_stream(origins, directions, t_max, node_bounds, node_child
     n = origins.shape[0]
     if order.shape[0] != n:
         raise ValueError("the order must list every ray once")
-    t_out = np.empty(n)
-    tri_out = np.empty(n, np.int32)
-    boxes = np.empty(n, np.int32)
-    tris = np.empty(n, np.int32)
+    t_out, tri_out, boxes, tris = _closest_results(n)
     for grp in numba.prange((n + STREAM - 1) // STREAM):
         r0 = grp * STREAM
         _closest_stream(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
@@ -2221,10 +2217,7 @@ def _gather_rays(perm, origins, directions, t_max):
 @kernel
 def _scatter_closest(perm, t, tri, nb, nt):
     n = perm.shape[0]
-    t_out = np.empty(n)
-    tri_out = np.empty(n, np.int32)
-    nb_out = np.empty(n, np.int32)
-    nt_out = np.empty(n, np.int32)
+    t_out, tri_out, nb_out, nt_out = _closest_results(n)
     for i in numba.prange(n):
         p = perm[i]
         t_out[p] = t[i]
@@ -2286,9 +2279,9 @@ def intersect_closest_image(origins, directions, t_max, node_bounds, node_child,
     order: at a mesh of `min_bytes` or more they are traced in `image_order` as streams
     (`intersect_closest_stream`), each an 8×8 square of pixels where both sides are
     multiples of 8 (a run cut by the image's edges elsewhere) whose rays share the nodes
-    they visit, and the streams
-    after it its neighbours, whose nodes are still in the caches. Rays that are not an
-    image (n not a multiple of width) and trees not 4 wide are traced as given."""
+    they visit, and the streams after it its neighbours, whose nodes are still in the
+    caches. Rays that are not an image (n not a multiple of width) and trees not 4 wide
+    are traced as given."""
     if int(width) != width or width < 1:
         raise ValueError(f"an image's width must be a whole number >= 1, got {width!r}")
     mesh = (node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id)
