@@ -1951,13 +1951,11 @@ def _closest_one_by_one(node_bounds, node_child, tri_verts, tri_index, node_offs
 
 
 @inline_scalar
-def _closest_chunk(c, packets, node_bounds, node_child, tri_verts, tri_index, node_offset,
-                   tri_offset, mesh_id, origins, directions, t_max, t_out, tri_out, boxes, tris):
-    """Chunk c of a batch: its LANE_CHUNK rays. With `packets` (a constant of the
-    caller: without it LLVM drops the packet code, which made the lanes 5% slower), a
-    group of PACKET rays that may share a traversal (`_coherent`) goes as a packet; the
-    other rays go through the lanes of `_closest_lanes`; with a tree not 4 wide, every
-    ray alone (`_closest_one_by_one`)."""
+def _closest_chunk(c, node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
+                   mesh_id, origins, directions, t_max, t_out, tri_out, boxes, tris):
+    """Chunk c of a batch, its LANE_CHUNK rays: a group of PACKET rays that may share a
+    traversal (`_coherent`) goes as a packet, the other rays through the lanes of
+    `_closest_lanes`; with a tree not 4 wide, every ray alone (`_closest_one_by_one`)."""
     c0 = c * LANE_CHUNK
     c1 = min(c0 + LANE_CHUNK, origins.shape[0])
     if node_bounds.shape[2] != 4:
@@ -1968,7 +1966,7 @@ def _closest_chunk(c, packets, node_bounds, node_child, tri_verts, tri_index, no
     rays = _new_lane_list()  # the chunk's rays that go through the lanes
     m = 0
     for r0 in range(c0, c1, PACKET):
-        if packets and r0 + PACKET <= c1 and _coherent(origins, directions, t_max, r0):
+        if r0 + PACKET <= c1 and _coherent(origins, directions, t_max, r0):
             _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset,
                             tri_offset, mesh_id, origins, directions, t_max, r0,
                             t_out, tri_out, boxes, tris)
@@ -1995,7 +1993,7 @@ def intersect_closest_batch(origins, directions, t_max, node_bounds, node_child,
     the lanes."""
     t_out, tri_out, boxes, tris = _closest_results(origins.shape[0])
     for c in numba.prange((origins.shape[0] + LANE_CHUNK - 1) // LANE_CHUNK):
-        _closest_chunk(c, True, node_bounds, node_child, tri_verts, tri_index, node_offset,
+        _closest_chunk(c, node_bounds, node_child, tri_verts, tri_index, node_offset,
                        tri_offset, mesh_id, origins, directions, t_max,
                        t_out, tri_out, boxes, tris)
     return t_out, tri_out, boxes, tris
@@ -2005,12 +2003,26 @@ def intersect_closest_batch(origins, directions, t_max, node_bounds, node_child,
 def intersect_closest_incoherent(origins, directions, t_max, node_bounds, node_child, tri_verts,
                                  tri_index, node_offset, tri_offset, mesh_id):
     """`intersect_closest_batch` for rays known not to be coherent (the caller says so):
-    every ray goes through the lanes, with no test for packets (camera rays would go
-    about 4× slower than as packets)."""
-    t_out, tri_out, boxes, tris = _closest_results(origins.shape[0])
-    for c in numba.prange((origins.shape[0] + LANE_CHUNK - 1) // LANE_CHUNK):
-        _closest_chunk(c, False, node_bounds, node_child, tri_verts, tri_index, node_offset,
-                       tri_offset, mesh_id, origins, directions, t_max,
+    every ray goes through the lanes of `_closest_lanes`, with no test for packets
+    (camera rays would go about 4× slower than as packets); with a tree not 4 wide,
+    every ray alone. Not `_closest_chunk` without its packets: the packet code in the
+    same kernel made the lanes 5% slower, and even where LLVM drops it, compiling it
+    doubled the kernel's compile time (52 s against 24)."""
+    n = origins.shape[0]
+    t_out, tri_out, boxes, tris = _closest_results(n)
+    for c in numba.prange((n + LANE_CHUNK - 1) // LANE_CHUNK):
+        c0 = c * LANE_CHUNK
+        c1 = min(c0 + LANE_CHUNK, n)
+        if node_bounds.shape[2] != 4:
+            _closest_one_by_one(node_bounds, node_child, tri_verts, tri_index, node_offset,
+                                tri_offset, mesh_id, origins, directions, t_max, c0, c1,
+                                t_out, tri_out, boxes, tris)
+            continue
+        rays = _new_lane_list()
+        for r in range(c0, c1):
+            rays[r - c0] = r
+        _closest_lanes(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
+                       mesh_id, origins, directions, t_max, rays, c1 - c0,
                        t_out, tri_out, boxes, tris)
     return t_out, tri_out, boxes, tris
 
