@@ -15,7 +15,7 @@ Layout (structure of arrays, one wide node = one row):
     child[node, j]       >= 0: index of an inner node;  < 0: leaf, ~child = start << 4 | (count - 1)
                          (prims prim_order[start : start + count]); empty slots have
                          bounds lo = +inf, hi = -inf, which no ray can hit.
-Traversal (docs/bvh.md, "Traversal"): a stack of (ref, t_near); all children of a node
+Traversal (docs/bvh.md, "Traversal"): a stack of (t_near, ref) keys; all children of a node
 are tested against the ray (robust slab test, NUMERICS §5), the hit ones pushed sorted
 so the nearest is popped first; a popped entry farther than the closest hit is skipped.
 """
@@ -701,9 +701,9 @@ def _stack_constructor(nbty, n):
 
 _new_stack_i32 = _stack_constructor(numba.types.int32, STACK_SIZE)
 _new_stack_f64 = _stack_constructor(numba.types.float64, STACK_SIZE)
-_new_lane_stacks_i32 = _stack_constructor(numba.types.int32, LANE_STACKS)
-_new_lane_stacks_f64 = _stack_constructor(numba.types.float64, LANE_STACKS)
 _new_lane_list = _stack_constructor(numba.types.int32, LANE_CHUNK)
+_new_key_stack = _stack_constructor(numba.types.int64, STACK_SIZE)
+_new_lane_key_stacks = _stack_constructor(numba.types.int64, LANE_STACKS)
 
 
 @scalar
@@ -1012,17 +1012,169 @@ def _push_sorted(node_child, ref, st_t, st_ref, sp, scratch, h, k1, k2, k3, j0, 
     return node_child[node, np.uint64(j0)], sp + h - 1
 
 
+# ---------------------------------------------------------------- stack keys
+# A stack entry of the single-ray walks is one int64 key: the entry distance rounded
+# down to float32 in the high 32 bits, the child ref in the low 32 (docs/bvh.md,
+# "Stack keys"). Non-negative float32 bits sort as their values do, so keys sort by
+# distance; the entries of one node's four children are sorted and pushed by one
+# masked vector store (`_sort_push4`).
+
+KEY_MISS = (1 << 63) - 1  # the key of a missed box: above every hit's
+
+
+def _f32_bits_below_python(t):
+    """The bits of the largest float32 <= t (t >= 0, not NaN; FLT_MAX for t beyond it)."""
+    with np.errstate(over="ignore"):
+        f = np.float32(t)
+    if np.float64(f) > t:
+        f = np.nextafter(f, np.float32(0.0))
+    return int(np.array(f).view(np.uint32))
+
+
+def _f32_bits_above_python(t):
+    """The bits of the smallest float32 >= t (t >= 0, not NaN; inf for t beyond FLT_MAX)."""
+    with np.errstate(over="ignore"):
+        f = np.float32(t)
+    if np.float64(f) < t:
+        f = np.nextafter(f, np.float32(np.inf))
+    return int(np.array(f).view(np.uint32))
+
+
+def _f32_bits_codegen(up):
+    def codegen(context, builder, signature, args):
+        t = context.cast(builder, args[0], signature.args[0], numba.types.float64)
+        f = builder.fptrunc(t, ir.FloatType())
+        back = builder.fpext(f, ir.DoubleType())
+        off = builder.fcmp_ordered("<" if up else ">", back, t)
+        bits = builder.bitcast(f, ir.IntType(32))
+        step = builder.zext(off, ir.IntType(32))
+        bits = builder.add(bits, step) if up else builder.sub(bits, step)
+        return builder.zext(bits, ir.IntType(64))
+    return codegen
+
+
+def _sort_push4_python(node_child, ref, st_key, sp, t0, t1, t2, t3):
+    """Sort the four children of node `ref` by their entry distances t0..t3 (`_box4`;
+    inf = missed) and push the hits but the nearest far to near from stack size sp.
+    Returns (the nearest hit child, h the number of boxes hit); with h = 0 nothing is
+    pushed and the child returned is meaningless."""
+    keys = sorted((_f32_bits_below_python(t) << 32) | (int(node_child[ref, j]) & 0xFFFFFFFF)
+                  for j, t in enumerate((t0, t1, t2, t3)) if t < INF)
+    h = len(keys)
+    for i in range(h - 1):
+        st_key[sp + i] = keys[h - 1 - i]
+    return (_key_ref(keys[0]) if h else 0), h
+
+
 @inline_scalar
-def _pop(st_t, st_ref, sp, base, t_limit):
-    """Pop the stack (entries base .. sp - 1) down to the nearest entry that may still
-    hold a hit closer than t_limit (or tied with it: the limit is widened by TIE_WIDEN);
-    the others are dropped without touching their nodes. Returns (found, its ref, the
-    new stack size)."""
-    t_cut = t_limit * TIE_WIDEN
+def _key_ref(key):
+    """The child ref in a stack key's low 32 bits (signed)."""
+    return ((key & 0xFFFFFFFF) ^ 0x80000000) - 0x80000000
+
+
+if numba.config.DISABLE_JIT:
+    _f32_bits_below = _f32_bits_below_python
+    _f32_bits_above = _f32_bits_above_python
+    _sort_push4 = _sort_push4_python
+else:
+    @intrinsic
+    def _f32_bits_below(typingctx, t):
+        """`_f32_bits_below_python`."""
+        return numba.types.int64(t), _f32_bits_codegen(up=False)
+
+    @intrinsic
+    def _f32_bits_above(typingctx, t):
+        """`_f32_bits_above_python`."""
+        return numba.types.int64(t), _f32_bits_codegen(up=True)
+
+    @intrinsic
+    def _sort_push4(typingctx, node_child, ref, st_key, sp, t0, t1, t2, t3):
+        """`_sort_push4_python` in vector registers: the keys made as <4 x i64>, sorted
+        by `_order4`'s network, reversed, and stored with one masked store at sp + h - 4
+        whose lanes are the hits but the nearest (the others, below sp, are not
+        touched)."""
+        if not (isinstance(node_child, numba.types.Array) and node_child.ndim == 2
+                and node_child.dtype == numba.types.int32 and node_child.layout == "C"
+                and isinstance(st_key, numba.types.Array) and st_key.dtype == numba.types.int64):
+            return None
+        sig = numba.types.UniTuple(numba.types.int64, 2)(node_child, ref, st_key, sp,
+                                                          t0, t1, t2, t3)
+
+        def codegen(context, builder, signature, args):
+            i32, i64 = ir.IntType(32), ir.IntType(64)
+            v4d, v4i = ir.VectorType(ir.DoubleType(), 4), ir.VectorType(i64, 4)
+            v4i32, v4f = ir.VectorType(i32, 4), ir.VectorType(ir.FloatType(), 4)
+            children = context.make_array(signature.args[0])(context, builder, value=args[0])
+            stack = context.make_array(signature.args[2])(context, builder, value=args[2])
+            t = ir.Constant(v4d, ir.Undefined)
+            for lane in range(4):
+                x = context.cast(builder, args[4 + lane], signature.args[4 + lane],
+                                 numba.types.float64)
+                t = builder.insert_element(t, x, ir.Constant(i32, lane))
+            hit = builder.fcmp_ordered("<", t, ir.Constant(v4d, [float("inf")] * 4))
+            f = builder.fptrunc(t, v4f)
+            above = builder.fcmp_ordered(">", builder.fpext(f, v4d), t)
+            bits = builder.sub(builder.bitcast(f, v4i32), builder.zext(above, v4i32))
+            node = context.cast(builder, args[1], signature.args[1], numba.types.int64)
+            row = builder.gep(children.data, [builder.mul(node, ir.Constant(i64, 4))])
+            refs = builder.load(builder.bitcast(row, v4i32.as_pointer()), align=4)
+            keys = builder.or_(builder.shl(builder.zext(bits, v4i), ir.Constant(v4i, [32] * 4)),
+                               builder.zext(refs, v4i))
+            keys = builder.select(hit, keys, ir.Constant(v4i, [KEY_MISS] * 4))
+
+            def stage(k, partner, pick):
+                other = builder.shuffle_vector(k, k, ir.Constant(v4i32, partner))
+                less = builder.icmp_signed("<", k, other)
+                lo = builder.select(less, k, other)
+                hi = builder.select(less, other, k)
+                return builder.shuffle_vector(lo, hi, ir.Constant(v4i32, pick))
+
+            keys = stage(keys, [1, 0, 3, 2], [0, 5, 2, 7])
+            keys = stage(keys, [2, 3, 0, 1], [0, 1, 6, 7])
+            keys = stage(keys, [0, 2, 1, 3], [0, 1, 6, 3])
+            far_first = builder.shuffle_vector(keys, keys, ir.Constant(v4i32, [3, 2, 1, 0]))
+            mask = builder.and_(
+                builder.icmp_signed("<", far_first, ir.Constant(v4i, [KEY_MISS] * 4)),
+                ir.Constant(ir.VectorType(ir.IntType(1), 4), [1, 1, 1, 0]))
+            h = builder.zext(builder.call(
+                builder.module.declare_intrinsic("llvm.ctpop", [ir.IntType(4)]),
+                [builder.bitcast(hit, ir.IntType(4))]), i64)
+            at = builder.add(context.cast(builder, args[3], signature.args[3], numba.types.int64),
+                             builder.sub(h, ir.Constant(i64, 4)))
+            fnty = ir.FunctionType(ir.VoidType(), [v4i, stack.data.type, i32, mask.type])
+            store = builder.module.declare_intrinsic("llvm.masked.store.v4i64.p0", (), fnty)
+            builder.call(store, [far_first, builder.gep(stack.data, [at]),
+                                 ir.Constant(i32, 8), mask])
+            nearest = builder.sext(builder.trunc(builder.extract_element(
+                keys, ir.Constant(i32, 0)), i32), i64)
+            return context.make_tuple(builder, signature.return_type, [nearest, h])
+        return sig, codegen
+
+
+@inline_scalar
+def _cut_key(t_limit):
+    """Keys below this may still hold a hit closer than t_limit (or tied with it: the
+    limit is widened by TIE_WIDEN), rounded up to float32: a key's distance is rounded
+    down, so an entry is dropped only where its box is entered at or beyond the limit."""
+    return _f32_bits_above(t_limit * TIE_WIDEN) << 32
+
+
+@inline_scalar
+def _entry_key(t, ref):
+    """The stack key of child ref entered at distance t."""
+    return (_f32_bits_below(t) << 32) | (ref & 0xFFFFFFFF)
+
+
+@inline_scalar
+def _pop_key(st_key, sp, base, cut):
+    """Pop the stack of keys (entries base .. sp - 1) down to the nearest key below cut
+    (`_cut_key`); the others are dropped without touching their nodes. Returns (found,
+    its ref, the new stack size)."""
     while sp > base:
         sp -= 1
-        if st_t[np.uint64(sp)] < t_cut:
-            return True, st_ref[np.uint64(sp)], sp
+        k = st_key[np.uint64(sp)]
+        if k < cut:
+            return True, _key_ref(k), sp
     return False, -1, sp
 
 
@@ -1228,15 +1380,13 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
     width = node_bounds.shape[2]
     ix, iy, iz, nx, ny, nz, fx, fy, fz = _slab_setup(dx, dy, dz)
     kx, ky, kz, sx, sy, sz, okx, oky, okz = _ray_setup(ox, oy, oz, dx, dy, dz)
-    st_ref = _new_stack_i32()
-    st_t = _new_stack_f64()
+    st_key = _new_key_stack()
     n_box = 0
     n_tri = 0
     best_t = t_max
     best_slot = TIES_WIN if ties_win else TIES_LOSE
     best_b1 = 0.0
     best_b2 = 0.0
-    scratch = STACK_SIZE - 1
     if tri_offset[mesh_id + 1] == tri_offset[mesh_id]:
         return INF, -1, 0.0, 0.0, 0, 0, t_cull
     sp = 0
@@ -1244,14 +1394,13 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
     while True:
         if ref >= 0 and width == 4:
             # all four boxes at once; the nearest hit child is visited next without a
-            # trip through the stack, the other hits are pushed far-to-near after
-            # `_order4` sorts them (misses go to the scratch slot: no branch per child)
+            # trip through the stack, the other hits are pushed far to near
             n_box += 4
-            _, k1, k2, k3, j0, j1, j2, j3, h = _order4(*_box4(
+            nearest, h = _sort_push4(node_child, ref, st_key, sp, *_box4(
                 node_bounds, ref, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_cull))
             if h > 0:
-                ref, sp = _push_sorted(node_child, ref, st_t, st_ref, sp, scratch,
-                                       h, k1, k2, k3, j0, j1, j2, j3)
+                ref = nearest
+                sp += h - 1
                 continue
         elif ref >= 0:
             base = sp
@@ -1260,20 +1409,19 @@ def mesh_closest(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
                 tn = _slab(node_bounds, ref, j, nx, ny, nz, fx, fy, fz, ox, oy, oz, ix, iy, iz, t_cull)
                 if tn < INF:
                     # insert keeping the segment sorted, nearest on top
+                    key = _entry_key(tn, node_child[ref, j])
                     p = sp
-                    while p > base and st_t[p - 1] < tn:
-                        st_t[p] = st_t[p - 1]
-                        st_ref[p] = st_ref[p - 1]
+                    while p > base and st_key[p - 1] < key:
+                        st_key[p] = st_key[p - 1]
                         p -= 1
-                    st_t[p] = tn
-                    st_ref[p] = node_child[ref, j]
+                    st_key[p] = key
                     sp += 1
         elif ref < 0:
             best_t, best_slot, best_b1, best_b2, t_cull, cnt = _leaf_closest(
                 tri_verts, tri_index, ref, kx, ky, kz, okx, oky, okz, sx, sy, sz,
                 best_t, best_slot, best_b1, best_b2, t_cull)
             n_tri += cnt
-        found, ref, sp = _pop(st_t, st_ref, sp, 0, t_cull)
+        found, ref, sp = _pop_key(st_key, sp, 0, _cut_key(t_cull))
         if not found:
             break
     if best_slot < 0:
@@ -1504,7 +1652,7 @@ def _packet_cull(f, active):
 
 @inline_scalar
 def _packet_limit(f, active):
-    """`_packet_cull` widened for ties, as `_pop` widens its limit."""
+    """`_packet_cull` widened for ties, as `_cut_key` widens its limit."""
     return _packet_cull(f, active) * TIE_WIDEN
 
 
@@ -1520,7 +1668,7 @@ def _push_masks(st_mask, sp, scratch, h, m1, m2, m3):
 
 @inline_scalar
 def _pop_masked(st_t, st_ref, st_mask, sp, f):
-    """`_pop` for a packet: an entry is dropped when it lies beyond the cull distance
+    """`_pop_key` for a packet (whose stack holds distances, refs and masks): an entry is dropped when it lies beyond the cull distance
     (closest hit plus its error bound, `_packet_limit`) of every ray that entered it.
     Returns (found, ref, its rays, new stack size)."""
     while sp > 0:
@@ -1681,8 +1829,7 @@ def _closest_lanes(node_bounds, node_child, tri_verts, tri_index, node_offset, t
     (the same tests in the same order for each ray)."""
     f = _new_stack_f64()   # lane q: f[16 q + ...] ox oy oz ix iy iz sx sy sz okx oky okz best_t b1 b2 t_cull
     g = _new_stack_i32()   # lane q: g[16 q + ...] nx .. kz best_slot ref sp n_box n_tri ray
-    st_ref = _new_lane_stacks_i32()  # lane q's stack: entries q STACK_SIZE ..
-    st_t = _new_lane_stacks_f64()    # .. (q + 1) STACK_SIZE - 1, the last a scratch slot
+    st_key = _new_lane_key_stacks()  # lane q's stack: entries q STACK_SIZE .. (q + 1) STACK_SIZE - 1
     root = node_offset[mesh_id]
     if tri_offset[mesh_id + 1] == tri_offset[mesh_id]:
         for k in range(count):
@@ -1707,18 +1854,16 @@ def _closest_lanes(node_bounds, node_child, tri_verts, tri_index, node_offset, t
             sp = g[b + 11]
             if ref >= 0:
                 g[b + 12] += 4
-                _, k1, k2, k3, j0, j1, j2, j3, h = _order4(*_box4(
+                nearest, h = _sort_push4(node_child, ref, st_key, sp, *_box4(
                     node_bounds, ref, g[b], g[b + 1], g[b + 2], g[b + 3], g[b + 4], g[b + 5],
                     f[b], f[b + 1], f[b + 2], f[b + 3], f[b + 4], f[b + 5], f[b + 15]))
                 if h > 0:
-                    ref, sp = _push_sorted(node_child, ref, st_t, st_ref, sp,
-                                           (q + 1) * STACK_SIZE - 1, h, k1, k2, k3, j0, j1, j2, j3)
-                    g[b + 10] = ref
-                    g[b + 11] = sp
+                    g[b + 10] = nearest
+                    g[b + 11] = sp + h - 1
                     continue
             else:
                 g[b + 13] += _leaf_record(tri_verts, tri_index, ref, f, g, b)
-            found, ref, sp = _pop(st_t, st_ref, sp, q * STACK_SIZE, f[b + 15])
+            found, ref, sp = _pop_key(st_key, sp, q * STACK_SIZE, _cut_key(f[b + 15]))
             if found:
                 g[b + 10] = ref
                 g[b + 11] = sp

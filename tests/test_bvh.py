@@ -494,6 +494,77 @@ def _order4_call(t0, t1, t2, t3):
     return B._order4(t0, t1, t2, t3)
 
 
+def _f32_value(bits):
+    return float(np.array([bits], np.uint32).view(np.float32)[0])
+
+
+def _f32_below(t):
+    with np.errstate(over="ignore"):
+        f = np.float32(t)
+        return float(f if f <= t else np.nextafter(f, np.float32(0)))
+
+
+@FAST
+@given(ts=st.lists(entry_distance, min_size=4, max_size=4), tie=st.booleans(),
+       refs=st.lists(st.integers(-2 ** 31, 2 ** 31 - 1), min_size=4, max_size=4, unique=True),
+       sp=st.integers(0, 24))
+def test_sort_push4_pushes_the_far_hits_as_keys_never_above_their_distance(ts, tie, refs, sp):
+    if tie:  # equal entry distances: the child ref breaks the tie
+        ts = [ts[0], ts[0], ts[2], ts[0]]
+    child = np.array([refs], np.int32)
+    got_stack = np.full(32, 7, np.int64)
+    want_stack = got_stack.copy()
+    got = _sort_push4_call(child, got_stack, sp, *ts)
+    assert got == B._sort_push4_python(child, 0, want_stack, sp, *ts)  # the intrinsic ...
+    assert (got_stack == want_stack).all()  # ... bit for bit, and it writes nothing else
+    nearest, h = got
+    hits = [j for j in range(4) if ts[j] < math.inf]
+    assert h == len(hits)
+    assert (got_stack[:sp] == 7).all() and (got_stack[sp + max(h - 1, 0):] == 7).all()
+    if h == 0:
+        return
+    # each key: the largest float32 <= the entry distance, then the child ref
+    pushed = [int(k) for k in got_stack[sp:sp + h - 1]][::-1]  # near to far
+    order = [nearest] + [B._key_ref(k) for k in pushed]
+    assert sorted(order) == sorted(refs[j] for j in hits)
+    dist = {refs[j]: ts[j] for j in hits}
+    for k in pushed:
+        d, t = _f32_value(k >> 32), dist[B._key_ref(k)]
+        with np.errstate(over="ignore"):
+            assert d <= t and float(np.nextafter(np.float32(d), np.float32(np.inf))) > t
+    assert pushed == sorted(pushed)  # far to near from sp up, so the nearest is popped next
+    near = [(_f32_below(dist[r]), r & 0xFFFFFFFF) for r in order]
+    assert near == sorted(near)  # visited in the order of the keys: distance, then ref
+
+
+@FAST
+@given(t_entry=entry_distance, t_limit=entry_distance)
+def test_a_popped_key_is_dropped_only_where_its_box_is_entered_beyond_the_limit(t_entry, t_limit):
+    cut = _cut_key_call(t_limit)
+    assert cut == B._f32_bits_above_python(t_limit * B.TIE_WIDEN) << 32
+    for ref in (0, 5, -1, -2 ** 31, 2 ** 31 - 1):
+        key = _entry_key_call(t_entry, ref)
+        assert key == (B._f32_bits_below_python(t_entry) << 32) | (ref & 0xFFFFFFFF)
+        assert B._key_ref(key) == ref
+        if t_entry < t_limit * B.TIE_WIDEN:
+            assert key < cut  # kept: its box may hold a hit closer than the limit
+
+
+@B.scalar
+def _sort_push4_call(child, stack, sp, t0, t1, t2, t3):
+    return B._sort_push4(child, 0, stack, sp, t0, t1, t2, t3)
+
+
+@B.scalar
+def _cut_key_call(t):
+    return B._cut_key(t)
+
+
+@B.scalar
+def _entry_key_call(t, ref):
+    return B._entry_key(t, ref)
+
+
 @B.scalar
 def _box4_call(bounds, nx, ny, nz, ox, oy, oz, ix, iy, iz, t_max):
     return B._box4(bounds, 0, nx, ny, nz, 3 - nx, 5 - ny, 7 - nz, ox, oy, oz, ix, iy, iz, t_max)
