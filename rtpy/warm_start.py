@@ -227,6 +227,38 @@ def initialize_runtime(target_context) -> None:
         _write_nrt(path, library)
 
 
+_PACKAGE = os.path.dirname(os.path.abspath(__file__))
+_kernel_sources = None
+
+
+def kernel_sources_stamp():
+    """The files of rtpy that hold numba code (that name numba or import `rtpy.jit`'s
+    decorators), each with its time of change and size.
+
+    numba stamps a function's cache with its own file only, so a kernel that inlines a
+    helper from another module (the renderer's walks inline `bvh.mesh_closest`) would
+    load stale machine code after an edit of that helper. Every cache of rtpy's
+    decorators is stamped with this as well: an edit of any module with numba code
+    recompiles them all, an edit elsewhere (the Lua API, the CLI) none. Read once per
+    process: about 2 ms."""
+    global _kernel_sources
+    if _kernel_sources is None:
+        found = []
+        for folder, dirs, files in os.walk(_PACKAGE):
+            dirs[:] = sorted(d for d in dirs if d != "__pycache__")
+            for name in sorted(files):
+                if name.endswith(".py"):
+                    path = os.path.join(folder, name)
+                    with open(path, "rb") as f:
+                        text = f.read()
+                    if b"numba" not in text and b"jit import" not in text:
+                        continue
+                    st = os.stat(path)
+                    found.append((os.path.relpath(path, _PACKAGE), st.st_mtime_ns, st.st_size))
+        _kernel_sources = tuple(found)
+    return _kernel_sources
+
+
 if WARM_START:
     class WarmStartCache(FunctionCache):
         """numba's on-disk cache of one function, opened when first used, and loading
@@ -253,6 +285,9 @@ if WARM_START:
             if not self._opened:
                 enabled = self._enabled
                 FunctionCache.__init__(self, self._py_func)
+                index = getattr(self, "_cache_file", None)
+                if hasattr(index, "_source_stamp"):  # (numba's index of the cache)
+                    index._source_stamp = (index._source_stamp, kernel_sources_stamp())
                 self._enabled = enabled
                 self._opened = True
 

@@ -248,3 +248,35 @@ def test_a_cached_kernel_loads_without_its_bitcode_and_links_it_when_asked(tmp_p
     assert warm["same_names"]
     assert warm["nested_kept"] and not warm["shadow_left"]  # numba's own way back after it
     assert warm["uses"] == 7 and warm["hits"] >= 1  # a loaded library linked, bitcode parsed
+
+
+STAMP_SCRIPT = textwrap.dedent("""\
+    import json, sys
+    sys.path.insert(0, sys.argv[1])
+    from rtpy import warm_start
+    if sys.argv[2] == "edited":  # as if a module of rtpy with numba code had changed
+        warm_start._kernel_sources = warm_start.kernel_sources_stamp() + (("bvh.py", 0, 0),)
+    import cached_kernels as m
+    m.squares_doubled(3)
+    print(json.dumps({"hits": sum(m.squares_doubled.stats.cache_hits.values())}))
+    """)
+
+
+def test_an_edit_of_any_module_with_numba_code_makes_every_cached_kernel_compile_again(tmp_path):
+    # numba checks a cache against its function's own file only; a kernel that inlines
+    # a helper of another module (`bvh.mesh_closest` in the renderer) must not load the
+    # machine code of the helper as it was before an edit
+    stamp = warm_start.kernel_sources_stamp()
+    names = {name for name, _, _ in stamp}
+    assert {"bvh.py", "render/intersect.py", "shapes/triangle.py", "jit.py"} <= names
+    assert "lua/api.py" not in names and "scene/nodes.py" not in names  # no numba code there
+    (tmp_path / "cached_kernels.py").write_text(MODULE)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), PYTHONPATH=str(ROOT))
+    env.pop("NUMBA_DISABLE_JIT", None)
+    hits = []
+    for run in ("cold", "warm", "edited", "warm"):
+        done = subprocess.run([sys.executable, "-c", STAMP_SCRIPT, str(tmp_path), run], env=env,
+                              capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stderr
+        hits.append(json.loads(done.stdout.splitlines()[-1])["hits"])
+    assert hits == [0, 1, 0, 0]  # the edit's compilation stamped the cache as edited
