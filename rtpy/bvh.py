@@ -1815,7 +1815,7 @@ def _start_lane(f, g, q, origins, directions, t_max, r, root):
     g[b + 14] = r
 
 
-@inline_scalar
+@scalar  # not inlined: compiled once for both batch kernels (docs/bvh.md, "Inlining")
 def _closest_lanes(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
                    mesh_id, origins, directions, t_max, rays, count, t_out, tri_out, boxes,
                    tris):
@@ -2079,7 +2079,7 @@ def mesh_any_brute(node_bounds, node_child, tri_verts, tri_index, node_offset, t
 
 # ---------------------------------------------------------------- batch kernels
 
-@inline_scalar
+@scalar  # (as `_closest_lanes`)
 def _closest_one_by_one(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
                         mesh_id, origins, directions, t_max, r0, r1, t_out, tri_out, boxes,
                         tris):
@@ -2151,8 +2151,8 @@ def intersect_closest_incoherent(origins, directions, t_max, node_bounds, node_c
     every ray goes through the lanes of `_closest_lanes`, with no test for packets
     (camera rays would go about 4× slower than as packets); with a tree not 4 wide,
     every ray alone. Not `_closest_chunk` without its packets: the packet code in the
-    same kernel made the lanes 5% slower, and even where LLVM drops it, compiling it
-    doubled the kernel's compile time (52 s against 24)."""
+    same kernel made the lanes 5% slower (when they were inlined), and even where LLVM
+    drops it, compiling it doubled the kernel's compile time (52 s against 24)."""
     n = origins.shape[0]
     t_out, tri_out, boxes, tris = _closest_results(n)
     for c in numba.prange((n + LANE_CHUNK - 1) // LANE_CHUNK):
