@@ -15,14 +15,16 @@ Layout (structure of arrays, one wide node = one row):
     child[node, j]       >= 0: index of an inner node;  < 0: leaf, ~child = start << 4 | (count - 1)
                          (prims prim_order[start : start + count]); empty slots have
                          bounds lo = +inf, hi = -inf, which no ray can hit.
-Traversal (docs/bvh.md, "Traversal"): a stack of (t_near, ref) keys; all children of a node
-are tested against the ray (robust slab test, NUMERICS §5), the hit ones pushed sorted
-so the nearest is popped first; a popped entry farther than the closest hit is skipped.
+Traversal (docs/bvh.md, "Traversal"): a stack of (t_near, ref) entries (for single rays
+one int64 key each); all children of a node are tested against the ray (robust slab
+test, NUMERICS §5), the hit ones pushed sorted so the nearest is popped first; a popped
+entry farther than the closest hit is skipped.
 """
 from dataclasses import dataclass
 
 import numba
 import numpy as np
+from llvmlite import binding as llvmlite_binding
 from llvmlite import ir
 from numba.extending import intrinsic
 
@@ -1020,6 +1022,10 @@ def _push_sorted(node_child, ref, st_t, st_ref, sp, scratch, h, k1, k2, k3, j0, 
 # masked vector store (`_sort_push4`).
 
 KEY_MISS = (1 << 63) - 1  # the key of a missed box: above every hit's
+# LLVM names an intrinsic after its pointer type: `ptr` (p0) since LLVM 17's opaque
+# pointers, `<4 x i64>*` (p0v4i64) in the LLVM of older llvmlites
+_MASKED_STORE_V4I64 = "llvm.masked.store.v4i64." + (
+    "p0" if llvmlite_binding.llvm_version_info[0] >= 17 else "p0v4i64")
 
 
 def _f32_bits_below_python(t):
@@ -1057,13 +1063,13 @@ def _sort_push4_python(node_child, ref, st_key, sp, t0, t1, t2, t3):
     """Sort the four children of node `ref` by their entry distances t0..t3 (`_box4`;
     inf = missed) and push the hits but the nearest far to near from stack size sp.
     Returns (the nearest hit child, h the number of boxes hit); with h = 0 nothing is
-    pushed and the child returned is meaningless."""
+    pushed and the child returned is -1, meaningless. `node_child` has 4 columns."""
     keys = sorted((_f32_bits_below_python(t) << 32) | (int(node_child[ref, j]) & 0xFFFFFFFF)
                   for j, t in enumerate((t0, t1, t2, t3)) if t < INF)
     h = len(keys)
     for i in range(h - 1):
         st_key[sp + i] = keys[h - 1 - i]
-    return (_key_ref(keys[0]) if h else 0), h
+    return _key_ref(keys[0] if h else KEY_MISS), h
 
 
 @inline_scalar
@@ -1095,7 +1101,8 @@ else:
         touched)."""
         if not (isinstance(node_child, numba.types.Array) and node_child.ndim == 2
                 and node_child.dtype == numba.types.int32 and node_child.layout == "C"
-                and isinstance(st_key, numba.types.Array) and st_key.dtype == numba.types.int64):
+                and isinstance(st_key, numba.types.Array) and st_key.dtype == numba.types.int64
+                and st_key.ndim == 1 and st_key.layout == "C"):
             return None
         sig = numba.types.UniTuple(numba.types.int64, 2)(node_child, ref, st_key, sp,
                                                           t0, t1, t2, t3)
@@ -1141,10 +1148,10 @@ else:
                 [builder.bitcast(hit, ir.IntType(4))]), i64)
             at = builder.add(context.cast(builder, args[3], signature.args[3], numba.types.int64),
                              builder.sub(h, ir.Constant(i64, 4)))
-            fnty = ir.FunctionType(ir.VoidType(), [v4i, stack.data.type, i32, mask.type])
-            store = builder.module.declare_intrinsic("llvm.masked.store.v4i64.p0", (), fnty)
-            builder.call(store, [far_first, builder.gep(stack.data, [at]),
-                                 ir.Constant(i32, 8), mask])
+            ptr = builder.bitcast(builder.gep(stack.data, [at]), v4i.as_pointer())
+            fnty = ir.FunctionType(ir.VoidType(), [v4i, ptr.type, i32, mask.type])
+            store = builder.module.declare_intrinsic(_MASKED_STORE_V4I64, (), fnty)
+            builder.call(store, [far_first, ptr, ir.Constant(i32, 8), mask])
             nearest = builder.sext(builder.trunc(builder.extract_element(
                 keys, ir.Constant(i32, 0)), i32), i64)
             return context.make_tuple(builder, signature.return_type, [nearest, h])
@@ -1162,7 +1169,8 @@ def _cut_key(t_limit):
 @inline_scalar
 def _entry_key(t, ref):
     """The stack key of child ref entered at distance t."""
-    return (_f32_bits_below(t) << 32) | (ref & 0xFFFFFFFF)
+    return (_f32_bits_below(t) << 32) | (np.int64(ref) & 0xFFFFFFFF)  # (an int32 ref: numpy
+    # without the JIT would refuse the mask as out of its range)
 
 
 @inline_scalar
@@ -1668,9 +1676,10 @@ def _push_masks(st_mask, sp, scratch, h, m1, m2, m3):
 
 @inline_scalar
 def _pop_masked(st_t, st_ref, st_mask, sp, f):
-    """`_pop_key` for a packet (whose stack holds distances, refs and masks): an entry is dropped when it lies beyond the cull distance
-    (closest hit plus its error bound, `_packet_limit`) of every ray that entered it.
-    Returns (found, ref, its rays, new stack size)."""
+    """`_pop_key` for a packet (whose stack holds distances, refs and masks): an entry
+    is dropped when it lies beyond the cull distance (closest hit plus its error bound,
+    `_packet_limit`) of every ray that entered it. Returns (found, ref, its rays, new
+    stack size)."""
     while sp > 0:
         sp -= 1
         if st_t[sp] < _packet_limit(f, st_mask[sp]):

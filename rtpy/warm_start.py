@@ -228,35 +228,44 @@ def initialize_runtime(target_context) -> None:
 
 
 _PACKAGE = os.path.dirname(os.path.abspath(__file__))
-_kernel_sources = None
+_NUMBA_CODE = (b"import numba", b"from numba", b"jit import")
 
 
-def kernel_sources_stamp():
-    """The files of rtpy that hold numba code (that name numba or import `rtpy.jit`'s
-    decorators), each with its time of change and size.
+def _numba_sources():
+    """(path relative to the package, contents) of each file of rtpy that holds numba
+    code: that imports numba or `rtpy.jit`'s decorators."""
+    found = []
+    for folder, dirs, files in os.walk(_PACKAGE):
+        dirs[:] = sorted(d for d in dirs if not d.startswith((".", "__")))
+        for name in sorted(files):
+            if name.endswith(".py") and not name.startswith("."):
+                path = os.path.join(folder, name)
+                try:
+                    with open(path, "rb") as f:
+                        text = f.read()
+                except OSError:  # (a file that went away during the walk)
+                    continue
+                if any(mark in text for mark in _NUMBA_CODE):
+                    found.append((os.path.relpath(path, _PACKAGE), text))
+    return found
+
+
+def _kernel_sources():
+    """A digest of `_numba_sources`, names and contents.
 
     numba stamps a function's cache with its own file only, so a kernel that inlines a
     helper from another module (the renderer's walks inline `bvh.mesh_closest`) would
     load stale machine code after an edit of that helper. Every cache of rtpy's
     decorators is stamped with this as well: an edit of any module with numba code
-    recompiles them all, an edit elsewhere (the Lua API, the CLI) none. Read once per
-    process: about 2 ms."""
-    global _kernel_sources
-    if _kernel_sources is None:
-        found = []
-        for folder, dirs, files in os.walk(_PACKAGE):
-            dirs[:] = sorted(d for d in dirs if d != "__pycache__")
-            for name in sorted(files):
-                if name.endswith(".py"):
-                    path = os.path.join(folder, name)
-                    with open(path, "rb") as f:
-                        text = f.read()
-                    if b"numba" not in text and b"jit import" not in text:
-                        continue
-                    st = os.stat(path)
-                    found.append((os.path.relpath(path, _PACKAGE), st.st_mtime_ns, st.st_size))
-        _kernel_sources = tuple(found)
-    return _kernel_sources
+    recompiles them all, an edit elsewhere (the Lua API, the scene graph) none. Taken
+    when this module is imported, before any kernel is compiled: about 2 ms."""
+    digest = hashlib.sha256()
+    for relative, text in _numba_sources():
+        digest.update(relative.encode() + b"\0" + text + b"\0")
+    return digest.hexdigest()
+
+
+KERNEL_SOURCES = _kernel_sources()
 
 
 if WARM_START:
@@ -287,7 +296,7 @@ if WARM_START:
                 FunctionCache.__init__(self, self._py_func)
                 index = getattr(self, "_cache_file", None)
                 if hasattr(index, "_source_stamp"):  # (numba's index of the cache)
-                    index._source_stamp = (index._source_stamp, kernel_sources_stamp())
+                    index._source_stamp = (index._source_stamp, KERNEL_SOURCES)
                 self._enabled = enabled
                 self._opened = True
 

@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
 from rtpy import bvh as B
 
@@ -508,6 +508,9 @@ def _f32_below(t):
 @given(ts=st.lists(entry_distance, min_size=4, max_size=4), tie=st.booleans(),
        refs=st.lists(st.integers(-2 ** 31, 2 ** 31 - 1), min_size=4, max_size=4, unique=True),
        sp=st.integers(0, 24))
+@example(ts=[math.inf] * 4, tie=False, refs=[3, -1, 7, 0], sp=0)  # no box hit
+@example(ts=[0.5, math.inf, math.inf, math.inf], tie=False, refs=[3, -1, 7, 0], sp=0)
+@example(ts=[0.5, 0.25, 1e300, 0.0], tie=False, refs=[-2 ** 31, 2 ** 31 - 1, 7, -5], sp=24)
 def test_sort_push4_pushes_the_far_hits_as_keys_never_above_their_distance(ts, tie, refs, sp):
     if tie:  # equal entry distances: the child ref breaks the tie
         ts = [ts[0], ts[0], ts[2], ts[0]]

@@ -255,7 +255,7 @@ STAMP_SCRIPT = textwrap.dedent("""\
     sys.path.insert(0, sys.argv[1])
     from rtpy import warm_start
     if sys.argv[2] == "edited":  # as if a module of rtpy with numba code had changed
-        warm_start._kernel_sources = warm_start.kernel_sources_stamp() + (("bvh.py", 0, 0),)
+        warm_start.KERNEL_SOURCES = "edited"
     import cached_kernels as m
     m.squares_doubled(3)
     print(json.dumps({"hits": sum(m.squares_doubled.stats.cache_hits.values())}))
@@ -266,8 +266,7 @@ def test_an_edit_of_any_module_with_numba_code_makes_every_cached_kernel_compile
     # numba checks a cache against its function's own file only; a kernel that inlines
     # a helper of another module (`bvh.mesh_closest` in the renderer) must not load the
     # machine code of the helper as it was before an edit
-    stamp = warm_start.kernel_sources_stamp()
-    names = {name for name, _, _ in stamp}
+    names = {name for name, _ in warm_start._numba_sources()}
     assert {"bvh.py", "render/intersect.py", "shapes/triangle.py", "jit.py"} <= names
     assert "lua/api.py" not in names and "scene/nodes.py" not in names  # no numba code there
     (tmp_path / "cached_kernels.py").write_text(MODULE)
