@@ -919,6 +919,24 @@ else:
 MISS_KEY = 2.0 ** 1023  # `_order4`'s key of a missed box (finite, so its low bits stay a number)
 
 
+def _sort4_ir(builder, keys):
+    """The LLVM of sorting a <4 x i64> of signed keys ascending: the 5-comparator network
+    (0,1)(2,3)(0,2)(1,3)(1,2) as three stages of shuffles, compares and selects, with no
+    branch that depends on the data (`_order4`, `_sort_push4`)."""
+    v4i32 = ir.VectorType(ir.IntType(32), 4)
+
+    def stage(k, partner, pick):
+        other = builder.shuffle_vector(k, k, ir.Constant(v4i32, partner))
+        less = builder.icmp_signed("<", k, other)
+        lo = builder.select(less, k, other)
+        hi = builder.select(less, other, k)
+        return builder.shuffle_vector(lo, hi, ir.Constant(v4i32, pick))
+
+    keys = stage(keys, [1, 0, 3, 2], [0, 5, 2, 7])
+    keys = stage(keys, [2, 3, 0, 1], [0, 1, 6, 7])
+    return stage(keys, [0, 2, 1, 3], [0, 1, 6, 3])
+
+
 def _order4_python(t0, t1, t2, t3):
     """Sort the four entry distances of `_box4` (inf = missed): returns the distances in
     increasing order, each rounded down by at most 3 ulp, the child index j of each, and
@@ -950,7 +968,6 @@ else:
         def codegen(context, builder, signature, args):
             i32, i64 = ir.IntType(32), ir.IntType(64)
             v4d, v4i = ir.VectorType(ir.DoubleType(), 4), ir.VectorType(i64, 4)
-            v4i32 = ir.VectorType(i32, 4)
             t = ir.Constant(v4d, ir.Undefined)
             for lane in range(4):
                 x = context.cast(builder, args[lane], signature.args[lane], f64)
@@ -961,17 +978,7 @@ else:
             low = ir.Constant(v4i, [3] * 4)
             keys = builder.or_(builder.and_(builder.bitcast(t, v4i), builder.not_(low)),
                                ir.Constant(v4i, [0, 1, 2, 3]))
-
-            def stage(k, partner, pick):
-                other = builder.shuffle_vector(k, k, ir.Constant(v4i32, partner))
-                less = builder.icmp_signed("<", k, other)
-                lo = builder.select(less, k, other)
-                hi = builder.select(less, other, k)
-                return builder.shuffle_vector(lo, hi, ir.Constant(v4i32, pick))
-
-            keys = stage(keys, [1, 0, 3, 2], [0, 5, 2, 7])
-            keys = stage(keys, [2, 3, 0, 1], [0, 1, 6, 7])
-            keys = stage(keys, [0, 2, 1, 3], [0, 1, 6, 3])
+            keys = _sort4_ir(builder, keys)
             dist = builder.bitcast(builder.and_(keys, builder.not_(low)), v4d)
             js = builder.and_(keys, low)
             h = builder.call(builder.module.declare_intrinsic("llvm.ctpop", [ir.IntType(4)]),
@@ -1028,22 +1035,22 @@ _MASKED_STORE_V4I64 = "llvm.masked.store.v4i64." + (
     "p0" if llvmlite_binding.llvm_version_info[0] >= 17 else "p0v4i64")
 
 
-def _f32_bits_below_python(t):
-    """The bits of the largest float32 <= t (t >= 0, not NaN; FLT_MAX for t beyond it)."""
+def _f32_bits_python(t, up):
+    """The bits of the nearest float32 at or below t (at or above it with `up`); t >= 0,
+    not NaN. Beyond FLT_MAX: FLT_MAX below, inf above."""
     with np.errstate(over="ignore"):
         f = np.float32(t)
-    if np.float64(f) > t:
-        f = np.nextafter(f, np.float32(0.0))
+    if (np.float64(f) < t) if up else (np.float64(f) > t):
+        f = np.nextafter(f, np.float32(np.inf if up else 0.0))
     return int(np.array(f).view(np.uint32))
+
+
+def _f32_bits_below_python(t):
+    return _f32_bits_python(t, up=False)
 
 
 def _f32_bits_above_python(t):
-    """The bits of the smallest float32 >= t (t >= 0, not NaN; inf for t beyond FLT_MAX)."""
-    with np.errstate(over="ignore"):
-        f = np.float32(t)
-    if np.float64(f) < t:
-        f = np.nextafter(f, np.float32(np.inf))
-    return int(np.array(f).view(np.uint32))
+    return _f32_bits_python(t, up=True)
 
 
 def _f32_bits_codegen(up):
@@ -1128,17 +1135,7 @@ else:
             keys = builder.or_(builder.shl(builder.zext(bits, v4i), ir.Constant(v4i, [32] * 4)),
                                builder.zext(refs, v4i))
             keys = builder.select(hit, keys, ir.Constant(v4i, [KEY_MISS] * 4))
-
-            def stage(k, partner, pick):
-                other = builder.shuffle_vector(k, k, ir.Constant(v4i32, partner))
-                less = builder.icmp_signed("<", k, other)
-                lo = builder.select(less, k, other)
-                hi = builder.select(less, other, k)
-                return builder.shuffle_vector(lo, hi, ir.Constant(v4i32, pick))
-
-            keys = stage(keys, [1, 0, 3, 2], [0, 5, 2, 7])
-            keys = stage(keys, [2, 3, 0, 1], [0, 1, 6, 7])
-            keys = stage(keys, [0, 2, 1, 3], [0, 1, 6, 3])
+            keys = _sort4_ir(builder, keys)
             far_first = builder.shuffle_vector(keys, keys, ir.Constant(v4i32, [3, 2, 1, 0]))
             mask = builder.and_(
                 builder.icmp_signed("<", far_first, ir.Constant(v4i, [KEY_MISS] * 4)),
@@ -1169,8 +1166,8 @@ def _cut_key(t_limit):
 @inline_scalar
 def _entry_key(t, ref):
     """The stack key of child ref entered at distance t."""
-    return (_f32_bits_below(t) << 32) | (np.int64(ref) & 0xFFFFFFFF)  # (an int32 ref: numpy
-    # without the JIT would refuse the mask as out of its range)
+    # (np.int64: without the JIT numpy refuses to mask an int32 with 0xFFFFFFFF)
+    return (_f32_bits_below(t) << 32) | (np.int64(ref) & 0xFFFFFFFF)
 
 
 @inline_scalar
