@@ -246,7 +246,7 @@ def _numba_sources():
                 except OSError:  # (a file that went away during the walk)
                     continue
                 if any(mark in text for mark in _NUMBA_CODE):
-                    found.append((os.path.relpath(path, _PACKAGE), text))
+                    found.append((os.path.relpath(path, _PACKAGE).replace(os.sep, "/"), text))
     return found
 
 
