@@ -907,3 +907,45 @@ def test_a_batch_against_an_empty_mesh_misses():
     # the second mesh: its nodes and slots start after the first's
     assert_same_closest(B.intersect_closest_stream(o, d, tm, *p.arrays, 1, order),
                         brute(p, o, d, tm, mesh_id=1))
+
+
+NO_JIT_WALKS = """\
+import sys
+import numpy as np
+from rtpy import bvh as B
+data = np.load(sys.argv[1])
+out = []
+for width in (2, 4, 8):
+    p = B.pack_meshes([B.build_mesh_bvh(data["v"], data["f"], width=width)])
+    for walk in (B.intersect_closest_incoherent, B.intersect_closest_batch):
+        out += [np.asarray(x, float) for x in walk(data["o"], data["d"], data["tm"], *p.arrays, 0)]
+np.save(sys.argv[2], np.stack(out))
+"""
+
+
+def test_without_the_jit_every_walk_and_width_gives_the_jit_hits_and_counts(tmp_path):
+    # the Python fallbacks of the intrinsics (stack keys, boxes, leaves) in the walks as
+    # a reader steps through them: the same hits and counts as the compiled walks
+    import os
+    import subprocess
+    import sys
+    rng = np.random.default_rng(12)
+    v, f = soup(rng, 60, 0.3)
+    o, d, tm = random_rays(rng, 48)
+    d = rng.random((48, 3)) - o  # aimed into the soup's cube
+    o[:8] = [0.5, 0.5, 3.0]  # two packets' worth of camera rays too
+    d[:8] = [0.0, 0.0, -1.0] + 0.01 * rng.normal(size=(8, 3))
+    np.savez(tmp_path / "in.npz", v=v, f=f, o=o, d=d, tm=tm)
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    done = subprocess.run([sys.executable, "-c", NO_JIT_WALKS, str(tmp_path / "in.npz"),
+                           str(tmp_path / "out.npy")], env=env, capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr
+    want = []
+    for width in (2, 4, 8):
+        p = B.pack_meshes([B.build_mesh_bvh(v, f, width=width)])
+        for walk in (B.intersect_closest_incoherent, B.intersect_closest_batch):
+            want += [np.asarray(x, float) for x in walk(o, d, tm, *p.arrays, 0)]
+    got = np.load(tmp_path / "out.npy")
+    np.testing.assert_array_equal(got, np.stack(want))
+    assert (got[1] >= 0).sum() > 10  # rays that hit, not only misses
