@@ -1022,11 +1022,11 @@ def _push_sorted(node_child, ref, st_t, st_ref, sp, scratch, h, k1, k2, k3, j0, 
 
 
 # ---------------------------------------------------------------- stack keys
-# A stack entry of the single-ray walks is one int64 key: the entry distance rounded
-# down to float32 in the high 32 bits, the child ref in the low 32 (docs/bvh.md,
-# "Stack keys"). Non-negative float32 bits sort as their values do, so keys sort by
-# distance; the entries of one node's four children are sorted and pushed by one
-# masked vector store (`_sort_push4`).
+# A stack entry of the single-ray walks is one int64 key: the high 32 bits of the
+# entry distance's float64 (the distance rounded down to 20 bits of mantissa), the
+# child ref in the low 32 (docs/bvh.md, "Stack keys"). Non-negative float64 bits sort
+# as their values do, so keys sort by distance; the entries of one node's four
+# children are sorted and pushed by one masked vector store (`_sort_push4`).
 
 KEY_MISS = (1 << 63) - 1  # the key of a missed box: above every hit's
 # LLVM names an intrinsic after its pointer type: `ptr` (p0) since LLVM 17's opaque
@@ -1035,35 +1035,13 @@ _MASKED_STORE_V4I64 = "llvm.masked.store.v4i64." + (
     "p0" if llvmlite_binding.llvm_version_info[0] >= 17 else "p0v4i64")
 
 
-def _f32_bits_python(t, up):
-    """The bits of the nearest float32 at or below t (at or above it with `up`); t >= 0,
-    not NaN. Beyond FLT_MAX: FLT_MAX below, inf above."""
-    with np.errstate(over="ignore"):
-        f = np.float32(t)
-    if (np.float64(f) < t) if up else (np.float64(f) > t):
-        f = np.nextafter(f, np.float32(np.inf if up else 0.0))
-    return int(np.array(f).view(np.uint32))
+KEY_LOW = 0xFFFFFFFF  # a key's child ref
+KEY_HIGH = -(1 << 32)  # a key's distance (as int64: the bits above KEY_LOW)
 
 
-def _f32_bits_below_python(t):
-    return _f32_bits_python(t, up=False)
-
-
-def _f32_bits_above_python(t):
-    return _f32_bits_python(t, up=True)
-
-
-def _f32_bits_codegen(up):
-    def codegen(context, builder, signature, args):
-        t = context.cast(builder, args[0], signature.args[0], numba.types.float64)
-        f = builder.fptrunc(t, ir.FloatType())
-        back = builder.fpext(f, ir.DoubleType())
-        off = builder.fcmp_ordered("<" if up else ">", back, t)
-        bits = builder.bitcast(f, ir.IntType(32))
-        step = builder.zext(off, ir.IntType(32))
-        bits = builder.add(bits, step) if up else builder.sub(bits, step)
-        return builder.zext(bits, ir.IntType(64))
-    return codegen
+def _f64_bits_python(t):
+    """The bits of float64 t as a signed int64."""
+    return int(np.array(t, np.float64).view(np.int64))
 
 
 def _sort_push4_python(node_child, ref, st_key, sp, t0, t1, t2, t3):
@@ -1071,7 +1049,7 @@ def _sort_push4_python(node_child, ref, st_key, sp, t0, t1, t2, t3):
     inf = missed) and push the hits but the nearest far to near from stack size sp.
     Returns (the nearest hit child, h the number of boxes hit); with h = 0 nothing is
     pushed and the child returned is -1, meaningless. `node_child` has 4 columns."""
-    keys = sorted((_f32_bits_below_python(t) << 32) | (int(node_child[ref, j]) & 0xFFFFFFFF)
+    keys = sorted((_f64_bits_python(t) & KEY_HIGH) | (int(node_child[ref, j]) & KEY_LOW)
                   for j, t in enumerate((t0, t1, t2, t3)) if t < INF)
     h = len(keys)
     for i in range(h - 1):
@@ -1082,23 +1060,20 @@ def _sort_push4_python(node_child, ref, st_key, sp, t0, t1, t2, t3):
 @inline_scalar
 def _key_ref(key):
     """The child ref in a stack key's low 32 bits (signed)."""
-    return ((key & 0xFFFFFFFF) ^ 0x80000000) - 0x80000000
+    return ((key & KEY_LOW) ^ 0x80000000) - 0x80000000
 
 
 if numba.config.DISABLE_JIT:
-    _f32_bits_below = _f32_bits_below_python
-    _f32_bits_above = _f32_bits_above_python
+    _f64_bits = _f64_bits_python
     _sort_push4 = _sort_push4_python
 else:
     @intrinsic
-    def _f32_bits_below(typingctx, t):
-        """`_f32_bits_below_python`."""
-        return numba.types.int64(t), _f32_bits_codegen(up=False)
-
-    @intrinsic
-    def _f32_bits_above(typingctx, t):
-        """`_f32_bits_above_python`."""
-        return numba.types.int64(t), _f32_bits_codegen(up=True)
+    def _f64_bits(typingctx, t):
+        """`_f64_bits_python`."""
+        def codegen(context, builder, signature, args):
+            t = context.cast(builder, args[0], signature.args[0], numba.types.float64)
+            return builder.bitcast(t, ir.IntType(64))
+        return numba.types.int64(t), codegen
 
     @intrinsic
     def _sort_push4(typingctx, node_child, ref, st_key, sp, t0, t1, t2, t3):
@@ -1117,7 +1092,7 @@ else:
         def codegen(context, builder, signature, args):
             i32, i64 = ir.IntType(32), ir.IntType(64)
             v4d, v4i = ir.VectorType(ir.DoubleType(), 4), ir.VectorType(i64, 4)
-            v4i32, v4f = ir.VectorType(i32, 4), ir.VectorType(ir.FloatType(), 4)
+            v4i32 = ir.VectorType(i32, 4)
             children = context.make_array(signature.args[0])(context, builder, value=args[0])
             stack = context.make_array(signature.args[2])(context, builder, value=args[2])
             t = ir.Constant(v4d, ir.Undefined)
@@ -1126,14 +1101,11 @@ else:
                                  numba.types.float64)
                 t = builder.insert_element(t, x, ir.Constant(i32, lane))
             hit = builder.fcmp_ordered("<", t, ir.Constant(v4d, [float("inf")] * 4))
-            f = builder.fptrunc(t, v4f)
-            above = builder.fcmp_ordered(">", builder.fpext(f, v4d), t)
-            bits = builder.sub(builder.bitcast(f, v4i32), builder.zext(above, v4i32))
+            bits = builder.and_(builder.bitcast(t, v4i), ir.Constant(v4i, [KEY_HIGH] * 4))
             node = context.cast(builder, args[1], signature.args[1], numba.types.int64)
             row = builder.gep(children.data, [builder.mul(node, ir.Constant(i64, 4))])
             refs = builder.load(builder.bitcast(row, v4i32.as_pointer()), align=4)
-            keys = builder.or_(builder.shl(builder.zext(bits, v4i), ir.Constant(v4i, [32] * 4)),
-                               builder.zext(refs, v4i))
+            keys = builder.or_(bits, builder.zext(refs, v4i))
             keys = builder.select(hit, keys, ir.Constant(v4i, [KEY_MISS] * 4))
             keys = _sort4_ir(builder, keys)
             far_first = builder.shuffle_vector(keys, keys, ir.Constant(v4i32, [3, 2, 1, 0]))
@@ -1158,16 +1130,17 @@ else:
 @inline_scalar
 def _cut_key(t_limit):
     """Keys below this may still hold a hit closer than t_limit (or tied with it: the
-    limit is widened by TIE_WIDEN), rounded up to float32: a key's distance is rounded
-    down, so an entry is dropped only where its box is entered at or beyond the limit."""
-    return _f32_bits_above(t_limit * TIE_WIDEN) << 32
+    limit is widened by TIE_WIDEN), rounded up to the keys' 20 bits of mantissa: a
+    key's distance is rounded down, so an entry is dropped only where its box is
+    entered at or beyond the limit. (A limit >= 0, or NaN: a ray with nothing to find.)"""
+    return (_f64_bits(t_limit * TIE_WIDEN) + KEY_LOW) & KEY_HIGH
 
 
 @inline_scalar
 def _entry_key(t, ref):
     """The stack key of child ref entered at distance t."""
-    # (np.int64: without the JIT numpy refuses to mask an int32 with 0xFFFFFFFF)
-    return (_f32_bits_below(t) << 32) | (np.int64(ref) & 0xFFFFFFFF)
+    # (np.int64: without the JIT numpy refuses to mask an int32 with KEY_LOW)
+    return (_f64_bits(t) & KEY_HIGH) | (np.int64(ref) & KEY_LOW)
 
 
 @inline_scalar
@@ -1189,12 +1162,17 @@ def _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max):
     Its limit is t_max widened by TIE_WIDEN (the scaled comparison t·det < t_max·det can
     reject a hit whose t rounds to exactly t_max); the caller decides on t against t_max
     itself."""
-    p = i >> 2
-    q = i & 3
+    # unsigned indices: numba indexes them as they are, without the wraparound of
+    # negative ones (docs/bvh.md, "Unsigned list positions")
+    p = np.uint64(i >> 2)
+    q = np.uint64(i & 3)
+    a = (np.uint64(kx), np.uint64(ky), np.uint64(kz))
+    b = (a[0] + np.uint64(3), a[1] + np.uint64(3), a[2] + np.uint64(3))
+    c = (a[0] + np.uint64(6), a[1] + np.uint64(6), a[2] + np.uint64(6))
     return watertight_core(
-        tri_verts[p, kx, q] - okx, tri_verts[p, ky, q] - oky, tri_verts[p, kz, q] - okz,
-        tri_verts[p, 3 + kx, q] - okx, tri_verts[p, 3 + ky, q] - oky, tri_verts[p, 3 + kz, q] - okz,
-        tri_verts[p, 6 + kx, q] - okx, tri_verts[p, 6 + ky, q] - oky, tri_verts[p, 6 + kz, q] - okz,
+        tri_verts[p, a[0], q] - okx, tri_verts[p, a[1], q] - oky, tri_verts[p, a[2], q] - okz,
+        tri_verts[p, b[0], q] - okx, tri_verts[p, b[1], q] - oky, tri_verts[p, b[2], q] - okz,
+        tri_verts[p, c[0], q] - okx, tri_verts[p, c[1], q] - oky, tri_verts[p, c[2], q] - okz,
         sx, sy, sz, t_max * TIE_WIDEN)
 
 

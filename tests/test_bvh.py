@@ -1,6 +1,7 @@
 """BVH build and mesh traversal: agreement with brute force, robustness, structure."""
 import math
 
+import mpmath
 import numpy as np
 import pytest
 from hypothesis import example, given, settings, strategies as st
@@ -494,14 +495,24 @@ def _order4_call(t0, t1, t2, t3):
     return B._order4(t0, t1, t2, t3)
 
 
-def _f32_value(bits):
-    return float(np.array([bits], np.uint32).view(np.float32)[0])
+def _key_distance(key):
+    """The distance a stack key holds: its high 32 bits as those of a float64."""
+    return float(np.array([key & B.KEY_HIGH], np.int64).view(np.float64)[0])
 
 
-def _f32_below(t):
-    with np.errstate(over="ignore"):
-        f = np.float32(t)
-        return float(f if f <= t else np.nextafter(f, np.float32(0)))
+def _key_below(t):
+    """The largest float64 <= t whose low 32 bits are 0 (t >= 0), by mpmath."""
+    if t == 0.0 or t == math.inf:
+        return t
+    x = mpmath.mpf(t)
+    e = int(mpmath.floor(mpmath.log(x, 2)))
+    while mpmath.mpf(2) ** e > x:  # (log of a power of two may round either way)
+        e -= 1
+    while mpmath.mpf(2) ** (e + 1) <= x:
+        e += 1
+    # 20 bits of mantissa below the leading 1 (subnormals: below 2^-1022, as their bits are)
+    step = mpmath.mpf(2) ** (max(e, -1022) - 20)
+    return float(mpmath.floor(x / step) * step)
 
 
 @FAST
@@ -526,17 +537,15 @@ def test_sort_push4_pushes_the_far_hits_as_keys_never_above_their_distance(ts, t
     assert (got_stack[:sp] == 7).all() and (got_stack[sp + max(h - 1, 0):] == 7).all()
     if h == 0:
         return
-    # each key: the largest float32 <= the entry distance, then the child ref
+    # each key: the entry distance rounded down to 20 bits of mantissa, then the child ref
     pushed = [int(k) for k in got_stack[sp:sp + h - 1]][::-1]  # near to far
     order = [nearest] + [B._key_ref(k) for k in pushed]
     assert sorted(order) == sorted(refs[j] for j in hits)
     dist = {refs[j]: ts[j] for j in hits}
     for k in pushed:
-        d, t = _f32_value(k >> 32), dist[B._key_ref(k)]
-        with np.errstate(over="ignore"):
-            assert d <= t and float(np.nextafter(np.float32(d), np.float32(np.inf))) > t
+        assert _key_distance(k) == _key_below(dist[B._key_ref(k)])
     assert pushed == sorted(pushed)  # far to near from sp up, so the nearest is popped next
-    near = [(_f32_below(dist[r]), r & 0xFFFFFFFF) for r in order]
+    near = [(_key_below(dist[r]), r & 0xFFFFFFFF) for r in order]
     assert near == sorted(near)  # visited in the order of the keys: distance, then ref
 
 
@@ -544,13 +553,17 @@ def test_sort_push4_pushes_the_far_hits_as_keys_never_above_their_distance(ts, t
 @given(t_entry=entry_distance, t_limit=entry_distance)
 def test_a_popped_key_is_dropped_only_where_its_box_is_entered_beyond_the_limit(t_entry, t_limit):
     cut = _cut_key_call(t_limit)
-    assert cut == B._f32_bits_above_python(t_limit * B.TIE_WIDEN) << 32
+    limit = t_limit * B.TIE_WIDEN
+    assert cut & B.KEY_LOW == 0 and _key_distance(cut) >= limit  # rounded up ...
+    assert cut == 0 or _key_distance(cut - (1 << 32)) < limit  # ... to the next key distance
     for ref in (0, 5, -1, -2 ** 31, 2 ** 31 - 1):
         key = _entry_key_call(t_entry, ref)
-        assert key == (B._f32_bits_below_python(t_entry) << 32) | (ref & 0xFFFFFFFF)
+        assert _key_distance(key) == _key_below(t_entry) and key & B.KEY_LOW == ref & B.KEY_LOW
         assert B._key_ref(key) == ref
-        if t_entry < t_limit * B.TIE_WIDEN:
+        if t_entry < limit:
             assert key < cut  # kept: its box may hold a hit closer than the limit
+        elif _key_below(t_entry) >= _key_distance(cut):
+            assert key >= cut  # dropped: its box is entered at or beyond the limit
 
 
 @B.scalar
