@@ -7,9 +7,9 @@ change worth 5% cannot be timed; the instructions a kernel executes do not move 
 all. Each case runs in a process of its own under `valgrind --tool=callgrind`, which
 counts only during one call of the kernel (switched on and off by callgrind's client
 requests, from a small C helper this script compiles with gcc). numba compiles for a
-CPU valgrind can run (`--cpu`, default haswell: valgrind has no AVX-512) into a cache
-of its own (`--cache-dir`), so the figures are those of that CPU's code, not of the
-machine's. Printed per ray: instructions, conditional branches, and the branches
+CPU valgrind can run (`--cpu`, default haswell: valgrind has no AVX-512, and numba
+takes the features of valgrind's virtual CPU) into a cache of its own (`--cache-dir`),
+so the figures are those of that code, not of the machine's. Printed per ray: instructions, conditional branches, and the branches
 that callgrind's simulated predictor mispredicts. That predictor is a simple one (a
 table of 2-bit counters), far worse than a real CPU's at branches with patterns: a
 guide to whether a change adds or removes unpredictable branches, not the CPU's
@@ -17,12 +17,15 @@ figure. Fewer instructions are not always less time (the tenth session's notes i
 docs/bvh.md have examples): time the change too, with throughput.py.
 
 Needs valgrind with its headers (callgrind.h) and gcc. The first run of each case
-compiles the kernels under valgrind (a few minutes); later runs load them.
+compiles the kernels under valgrind (a few minutes); later runs load them. With
+`--keep DIR` the callgrind files stay in DIR; `--dump-instr` adds every instruction's
+count to them (docs/bvh.md, "Counting instructions with callgrind").
 """
 import argparse
 import ctypes
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -49,16 +52,15 @@ void rtpy_count_off(void) { CALLGRIND_STOP_INSTRUMENTATION; CALLGRIND_DUMP_STATS
 
 
 def build_helper(folder):
-    """The C helper's shared library (callgrind's client requests), built once."""
+    """The C helper's shared library (callgrind's client requests), built in folder."""
     lib = folder / "rtpy_callgrind.so"
-    if not lib.exists():
-        src = folder / "rtpy_callgrind.c"
-        src.write_text(HELPER)
-        done = subprocess.run(["gcc", "-O2", "-shared", "-fPIC", "-o", str(lib), str(src)],
-                              capture_output=True, text=True)
-        if done.returncode:
-            sys.exit("instructions.py: cannot build the callgrind helper (needs gcc and "
-                     f"valgrind's headers):\n{done.stderr.strip()}")
+    src = folder / "rtpy_callgrind.c"
+    src.write_text(HELPER)
+    done = subprocess.run(["gcc", "-O2", "-shared", "-fPIC", "-o", str(lib), str(src)],
+                          capture_output=True, text=True)
+    if done.returncode:
+        sys.exit("instructions.py: cannot build the callgrind helper (needs gcc and "
+                 f"valgrind's headers):\n{done.stderr.strip()}")
     return lib
 
 
@@ -104,12 +106,19 @@ def child(name, n_incoherent, lib):
 
 
 def totals(out_file):
-    """(instructions, conditional branches, their mispredictions) of a callgrind file."""
+    """(instructions, conditional branches, their mispredictions) of a callgrind file,
+    by the names its `events:` line gives its `totals:` columns (callgrind leaves out
+    trailing zeros, and a .valgrindrc may add events)."""
+    events, values = None, None
     for line in Path(out_file).read_text().splitlines():
-        if line.startswith("totals:"):
-            ir, bc, bcm = (int(x) for x in line.split()[1:4])
-            return ir, bc, bcm
-    raise RuntimeError(f"no totals in {out_file}")
+        if line.startswith("events:"):
+            events = line.split()[1:]
+        elif line.startswith("totals:"):
+            values = [int(x) for x in line.split()[1:]]
+    if events is None or values is None:
+        raise RuntimeError(f"no events or totals in {out_file}")
+    count = dict(zip(events, values + [0] * (len(events) - len(values))))
+    return count.get("Ir", 0), count.get("Bc", 0), count.get("Bcm", 0)
 
 
 def run_case(name, args, lib, folder):
@@ -117,15 +126,20 @@ def run_case(name, args, lib, folder):
     for old in folder.glob(f"callgrind.{name}.out*"):
         old.unlink()
     env = dict(os.environ, NUMBA_CPU_NAME=args.cpu, NUMBA_CACHE_DIR=str(args.cache_dir))
+    env.pop("NUMBA_DISABLE_JIT", None)  # (it would count the interpreter)
     cmd = ["valgrind", "--tool=callgrind", "--instr-atstart=no", "--branch-sim=yes",
+           f"--dump-instr={'yes' if args.dump_instr else 'no'}",
            f"--callgrind-out-file={out}", sys.executable, __file__, "--child", name,
            "--rays", str(args.rays), "--helper", str(lib)]
     done = subprocess.run(cmd, capture_output=True, text=True, env=env)
-    if done.returncode:
+    lines = done.stdout.strip().splitlines()
+    if done.returncode or not lines:
         sys.exit(f"instructions.py: {name} failed under valgrind:\n{done.stderr[-2000:]}")
-    stats = json.loads(done.stdout.strip().splitlines()[-1])
-    dumps = sorted(folder.glob(f"callgrind.{name}.out.*"))  # the client request's dump
-    ir, bc, bcm = totals(dumps[-1] if dumps else out)
+    stats = json.loads(lines[-1])
+    dump = Path(f"{out}.1")  # the client request's dump: the kernel call alone
+    if not dump.exists():
+        sys.exit(f"instructions.py: {name}: callgrind wrote no dump {dump}")
+    ir, bc, bcm = totals(dump)
     n = stats["rays"]
     return dict(stats, case=name, instructions_per_ray=ir / n, branches_per_ray=bc / n,
                 mispredicted_per_ray=bcm / n)
@@ -140,6 +154,9 @@ def main(argv=None):
     ap.add_argument("--cache-dir", type=Path,
                     default=Path(tempfile.gettempdir()) / "rtpy-instructions-cache")
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--keep", type=Path, help="a folder to keep the callgrind files in")
+    ap.add_argument("--dump-instr", action="store_true",
+                    help="count every instruction (callgrind --dump-instr=yes)")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     ap.add_argument("--helper", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -149,7 +166,9 @@ def main(argv=None):
     unknown = [c for c in names if c not in CASES]
     if unknown:
         ap.error(f"unknown case(s) {', '.join(unknown)}; known: {', '.join(CASES)}")
-    folder = Path(tempfile.mkdtemp(prefix="rtpy-callgrind-"))
+    if args.keep:
+        args.keep.mkdir(parents=True, exist_ok=True)
+    folder = args.keep or Path(tempfile.mkdtemp(prefix="rtpy-callgrind-"))
     lib = build_helper(folder)
     rows = []
     print(f"{'case':18} {'rays':>8} {'instr/ray':>10} {'branch/ray':>10} "
@@ -162,6 +181,10 @@ def main(argv=None):
               f"{r['box_tests']:7.2f} {r['tri_tests']:6.2f}", flush=True)
     if args.json:
         args.json.write_text(json.dumps({"cpu": args.cpu, "cases": rows}, indent=1))
+    if args.keep:
+        print(f"callgrind files in {folder}")
+    else:
+        shutil.rmtree(folder)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 """BVH build and mesh traversal: agreement with brute force, robustness, structure."""
 import math
+import sys
 
 import mpmath
 import numpy as np
@@ -522,6 +523,8 @@ def _key_below(t):
 @example(ts=[math.inf] * 4, tie=False, refs=[3, -1, 7, 0], sp=0)  # no box hit
 @example(ts=[0.5, math.inf, math.inf, math.inf], tie=False, refs=[3, -1, 7, 0], sp=0)
 @example(ts=[0.5, 0.25, 1e300, 0.0], tie=False, refs=[-2 ** 31, 2 ** 31 - 1, 7, -5], sp=24)
+@example(ts=[sys.float_info.max, 2.0 - 2.0 ** -40, 5e-324, 2.0], tie=False, refs=[1, 2, 3, 4],
+         sp=3)  # the largest double, a carry's neighbour, a subnormal
 def test_sort_push4_pushes_the_far_hits_as_keys_never_above_their_distance(ts, tie, refs, sp):
     if tie:  # equal entry distances: the child ref breaks the tie
         ts = [ts[0], ts[0], ts[2], ts[0]]
@@ -551,6 +554,10 @@ def test_sort_push4_pushes_the_far_hits_as_keys_never_above_their_distance(ts, t
 
 @FAST
 @given(t_entry=entry_distance, t_limit=entry_distance)
+@example(t_entry=2.0, t_limit=2.0 - 2.0 ** -40)  # the cut carries into the exponent: 2.0
+@example(t_entry=math.inf, t_limit=sys.float_info.max)  # ... into inf
+@example(t_entry=sys.float_info.max, t_limit=math.inf)
+@example(t_entry=float(np.nextafter(2.0 ** -1022, 0.0)), t_limit=2.0 ** -1022)  # subnormal
 def test_a_popped_key_is_dropped_only_where_its_box_is_entered_beyond_the_limit(t_entry, t_limit):
     cut = _cut_key_call(t_limit)
     limit = t_limit * B.TIE_WIDEN
