@@ -30,7 +30,7 @@ from numba.extending import intrinsic
 
 from rtpy.jit import inline_scalar, kernel, scalar
 
-from rtpy.shapes.triangle import INF, triangle_is_degenerate, watertight_core
+from rtpy.shapes.triangle import _SPLIT, INF, gamma, triangle_is_degenerate, watertight_core
 from rtpy.shapes.triangle import _pick as _pick3
 from rtpy.shapes.triangle import ray_shear as _shear
 
@@ -1176,94 +1176,226 @@ def _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max):
         sx, sy, sz, t_max * TIE_WIDEN)
 
 
-def _tri4_python(tri_verts, p, kx, ky, kz, okx, oky, okz, sx, sy, sz):
-    """Bit mask of the lanes of packet p that may hit: the edge functions of
-    `watertight_core` (same operations, same order), a lane is dropped only when they
-    are all non-zero and of mixed signs, which `watertight_core` rejects too."""
-    m = 0
+def _tri4_closest_python(tri_verts, tri_index, p, kx, ky, kz, okx, oky, okz, sx, sy, sz,
+                         t_limit):
+    """The watertight test (`watertight_core`) of the 4 lanes of packet p against one
+    ray, limit t_limit (widened as `_tri_test` widens its t_max). Returns (t, b1, b2,
+    δt, q) of lane q, the nearest hit and of those the lowest face, never a packet's
+    padding lane (face -1); t = inf and q = -1 if no lane is hit."""
+    best = (INF, 0.0, 0.0, 0.0, -1)
     for q in range(4):
-        az = tri_verts[p, kz, q] - okz
-        bz = tri_verts[p, 3 + kz, q] - okz
-        cz = tri_verts[p, 6 + kz, q] - okz
-        axs = (tri_verts[p, kx, q] - okx) - sx * az
-        ays = (tri_verts[p, ky, q] - oky) - sy * az
-        bxs = (tri_verts[p, 3 + kx, q] - okx) - sx * bz
-        bys = (tri_verts[p, 3 + ky, q] - oky) - sy * bz
-        cxs = (tri_verts[p, 6 + kx, q] - okx) - sx * cz
-        cys = (tri_verts[p, 6 + ky, q] - oky) - sy * cz
-        e0 = cxs * bys - cys * bxs
-        e1 = axs * cys - ays * cxs
-        e2 = bxs * ays - bys * axs
-        rej = (((e0 < 0.0) | (e1 < 0.0) | (e2 < 0.0)) & ((e0 > 0.0) | (e1 > 0.0) | (e2 > 0.0))
-               & (e0 != 0.0) & (e1 != 0.0) & (e2 != 0.0))
-        if not rej:
-            m |= 1 << q
-    return m
+        t, b1, b2, dt = watertight_core(
+            tri_verts[p, kx, q] - okx, tri_verts[p, ky, q] - oky, tri_verts[p, kz, q] - okz,
+            tri_verts[p, 3 + kx, q] - okx, tri_verts[p, 3 + ky, q] - oky,
+            tri_verts[p, 3 + kz, q] - okz, tri_verts[p, 6 + kx, q] - okx,
+            tri_verts[p, 6 + ky, q] - oky, tri_verts[p, 6 + kz, q] - okz, sx, sy, sz, t_limit)
+        face = tri_index[4 * p + q]
+        if t < INF and face >= 0 and (best[4] < 0 or t < best[0] or (
+                t == best[0] and face < tri_index[4 * p + best[4]])):
+            best = (t, b1, b2, dt, q)
+    return best
+
+
+def _tri4_codegen(context, builder, signature, args):
+    """The LLVM of `_tri4_closest`: `watertight_core` on <4 x double> lanes, each
+    operation the scalar one in its order, so a lane's values are the scalar test's bit
+    for bit (LLVM fuses no multiply-adds unless told to). In three parts, each run only
+    when the one before leaves a lane that may hit: the edge functions (a lane whose
+    three are non-zero and of mixed signs is missed: the prefilter); their exact
+    re-computation where one is exactly 0 (rare); then t, its range and error bound,
+    and the choice of the lane."""
+    ary = context.make_array(signature.args[0])(context, builder, value=args[0])
+    idx = context.make_array(signature.args[1])(context, builder, value=args[1])
+    i32, i64, dbl = ir.IntType(32), ir.IntType(64), ir.DoubleType()
+    v4d, v4i = ir.VectorType(dbl, 4), ir.VectorType(i32, 4)
+    argtys = signature.args
+
+    def arg(k, ty):
+        return context.cast(builder, args[k], argtys[k], ty)
+
+    def splat(x):
+        v = ir.Constant(v4d, ir.Undefined)
+        for lane in range(4):
+            v = builder.insert_element(v, x, ir.Constant(i32, lane))
+        return v
+
+    def const(x):
+        return ir.Constant(v4d, [x] * 4)
+
+    def fold(op, xs):
+        out = xs[0]
+        for x in xs[1:]:
+            out = op(out, x)
+        return out
+
+    def add(*xs):
+        return fold(builder.fadd, xs)
+
+    def mul(*xs):
+        return fold(builder.fmul, xs)
+
+    def either(*cs):
+        return fold(builder.or_, cs)
+
+    def both(*cs):
+        return fold(builder.and_, cs)
+
+    def cmp(op, a, b):
+        return builder.fcmp_ordered(op, a, b)
+
+    def any_lane(m):
+        return builder.icmp_unsigned("!=", builder.bitcast(m, ir.IntType(4)),
+                                     ir.Constant(ir.IntType(4), 0))
+
+    p = arg(2, numba.types.int64)
+    base = builder.mul(p, ir.Constant(i64, 36))
+
+    def row(k, extra):  # coordinate k (an argument: kx, ky or kz) of vertex `extra` / 3
+        r = builder.add(arg(k, numba.types.int64), ir.Constant(i64, extra))
+        ptr = builder.gep(ary.data, [builder.add(base, builder.mul(r, ir.Constant(i64, 4)))])
+        return builder.load(builder.bitcast(ptr, v4d.as_pointer()), align=8)
+
+    okx, oky, okz, sx, sy, sz, t_limit = (splat(arg(k, numba.types.float64))
+                                          for k in range(6, 13))
+    xs, ys, zs = [], [], []
+    for v in range(3):  # translated (a - o), sheared x, y (a_x - s_x a_z)
+        z = builder.fsub(row(5, 3 * v), okz)
+        xs.append(builder.fsub(builder.fsub(row(3, 3 * v), okx), builder.fmul(sx, z)))
+        ys.append(builder.fsub(builder.fsub(row(4, 3 * v), oky), builder.fmul(sy, z)))
+        zs.append(z)
+    (axs, bxs, cxs), (ays, bys, cys) = xs, ys
+    products = ((cxs, bys, cys, bxs), (axs, cys, ays, cxs), (bxs, ays, bys, axs))
+    es = [builder.fsub(builder.fmul(a, b), builder.fmul(c, d)) for a, b, c, d in products]
+    zero = const(0.0)
+
+    def missed(e0, e1, e2):  # mixed signs
+        return both(either(*(cmp("<", e, zero) for e in (e0, e1, e2))),
+                    either(*(cmp(">", e, zero) for e in (e0, e1, e2))))
+
+    exact_zero = [builder.fcmp_ordered("==", e, zero) for e in es]
+    nz = builder.not_(either(*exact_zero))
+    keep = builder.not_(both(missed(*es), nz))
+    entry = builder.block
+    edges = builder.append_basic_block("tri4_edges")
+    exact = builder.append_basic_block("tri4_exact")
+    rest = builder.append_basic_block("tri4_rest")
+    done = builder.append_basic_block("tri4_done")
+    builder.cbranch(any_lane(keep), edges, done)
+
+    builder.position_at_end(edges)  # a lane is kept: is one of its edge functions 0?
+    builder.cbranch(any_lane(builder.and_(keep, builder.not_(nz))), exact, rest)
+
+    builder.position_at_end(exact)  # difference_of_products: the rounding errors' difference
+    split = const(_SPLIT)
+
+    def two_product_err(a, b):
+        pr = builder.fmul(a, b)
+        ca = builder.fmul(split, a)
+        ah = builder.fsub(ca, builder.fsub(ca, a))
+        al = builder.fsub(a, ah)
+        cb = builder.fmul(split, b)
+        bh = builder.fsub(cb, builder.fsub(cb, b))
+        bl = builder.fsub(b, bh)
+        return add(builder.fsub(builder.fmul(ah, bh), pr), builder.fmul(ah, bl),
+                   builder.fmul(al, bh), builder.fmul(al, bl))
+
+    fixed = [builder.select(z, builder.fsub(two_product_err(a, b), two_product_err(c, d)), e)
+             for z, e, (a, b, c, d) in zip(exact_zero, es, products)]
+    keep_fixed = builder.not_(missed(*fixed))
+    builder.branch(rest)
+
+    builder.position_at_end(rest)
+    phis = []
+    for plain, fix in zip(es + [keep], fixed + [keep_fixed]):
+        phi = builder.phi(plain.type)
+        phi.add_incoming(plain, edges)
+        phi.add_incoming(fix, exact)
+        phis.append(phi)
+    e0, e1, e2, kept = phis
+    det = add(e0, e1, e2)
+    azs, bzs, czs = (builder.fmul(sz, z) for z in zs)
+    tsc = add(builder.fmul(e0, azs), builder.fmul(e1, bzs), builder.fmul(e2, czs))
+    thr = builder.fmul(t_limit, det)
+    beyond = builder.select(cmp("<", det, zero),
+                            either(cmp(">=", tsc, zero), cmp("<=", tsc, thr)),
+                            either(cmp("<=", tsc, zero), cmp(">=", tsc, thr)))
+    inv_det = builder.fdiv(const(1.0), det)
+    t = builder.fmul(tsc, inv_det)
+    fabs = builder.module.declare_intrinsic("llvm.fabs.v4f64", (), ir.FunctionType(v4d, [v4d]))
+
+    def absmax(*vs):  # numba's max(): left to right, v if v > acc else acc
+        acc = builder.call(fabs, [vs[0]])
+        for x in vs[1:]:
+            v = builder.call(fabs, [x])
+            acc = builder.select(cmp(">", v, acc), v, acc)
+        return acc
+
+    g2, g3, g5 = (const(gamma.py_func(n)) for n in (2, 3, 5))
+    max_zt = absmax(azs, bzs, czs)  # t_error_bound, term by term
+    delta_z = mul(g3, max_zt)
+    max_xt = absmax(axs, bxs, cxs)
+    max_yt = absmax(ays, bys, cys)
+    delta_x = mul(g5, add(max_xt, max_zt))
+    delta_y = mul(g5, add(max_yt, max_zt))
+    delta_e = mul(const(2.0), add(mul(g2, max_xt, max_yt), mul(delta_y, max_xt),
+                                  mul(delta_x, max_yt)))
+    max_e = absmax(e0, e1, e2)
+    dt = mul(const(3.0), add(mul(g3, max_e, max_zt), mul(delta_e, max_zt), mul(delta_z, max_e)),
+             builder.call(fabs, [inv_det]))
+    faces = builder.load(builder.bitcast(
+        builder.gep(idx.data, [builder.mul(p, ir.Constant(i64, 4))]), v4i.as_pointer()), align=4)
+    hit = both(kept, either(cmp(">", det, zero), cmp("<", det, zero)), builder.not_(beyond),
+               cmp(">", t, dt), builder.icmp_signed(">=", faces, ir.Constant(v4i, [0] * 4)))
+    t_hit = builder.select(hit, t, const(INF))
+
+    def better(a, b):  # the nearer, of equal t the lower face
+        (ta, fa, qa), (tb, fb, qb) = a, b
+        c = builder.or_(cmp("<", ta, tb),
+                        builder.and_(cmp("==", ta, tb), builder.icmp_signed("<", fa, fb)))
+        return builder.select(c, ta, tb), builder.select(c, fa, fb), builder.select(c, qa, qb)
+
+    lanes = [(builder.extract_element(t_hit, ir.Constant(i32, k)),
+              builder.extract_element(faces, ir.Constant(i32, k)), ir.Constant(i32, k))
+             for k in range(4)]
+    t_best, _, q_best = better(better(lanes[0], lanes[1]), better(lanes[2], lanes[3]))
+    found = cmp("<", t_best, ir.Constant(dbl, INF))
+
+    def lane_of(v):  # the chosen lane's value, 0 if none
+        return builder.select(found, builder.extract_element(v, q_best), ir.Constant(dbl, 0.0))
+
+    got = (t_best, lane_of(builder.fmul(e1, inv_det)), lane_of(builder.fmul(e2, inv_det)),
+           lane_of(dt), builder.select(found, builder.zext(q_best, i64), ir.Constant(i64, -1)))
+    builder.branch(done)
+
+    builder.position_at_end(done)
+    none = (ir.Constant(dbl, INF), ir.Constant(dbl, 0.0), ir.Constant(dbl, 0.0),
+            ir.Constant(dbl, 0.0), ir.Constant(i64, -1))
+    values = []
+    for a, b in zip(got, none):
+        phi = builder.phi(a.type)
+        phi.add_incoming(a, rest)
+        phi.add_incoming(b, entry)
+        values.append(phi)
+    return context.make_tuple(builder, signature.return_type, values)
 
 
 if numba.config.DISABLE_JIT:
-    _tri4 = _tri4_python
+    _tri4_closest = _tri4_closest_python
 else:
     @intrinsic
-    def _tri4(typingctx, tri_verts, p, kx, ky, kz, okx, oky, okz, sx, sy, sz):
-        """`_tri4_python` as one SIMD sequence over the 4 lanes (<4 x double>).
-        Needs float64 C-contiguous (P, 9, 4) packets."""
+    def _tri4_closest(typingctx, tri_verts, tri_index, p, kx, ky, kz, okx, oky, okz, sx, sy, sz,
+                      t_limit):
+        """`_tri4_closest_python` in SIMD lanes (`_tri4_codegen`). Needs float64
+        C-contiguous (P, 9, 4) packets and their int32 faces."""
         if not (isinstance(tri_verts, numba.types.Array) and tri_verts.dtype == numba.types.float64
-                and tri_verts.ndim == 3 and tri_verts.layout == "C"):
+                and tri_verts.ndim == 3 and tri_verts.layout == "C"
+                and isinstance(tri_index, numba.types.Array)
+                and tri_index.dtype == numba.types.int32 and tri_index.layout in "CA"):
             return None
-        sig = numba.types.int64(tri_verts, p, kx, ky, kz, okx, oky, okz, sx, sy, sz)
-
-        def codegen(context, builder, signature, args):
-            ary = context.make_array(signature.args[0])(context, builder, value=args[0])
-            i64 = ir.IntType(64)
-            v4d = ir.VectorType(ir.DoubleType(), 4)
-            argtys = signature.args
-
-            def as_i64(k):
-                return context.cast(builder, args[k], argtys[k], numba.types.int64)
-
-            def splat(k):
-                x = context.cast(builder, args[k], argtys[k], numba.types.float64)
-                v = ir.Constant(v4d, ir.Undefined)
-                for lane in range(4):
-                    v = builder.insert_element(v, x, ir.Constant(ir.IntType(32), lane))
-                return v
-
-            base = builder.mul(as_i64(1), ir.Constant(i64, 36))
-
-            def row(k, extra):
-                r = builder.add(as_i64(k), ir.Constant(i64, extra))
-                off = builder.add(base, builder.mul(r, ir.Constant(i64, 4)))
-                ptr = builder.gep(ary.data, [off])
-                return builder.load(builder.bitcast(ptr, v4d.as_pointer()), align=8)
-
-            okx, oky, okz = splat(5), splat(6), splat(7)
-            sx, sy = splat(8), splat(9)
-            sh = []
-            for v in range(3):
-                z = builder.fsub(row(4, 3 * v), okz)
-                x = builder.fsub(builder.fsub(row(2, 3 * v), okx), builder.fmul(sx, z))
-                y = builder.fsub(builder.fsub(row(3, 3 * v), oky), builder.fmul(sy, z))
-                sh.append((x, y))
-            (axs, ays), (bxs, bys), (cxs, cys) = sh
-            e0 = builder.fsub(builder.fmul(cxs, bys), builder.fmul(cys, bxs))
-            e1 = builder.fsub(builder.fmul(axs, cys), builder.fmul(ays, cxs))
-            e2 = builder.fsub(builder.fmul(bxs, ays), builder.fmul(bys, axs))
-            zero = ir.Constant(v4d, [0.0] * 4)
-            neg = builder.or_(builder.or_(builder.fcmp_ordered("<", e0, zero),
-                                          builder.fcmp_ordered("<", e1, zero)),
-                              builder.fcmp_ordered("<", e2, zero))
-            pos = builder.or_(builder.or_(builder.fcmp_ordered(">", e0, zero),
-                                          builder.fcmp_ordered(">", e1, zero)),
-                              builder.fcmp_ordered(">", e2, zero))
-            nz = builder.and_(builder.and_(builder.fcmp_unordered("!=", e0, zero),
-                                           builder.fcmp_unordered("!=", e1, zero)),
-                              builder.fcmp_unordered("!=", e2, zero))
-            rej = builder.and_(builder.and_(neg, pos), nz)
-            bits = builder.bitcast(rej, ir.IntType(4))
-            keep = builder.xor(bits, ir.Constant(ir.IntType(4), 15))
-            return builder.zext(keep, i64)
-        return sig, codegen
+        f64 = numba.types.float64
+        ret = numba.types.Tuple((f64, f64, f64, f64, numba.types.int64))
+        return (ret(tri_verts, tri_index, p, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_limit),
+                _tri4_codegen)
 
 
 @inline_scalar
@@ -1280,49 +1412,40 @@ def _wins_tie(tri_index, slot, best_slot):
 @inline_scalar
 def _leaf_closest(tri_verts, tri_index, leaf, kx, ky, kz, okx, oky, okz, sx, sy, sz,
                   best_t, best_slot, best_b1, best_b2, t_cull):
-    """Test the triangles of leaf ref `leaf` (< 0) against one ray: a packet of 4 through
-    the `_tri4` prefilter, the lanes it keeps through the exact watertight test. Returns
-    the closest hit so far (t, slot, b1, b2), the distance boxes are culled beyond
-    (t_cull: that t plus its error bound δt) and the number of triangles the leaf holds.
-    A hit at the same t as the closest wins if its face is lower (`_wins_tie`);
-    `_tri_test` widens its limit so that such a hit is not cut off by rounding."""
+    """Test the triangles of leaf ref `leaf` (< 0) against one ray, a packet of 4 at a
+    time (`_tri4_closest`). Returns the closest hit so far (t, slot, b1, b2), the
+    distance boxes are culled beyond (t_cull: that t plus its error bound δt) and the
+    number of triangles the leaf holds. A hit at the same t as the closest wins if its
+    face is lower (`_wins_tie`); the limit is widened (TIE_WIDEN) so that such a hit is
+    not cut off by rounding."""
     r = ~leaf
     start = r >> LEAF_BITS
     cnt = (r & ((1 << LEAF_BITS) - 1)) + 1
     for p in range(start >> 2, (start + cnt + 3) >> 2):
-        m = _tri4(tri_verts, p, kx, ky, kz, okx, oky, okz, sx, sy, sz)
-        if m == 0:
-            continue
-        for q in range(4):
-            if (m >> q) & 1:
-                i = 4 * p + q
-                t, b1, b2, dt = _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz,
-                                          best_t)
-                if t < best_t or (t == best_t and t < INF
-                                  and _wins_tie(tri_index, i, best_slot)):
-                    best_t = t
-                    best_slot = i
-                    best_b1 = b1
-                    best_b2 = b2
-                    t_cull = t + dt
+        t, b1, b2, dt, q = _tri4_closest(tri_verts, tri_index, p, kx, ky, kz, okx, oky, okz,
+                                         sx, sy, sz, best_t * TIE_WIDEN)
+        if q >= 0 and (t < best_t or (t == best_t and _wins_tie(tri_index, 4 * p + q,
+                                                                 best_slot))):
+            best_t = t
+            best_slot = 4 * p + q
+            best_b1 = b1
+            best_b2 = b2
+            t_cull = t + dt
     return best_t, best_slot, best_b1, best_b2, t_cull, cnt
 
 
 @inline_scalar
-def _leaf_any(tri_verts, leaf, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max):
+def _leaf_any(tri_verts, tri_index, leaf, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max):
     """Does the ray hit a triangle of leaf ref `leaf` with t < t_max? The packets as in
     `_leaf_closest`, stopping at the first hit. Returns (hit, triangles the leaf holds)."""
     r = ~leaf
     start = r >> LEAF_BITS
     cnt = (r & ((1 << LEAF_BITS) - 1)) + 1
     for p in range(start >> 2, (start + cnt + 3) >> 2):
-        m = _tri4(tri_verts, p, kx, ky, kz, okx, oky, okz, sx, sy, sz)
-        for q in range(4):
-            if (m >> q) & 1:
-                t, _, _, _ = _tri_test(tri_verts, 4 * p + q, kx, ky, kz, okx, oky, okz,
-                                       sx, sy, sz, t_max)
-                if t < t_max:
-                    return True, cnt
+        t, _, _, _, _ = _tri4_closest(tri_verts, tri_index, p, kx, ky, kz, okx, oky, okz,
+                                      sx, sy, sz, t_max * TIE_WIDEN)
+        if t < t_max:
+            return True, cnt
     return False, cnt
 
 
@@ -1458,7 +1581,7 @@ def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_off
                     st_ref[sp] = node_child[ref, j]
                     sp += 1
         else:
-            hit, cnt = _leaf_any(tri_verts, ref, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max)
+            hit, cnt = _leaf_any(tri_verts, tri_index, ref, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max)
             n_tri += cnt
             if hit:
                 return True, n_box, n_tri
@@ -1734,7 +1857,7 @@ def _packet_walk(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
                     if not first_hit:
                         g[b + 13] += _leaf_record(tri_verts, tri_index, ref, f, g, b)
                         continue
-                    blocked, cnt = _leaf_any(tri_verts, ref, g[b + 6], g[b + 7], g[b + 8],
+                    blocked, cnt = _leaf_any(tri_verts, tri_index, ref, g[b + 6], g[b + 7], g[b + 8],
                                              f[b + 9], f[b + 10], f[b + 11], f[b + 6],
                                              f[b + 7], f[b + 8], f[b + 12])
                     g[b + 13] += cnt

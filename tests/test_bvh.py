@@ -969,3 +969,96 @@ def test_without_the_jit_every_walk_and_width_gives_the_jit_hits_and_counts(tmp_
     got = np.load(tmp_path / "out.npy")
     np.testing.assert_array_equal(got, np.stack(want))
     assert (got[1] >= 0).sum() > 10  # rays that hit, not only misses
+
+
+@B.scalar
+def _tri4_closest_call(packets, faces, ox, oy, oz, dx, dy, dz, t_limit):
+    kx, ky, kz, sx, sy, sz, okx, oky, okz = B._ray_setup(ox, oy, oz, dx, dy, dz)
+    return B._tri4_closest(packets, faces, 0, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_limit)
+
+
+@B.scalar
+def _tri_test_call(packets, i, ox, oy, oz, dx, dy, dz, t_max):
+    kx, ky, kz, sx, sy, sz, okx, oky, okz = B._ray_setup(ox, oy, oz, dx, dy, dz)
+    return B._tri_test(packets, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max)
+
+
+_small = st.integers(-3, 3).map(float)
+
+
+@st.composite
+def _lanes_and_ray(draw):
+    """A ray and a packet of 4 triangles built from it: around a point of the ray (a
+    hit), with a vertex or an edge's point on the ray (shifted by a few ulps or not),
+    beside it, degenerate, or (on a grid of halves, rays along axes and diagonals) with
+    edge functions exactly 0; and a limit just before, at or after a hit's t."""
+    grid = draw(st.booleans())
+    if grid:
+        o = np.array([draw(_small) / 2 for _ in range(3)])
+        d = np.array([draw(st.sampled_from([-1.0, 0.0, 1.0, 0.5])) for _ in range(3)])
+        if not d.any():
+            d[2] = -1.0
+    else:
+        o = np.array([draw(st.floats(-10, 10)) for _ in range(3)])
+        d = np.array([draw(st.floats(-1, 1)) for _ in range(3)])
+        if not np.abs(d).max() > 1e-3:
+            d[draw(st.integers(0, 2))] = 1.0
+    tris, ts = [], []
+    for _ in range(4):
+        kind = draw(st.sampled_from(["around", "vertex", "edge", "beside", "degenerate", "grid"]))
+        t = draw(st.floats(1e-3, 1e3)) if not grid else float(draw(st.integers(0, 6)))
+        p = o + t * d
+        ts.append(t)
+        w = [np.array([draw(st.floats(-1, 1)) for _ in range(3)]) for _ in range(3)]
+        if kind == "around":  # three vertices around p
+            v = [p + w[0], p + w[1], p - w[0] - w[1]]
+        elif kind == "vertex":
+            v = [p.copy(), p + w[1], p + w[2]]
+        elif kind == "edge":  # p at the middle of edge ab
+            v = [p + w[0], p - w[0], p + w[2]]
+        elif kind == "beside":
+            v = [p + w[0] + 2.0, p + w[1] + 2.0, p + w[2] + 2.0]
+        elif kind == "degenerate":  # collinear
+            v = [p + w[0], p + 2 * w[0], p - w[0]]
+        else:
+            v = [np.array([draw(_small) for _ in range(3)]) for _ in range(3)]
+        ulps = draw(st.integers(-2, 2))
+        if ulps:
+            v[0] = np.nextafter(v[0], v[0] + ulps)
+        tris.append(np.array(v))
+    packets = np.zeros((1, 9, 4))
+    for q, v in enumerate(tris):
+        packets[0, :, q] = v.reshape(9)
+    limit = draw(st.sampled_from(["inf", "below", "at", "above"]))
+    t = ts[draw(st.integers(0, 3))]
+    t_max = {"inf": math.inf, "below": float(np.nextafter(t, 0.0)), "at": t,
+             "above": float(np.nextafter(t, math.inf))}[limit]
+    return packets, o, d, t_max
+
+
+@settings(max_examples=400, deadline=None)
+@given(_lanes_and_ray(), st.permutations([5, 2, 9, -1]))
+@example((np.array([[[0., 0, 1, 1], [0, 0, 0, 1], [0, 0, 0, 0], [1, 1, 1, 0], [1, 0, 1, 1],
+                     [0, 0, 0, 0], [1, 1, 0, 0], [0, 1, 1, 0], [0, 0, 0, 0]]]),
+          np.array([0.5, 0.5, 2.0]), np.array([0.0, 0.0, -1.0]), math.inf),
+         [5, 2, 9, -1])  # the diagonals of two squares: edge functions exactly 0
+def test_a_packets_triangle_test_finds_the_single_triangle_tests_nearest_hit_bit_for_bit(
+        case, faces):
+    # `_tri4_closest` runs the watertight test on four triangles in SIMD lanes and returns
+    # the nearest hit, of equal t the lowest face, never a padding lane (face -1): it must
+    # be the lane `_tri_test` says so of, with its t, b1, b2 and δt bit for bit, edge
+    # functions exactly 0 (re-done exactly) included; and so must its Python version
+    packets, o, d, t_max = case
+    faces = np.array(faces, np.int32)
+    got = _tri4_closest_call(packets, faces, *o, *d, t_max * B.TIE_WIDEN)
+    kx, ky, kz, sx, sy, sz, okx, oky, okz = B._ray_setup(*o, *d)
+    assert got == B._tri4_closest_python(packets, faces, 0, kx, ky, kz, okx, oky, okz,
+                                         sx, sy, sz, t_max * B.TIE_WIDEN)
+    want = [_tri_test_call(packets, q, *o, *d, t_max) for q in range(4)]
+    hits = [(want[q][0], faces[q], q) for q in range(4) if faces[q] >= 0 and want[q][0] < math.inf]
+    if not hits:
+        assert got == (math.inf, 0.0, 0.0, 0.0, -1)
+        return
+    lane = min(hits)[2]
+    assert got[4] == lane
+    assert np.array_equal(np.array(got[:4]).view(np.int64), np.array(want[lane]).view(np.int64))
