@@ -1390,7 +1390,7 @@ else:
         if not (isinstance(tri_verts, numba.types.Array) and tri_verts.dtype == numba.types.float64
                 and tri_verts.ndim == 3 and tri_verts.layout == "C"
                 and isinstance(tri_index, numba.types.Array)
-                and tri_index.dtype == numba.types.int32 and tri_index.layout in "CA"):
+                and tri_index.dtype == numba.types.int32 and tri_index.layout == "C"):
             return None
         f64 = numba.types.float64
         ret = numba.types.Tuple((f64, f64, f64, f64, numba.types.int64))

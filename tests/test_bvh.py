@@ -1036,12 +1036,29 @@ def _lanes_and_ray(draw):
     return packets, o, d, t_max
 
 
+def _packet_of(*triangles):
+    """A (1, 9, 4) packet of four triangles ((a, b, c) each)."""
+    packets = np.zeros((1, 9, 4))
+    for q, v in enumerate(triangles):
+        packets[0, :, q] = np.array(v, float).reshape(9)
+    return packets
+
+
+_EPS = 2.0 ** -52
+_ROUNDS_TO_0 = ((1, -1, 1), (1, 1 - _EPS, 1), (-(1 + _EPS), -1, 1))  # fl(e0) = 0, e0 = ε² > 0
+_BESIDE_IT = ((-(1 + _EPS), -1, 1), (1, 1 - _EPS, 1), (-1, 1, 1))  # the hit its e0 flips
+
+
 @settings(max_examples=400, deadline=None)
-@given(_lanes_and_ray(), st.permutations([5, 2, 9, -1]))
-@example((np.array([[[0., 0, 1, 1], [0, 0, 0, 1], [0, 0, 0, 0], [1, 1, 1, 0], [1, 0, 1, 1],
-                     [0, 0, 0, 0], [1, 1, 0, 0], [0, 1, 1, 0], [0, 0, 0, 0]]]),
+@given(_lanes_and_ray(), st.permutations([5, 2, 9, -1]) | st.permutations([5, 2, 9, 11])
+       | st.just([-1] * 4))
+@example((_packet_of(((0, 0, 0), (1, 1, 0), (1, 0, 0)), ((0, 0, 0), (0, 1, 0), (1, 1, 0)),
+                     ((1, 0, 0), (1, 1, 0), (2, 0, 0)), ((0, 0, 0), (1, 1, 0), (1, 0, 0))),
           np.array([0.5, 0.5, 2.0]), np.array([0.0, 0.0, -1.0]), math.inf),
-         [5, 2, 9, -1])  # the diagonals of two squares: edge functions exactly 0
+         [5, 2, 9, -1])  # the diagonals of two squares, a shared vertex: edge functions 0
+@example((_packet_of(_ROUNDS_TO_0, _BESIDE_IT, _BESIDE_IT, _ROUNDS_TO_0),
+          np.zeros(3), np.array([0.0, 0.0, 1.0]), math.inf),
+         [5, 9, 2, -1])  # an edge function rounded to 0 whose exact sign makes a miss
 def test_a_packets_triangle_test_finds_the_single_triangle_tests_nearest_hit_bit_for_bit(
         case, faces):
     # `_tri4_closest` runs the watertight test on four triangles in SIMD lanes and returns
@@ -1052,8 +1069,10 @@ def test_a_packets_triangle_test_finds_the_single_triangle_tests_nearest_hit_bit
     faces = np.array(faces, np.int32)
     got = _tri4_closest_call(packets, faces, *o, *d, t_max * B.TIE_WIDEN)
     kx, ky, kz, sx, sy, sz, okx, oky, okz = B._ray_setup(*o, *d)
-    assert got == B._tri4_closest_python(packets, faces, 0, kx, ky, kz, okx, oky, okz,
-                                         sx, sy, sz, t_max * B.TIE_WIDEN)
+    py = B._tri4_closest_python(packets, faces, 0, kx, ky, kz, okx, oky, okz, sx, sy, sz,
+                                t_max * B.TIE_WIDEN)
+    assert got[4] == py[4] and np.array_equal(np.array(got[:4]).view(np.int64),
+                                              np.array(py[:4]).view(np.int64))
     want = [_tri_test_call(packets, q, *o, *d, t_max) for q in range(4)]
     hits = [(want[q][0], faces[q], q) for q in range(4) if faces[q] >= 0 and want[q][0] < math.inf]
     if not hits:
