@@ -1162,6 +1162,13 @@ def _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max):
     Its limit is t_max widened by TIE_WIDEN (the scaled comparison t·det < t_max·det can
     reject a hit whose t rounds to exactly t_max); the caller decides on t against t_max
     itself."""
+    return _tri_test_within(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz,
+                            t_max * TIE_WIDEN)
+
+
+@inline_scalar
+def _tri_test_within(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_limit):
+    """`_tri_test` with the limit as given (already widened)."""
     # unsigned indices: numba indexes them as they are, without the wraparound of
     # negative ones (docs/bvh.md, "Unsigned list positions")
     p = np.uint64(i >> 2)
@@ -1173,7 +1180,7 @@ def _tri_test(tri_verts, i, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max):
         tri_verts[p, a[0], q] - okx, tri_verts[p, a[1], q] - oky, tri_verts[p, a[2], q] - okz,
         tri_verts[p, b[0], q] - okx, tri_verts[p, b[1], q] - oky, tri_verts[p, b[2], q] - okz,
         tri_verts[p, c[0], q] - okx, tri_verts[p, c[1], q] - oky, tri_verts[p, c[2], q] - okz,
-        sx, sy, sz, t_max * TIE_WIDEN)
+        sx, sy, sz, t_limit)
 
 
 def _tri4_closest_python(tri_verts, tri_index, p, kx, ky, kz, okx, oky, okz, sx, sy, sz,
@@ -1182,13 +1189,11 @@ def _tri4_closest_python(tri_verts, tri_index, p, kx, ky, kz, okx, oky, okz, sx,
     ray, limit t_limit (widened as `_tri_test` widens its t_max). Returns (t, b1, b2,
     δt, q) of lane q, the nearest hit and of those the lowest face, never a packet's
     padding lane (face -1); t = inf and q = -1 if no lane is hit."""
+    lane_test = getattr(_tri_test_within, "py_func", _tri_test_within)  # (Python, JIT or not)
     best = (INF, 0.0, 0.0, 0.0, -1)
     for q in range(4):
-        t, b1, b2, dt = watertight_core(
-            tri_verts[p, kx, q] - okx, tri_verts[p, ky, q] - oky, tri_verts[p, kz, q] - okz,
-            tri_verts[p, 3 + kx, q] - okx, tri_verts[p, 3 + ky, q] - oky,
-            tri_verts[p, 3 + kz, q] - okz, tri_verts[p, 6 + kx, q] - okx,
-            tri_verts[p, 6 + ky, q] - oky, tri_verts[p, 6 + kz, q] - okz, sx, sy, sz, t_limit)
+        t, b1, b2, dt = lane_test(tri_verts, 4 * p + q, kx, ky, kz, okx, oky, okz, sx, sy, sz,
+                                  t_limit)
         face = tri_index[4 * p + q]
         if t < INF and face >= 0 and (best[4] < 0 or t < best[0] or (
                 t == best[0] and face < tri_index[4 * p + best[4]])):
