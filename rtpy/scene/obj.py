@@ -22,31 +22,72 @@ def triangulate(polygons: list[list[int]]) -> np.ndarray:
 
 
 def read_obj(path: Path) -> MeshData:
+    # (text mode: "\r\n" and "\r" end lines as "\n" does, as in iterating the file)
+    text = path.read_text(encoding="utf-8", errors="replace")
+    mesh = _read_plain(text)
+    return mesh if mesh is not None else _read_lines(path, text)
+
+
+def _read_plain(text: str) -> MeshData | None:
+    """The common case fast: a file of `v x y z` lines and triangles `f i j k` of plain
+    positive indices (the course's OBJ files are all such), anything else skipped as
+    `_read_lines` skips it. The numbers are converted by numpy in one call per kind,
+    as float() and int() convert them, instead of line by line (the cow, 5 804
+    triangles: 12 ms against 43). None for any other file (normals, other face forms,
+    polygons, an index out of range, a malformed number), which `_read_lines` reads,
+    or reports with its line number."""
+    coords, corners = [], []
+    for line in text.split("\n"):
+        words = line.split()
+        if not words:
+            continue
+        if words[0] == "v":
+            coords.append(words[1:4])
+        elif words[0] == "f":
+            if len(words) != 4:
+                return None
+            corners.append(words[1:])
+        elif words[0] == "vn":
+            return None
+    if not corners:
+        return None
+    try:  # (ragged rows, where a `v` has fewer numbers than another, are a ValueError too)
+        vertices = np.array(coords, dtype=np.float64)
+        index = np.array(corners, dtype=np.int64)
+    except (ValueError, OverflowError):
+        return None
+    if vertices.shape[1:] != (3,) or index.min() < 1 or index.max() > len(vertices):
+        return None
+    return MeshData(vertices, (index - 1).astype(np.int32))
+
+
+def _read_lines(path: Path, text: str) -> MeshData:
+    """Any OBJ file line by line: every face form, negative indices, polygons, vertex
+    normals, and an error that names the line."""
     vertices, normals, faces, face_normals, face_lines = [], [], [], [], []
-    with open(path, encoding="utf-8", errors="replace") as f:
-        for number, line in enumerate(f, 1):
-            words = line.split()
-            if not words:
-                continue
-            where = f"{path}:{number}"
-            try:
-                if words[0] == "v":
-                    vertices.append(_coords(words, 3))
-                elif words[0] == "vn":
-                    normals.append(_coords(words, 3))
-                elif words[0] == "f":
-                    corners = [w.split("/") for w in words[1:]]
-                    if len(corners) < 3:
-                        raise ObjError(f"{where}: a face needs at least 3 vertices, "
-                                       f"got {len(corners)} in {line.strip()!r}")
-                    faces.append([_index(c[0], len(vertices)) for c in corners])
-                    face_normals.append([_index(c[2], len(normals)) if len(c) > 2 and c[2]
-                                         else -1 for c in corners])
-                    face_lines.append(number)
-            except ObjError:
-                raise
-            except (ValueError, IndexError) as e:
-                raise ObjError(f"{where}: cannot read {line.strip()!r} ({e})") from None
+    for number, line in enumerate(text.split("\n"), 1):
+        words = line.split()
+        if not words:
+            continue
+        where = f"{path}:{number}"
+        try:
+            if words[0] == "v":
+                vertices.append(_coords(words, 3))
+            elif words[0] == "vn":
+                normals.append(_coords(words, 3))
+            elif words[0] == "f":
+                corners = [w.split("/") for w in words[1:]]
+                if len(corners) < 3:
+                    raise ObjError(f"{where}: a face needs at least 3 vertices, "
+                                   f"got {len(corners)} in {line.strip()!r}")
+                faces.append([_index(c[0], len(vertices)) for c in corners])
+                face_normals.append([_index(c[2], len(normals)) if len(c) > 2 and c[2]
+                                     else -1 for c in corners])
+                face_lines.append(number)
+        except ObjError:
+            raise
+        except (ValueError, IndexError) as e:
+            raise ObjError(f"{where}: cannot read {line.strip()!r} ({e})") from None
     if not faces:
         raise ObjError(f"{path}: no faces")
     for face, normal_face, number in zip(faces, face_normals, face_lines):

@@ -1,8 +1,12 @@
 """The OBJ reader (gr.mesh(name, 'file.obj')): v, vt, vn, f in all their forms."""
+from pathlib import Path
+
 import numpy as np
 import pytest
+from hypothesis import example, given
+from hypothesis import strategies as st
 
-from rtpy.scene.obj import ObjError, read_obj, triangulate
+from rtpy.scene.obj import ObjError, _read_lines, _read_plain, read_obj, triangulate
 
 from ..conftest import MODERN, needs_corpus
 
@@ -131,3 +135,73 @@ def test_corpus_plane_obj_winding():
     m = read_obj(MODERN / "plane.obj")
     a, b, c = m.vertices[m.triangles[0]]
     assert np.cross(b - a, c - a)[1] < 0
+
+
+def _outcome(read):
+    """A reader's result, exactly (array bytes, dtypes and shapes), or its error message."""
+    try:
+        m = read()
+    except ObjError as e:
+        return "error", str(e)
+    return tuple((a.dtype.str, a.shape, a.tobytes())
+                 for a in (m.vertices, m.triangles, m.normals, m.normal_index))
+
+
+@needs_corpus
+@pytest.mark.parametrize("name", ["buckyball", "cow", "cube", "cylinder", "dodeca", "icosa",
+                                  "mickey", "plane", "smstdodeca"])
+def test_corpus_obj_files_take_the_fast_path_and_read_as_line_by_line(name):
+    path = MODERN / f"{name}.obj"
+    text = path.read_text()
+    assert _read_plain(text) is not None
+    assert _outcome(lambda: _read_plain(text)) == _outcome(lambda: _read_lines(path, text))
+
+
+_NUMBER = st.one_of(st.floats(allow_nan=False, width=64).map(repr),
+                    st.sampled_from(["0", "-0", "1e3", "+.5", "5.", "1_0", "inf", "x", "1/2"]))
+_INDEX = st.one_of(st.integers(-6, 9).map(str),
+                   st.sampled_from(["99999999999999999999", "x", ""]))
+_CORNER = st.one_of(_INDEX, st.tuples(_INDEX, _INDEX).map("/".join),
+                    st.tuples(_INDEX, _INDEX, _INDEX).map("/".join),
+                    st.tuples(_INDEX, _INDEX).map("//".join))
+_LINE = st.one_of(
+    st.lists(_NUMBER, min_size=1, max_size=5).map(lambda w: " ".join(["v"] + w)),
+    st.lists(_NUMBER, min_size=3, max_size=3).map(lambda w: " ".join(["vn"] + w)),
+    st.just("vt 0.5 0.5"),
+    st.lists(_CORNER, min_size=1, max_size=5).map(lambda w: " ".join(["f"] + w)),
+    st.sampled_from(["", "# f 1 2 3", "o thing", "s off", "  \t", "\tv\t1 2\t3 ", "f 1 2 3 # x"]))
+
+
+@st.composite
+def _plain_obj(draw):
+    """Files the fast path takes: vertices of 3 numbers and triangles of indices in range,
+    with lines that both readers skip."""
+    n = draw(st.integers(3, 8))
+    lines = [f"v {draw(_NUMBER.filter(lambda w: w not in ('x', '1/2')))} 0 {k}" for k in range(n)]
+    lines += [" ".join(["f"] + [str(draw(st.integers(1, n))) for _ in range(3)])
+              for _ in range(draw(st.integers(1, 4)))]
+    lines += draw(st.lists(st.sampled_from(["", "# c", "vt 0 1", "g g1", "usemtl m"]), max_size=3))
+    return draw(st.permutations(lines))
+
+
+@given(st.one_of(_plain_obj(), st.lists(_LINE, min_size=1, max_size=12)),
+       st.sampled_from(["\n", "\r\n"]), st.booleans())
+@example(["v 1 2", "v 3 4", "v 5 6", "f 1 2 3"], "\n", True)  # 2 numbers each: an error
+@example(["v 1 2 3 1", "v 3 4 5 1", "v 5 6 7 1", "f 1 2 3"], "\n", False)  # the weight dropped
+@example(["v 0 0 0", "v 1 0 0\x1cf 1 2 3", "v 0 1 0", "f 1 2 3"], "\n", True)  # \x1c is not a line end
+def test_the_fast_path_reads_what_the_line_by_line_reader_reads_or_leaves_it_to_it(
+        lines, end, last_end):
+    """Every file `_read_plain` takes gives what `_read_lines` gives, bit for bit; every
+    other one (None) goes to `_read_lines`, which reads it or names the line at fault."""
+    text = end.join(lines) + (end if last_end else "")
+    text = text.replace("\r\n", "\n")  # (what reading in text mode makes of it)
+    path = Path("m.obj")
+    fast = _read_plain(text)
+    if fast is not None:
+        assert _outcome(lambda: fast) == _outcome(lambda: _read_lines(path, text))
+    if all(line.split()[:1] in ([], ["v"], ["vt"], ["o"], ["s"], ["g"], ["usemtl"], ["#"])
+           or line.split()[:1] == ["f"] and len(line.split()) == 4
+           and all(w.isdigit() for w in line.split()[1:]) for line in lines):
+        plain = _outcome(lambda: _read_lines(path, text))
+        if plain[0] != "error":  # a plain file that reads is read by the fast path
+            assert fast is not None
