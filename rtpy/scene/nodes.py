@@ -49,8 +49,8 @@ class PlaneLight:
 class MeshData:
     """A polygon mesh, triangulated as a fan over each face.
 
-    vertices (V, 3) float64; triangles (F, 3) int32; face_of_triangle (F,) int32
-    gives the source polygon. normals (N, 3) and normal_index (F, 3) int32 are the
+    vertices (V, 3) float64; triangles (F, 3) int32, each polygon's fan in the order of
+    the polygons. normals (N, 3) and normal_index (F, 3) int32 are the
     OBJ file's vertex normals (empty when it has none), -1 where a corner has none.
     """
     vertices: np.ndarray
