@@ -14,12 +14,12 @@ that callgrind's simulated predictor mispredicts. That predictor is a simple one
 table of 2-bit counters), far worse than a real CPU's at branches with patterns: a
 guide to whether a change adds or removes unpredictable branches, not the CPU's
 figure. Fewer instructions are not always less time (the tenth session's notes in
-docs/bvh.md have examples): time the change too, with throughput.py.
+docs/bvh-measurements.md have examples): time the change too, with throughput.py.
 
 Needs valgrind with its headers (callgrind.h) and gcc. The first run of each case
 compiles the kernels under valgrind (a few minutes); later runs load them. With
 `--keep DIR` the callgrind files stay in DIR; `--dump-instr` adds every instruction's
-count to them (docs/bvh.md, "Counting instructions with callgrind").
+count to them (docs/bvh-measurements.md, "Counting instructions with callgrind").
 """
 import argparse
 import ctypes
