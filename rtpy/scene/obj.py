@@ -23,19 +23,19 @@ def triangulate(polygons: list[list[int]]) -> np.ndarray:
 
 def read_obj(path: Path) -> MeshData:
     # (text mode: "\r\n" and "\r" end lines as "\n" does, as in iterating the file)
-    text = path.read_text(encoding="utf-8", errors="replace")
+    text = Path(path).read_text(encoding="utf-8", errors="replace")
     mesh = _read_plain(text)
     return mesh if mesh is not None else _read_lines(path, text)
 
 
 def _read_plain(text: str) -> MeshData | None:
-    """The common case fast: a file of `v x y z` lines and triangles `f i j k` of plain
-    positive indices (the course's OBJ files are all such), anything else skipped as
-    `_read_lines` skips it. The numbers are converted by numpy in one call per kind,
-    as float() and int() convert them, instead of line by line (the cow, 5 804
-    triangles: 12 ms against 43). None for any other file (normals, other face forms,
-    polygons, an index out of range, a malformed number), which `_read_lines` reads,
-    or reports with its line number."""
+    """The common case fast: a file of `v x y z` lines and triangles `f i j k` whose
+    indices are plain numbers (the course's OBJ files are all such), anything else
+    skipped as `_read_lines` skips it. The numbers are converted by numpy in one call
+    per kind instead of line by line (the cow, 5 804 triangles: 12 ms against 43).
+    None for any other file (normals, other face forms, polygons, an index out of
+    range, a malformed number), which `_read_lines` reads, or reports with its line
+    number; a face of another form ends the scan at once."""
     coords, corners = [], []
     for line in text.split("\n"):
         words = line.split()
@@ -44,13 +44,16 @@ def _read_plain(text: str) -> MeshData | None:
         if words[0] == "v":
             coords.append(words[1:4])
         elif words[0] == "f":
-            if len(words) != 4:
+            if len(words) != 4 or "/" in line:
                 return None
             corners.append(words[1:])
-        elif words[0] == "vn":
+        elif words[0] == "vn":  # (left to `_read_lines`, which checks its numbers)
             return None
     if not corners:
         return None
+    # np.array of strings converts each with float() or int() (so "1_0", "+1", "01" read
+    # as they do line by line, and "1\x00" fails as it does there); `.astype` on an array
+    # of strings would not
     try:  # (ragged rows, where a `v` has fewer numbers than another, are a ValueError too)
         vertices = np.array(coords, dtype=np.float64)
         index = np.array(corners, dtype=np.int64)
@@ -63,7 +66,7 @@ def _read_plain(text: str) -> MeshData | None:
 
 def _read_lines(path: Path, text: str) -> MeshData:
     """Any OBJ file line by line: every face form, negative indices, polygons, vertex
-    normals, and an error that names the line."""
+    normals, and errors that name the line (the file, for a file without faces)."""
     vertices, normals, faces, face_normals, face_lines = [], [], [], [], []
     for number, line in enumerate(text.split("\n"), 1):
         words = line.split()

@@ -152,7 +152,7 @@ def _outcome(read):
                                   "mickey", "plane", "smstdodeca"])
 def test_corpus_obj_files_take_the_fast_path_and_read_as_line_by_line(name):
     path = MODERN / f"{name}.obj"
-    text = path.read_text()
+    text = path.read_text(encoding="utf-8", errors="replace")
     assert _read_plain(text) is not None
     assert _outcome(lambda: _read_plain(text)) == _outcome(lambda: _read_lines(path, text))
 
@@ -172,29 +172,43 @@ _LINE = st.one_of(
     st.sampled_from(["", "# f 1 2 3", "o thing", "s off", "  \t", "\tv\t1 2\t3 ", "f 1 2 3 # x"]))
 
 
+# what can keep a file that looks plain from being one: an index out of range or of
+# another form, or a line the fast path must leave to the line-by-line reader
+_FLAWS = st.sampled_from(["f 0 1 2", "f 1 2 {n+1}", "f -1 1 2", "f 1/1 2 3", "f 1 2 3\x00",
+                          "f 1 2 99999999999999999999", "f 1 2", "f 1 2 3 1", "v 1 2",
+                          "v 1\x00 2 3", "vn 0 1", "vn 0 0 1"])
+
+
 @st.composite
 def _plain_obj(draw):
-    """Files the fast path takes: vertices of 3 numbers and triangles of indices in range,
-    with lines that both readers skip."""
+    """Files the fast path takes (vertices of 3 numbers, triangles of indices in range,
+    lines both readers skip), and half the time one flaw (`_FLAWS`) among them."""
     n = draw(st.integers(3, 8))
     lines = [f"v {draw(_NUMBER.filter(lambda w: w not in ('x', '1/2')))} 0 {k}" for k in range(n)]
     lines += [" ".join(["f"] + [str(draw(st.integers(1, n))) for _ in range(3)])
               for _ in range(draw(st.integers(1, 4)))]
     lines += draw(st.lists(st.sampled_from(["", "# c", "vt 0 1", "g g1", "usemtl m"]), max_size=3))
+    if draw(st.booleans()):
+        lines.append(draw(_FLAWS).replace("{n+1}", str(n + 1)))
     return draw(st.permutations(lines))
 
 
-@given(st.one_of(_plain_obj(), st.lists(_LINE, min_size=1, max_size=12)),
-       st.sampled_from(["\n", "\r\n"]), st.booleans())
-@example(["v 1 2", "v 3 4", "v 5 6", "f 1 2 3"], "\n", True)  # 2 numbers each: an error
-@example(["v 1 2 3 1", "v 3 4 5 1", "v 5 6 7 1", "f 1 2 3"], "\n", False)  # the weight dropped
-@example(["v 0 0 0", "v 1 0 0\x1cf 1 2 3", "v 0 1 0", "f 1 2 3"], "\n", True)  # \x1c is not a line end
-def test_the_fast_path_reads_what_the_line_by_line_reader_reads_or_leaves_it_to_it(
-        lines, end, last_end):
-    """Every file `_read_plain` takes gives what `_read_lines` gives, bit for bit; every
-    other one (None) goes to `_read_lines`, which reads it or names the line at fault."""
-    text = end.join(lines) + (end if last_end else "")
-    text = text.replace("\r\n", "\n")  # (what reading in text mode makes of it)
+_TRIANGLE = ["v 0 0 0", "v 1 0 0", "v 0 1 0"]
+
+
+@given(st.one_of(_plain_obj(), st.lists(_LINE, min_size=1, max_size=12)))
+@example(["v 1 2", "v 3 4", "v 5 6", "f 1 2 3"])  # 2 numbers each: an error
+@example(["v 1 2 3 1", "v 3 4 5 1", "v 5 6 7 1", "f 1 2 3"])  # the weight dropped
+@example(["v 0 0 0", "v 1 0 0\x1cf 1 2 3", "v 0 1 0", "f 1 2 3"])  # \x1c is not a line end
+@example(_TRIANGLE + ["f 1 2 4"])  # one past the last vertex
+@example(_TRIANGLE + ["f 0 1 2"])  # 0 is no index
+@example(_TRIANGLE + ["f 1 2 3\x00"])  # int() fails on it, np.array(...).astype would not
+@example(_TRIANGLE + ["vn 0 1", "f 1 2 3"])  # a malformed normal
+@example(_TRIANGLE + ["v 1 1 0", "f 1 2 3 4"])  # a quad
+def test_the_fast_path_reads_what_the_line_by_line_reader_reads_or_leaves_it_to_it(lines):
+    """Every file `_read_plain` takes gives what `_read_lines` gives, bit for bit, and
+    every plain file that `_read_lines` reads is taken."""
+    text = "\n".join(lines)
     path = Path("m.obj")
     fast = _read_plain(text)
     if fast is not None:
@@ -205,3 +219,20 @@ def test_the_fast_path_reads_what_the_line_by_line_reader_reads_or_leaves_it_to_
         plain = _outcome(lambda: _read_lines(path, text))
         if plain[0] != "error":  # a plain file that reads is read by the fast path
             assert fast is not None
+
+
+@pytest.mark.parametrize("data, outcome", [
+    (b"v 0 0 0\rv 1 0 0\rv 0 1 0\rf 1 2 3\r", [[0, 1, 2]]),  # old Mac line ends
+    (b"v 0 0 0\rv 1 0\r", ":2: cannot read 'v 1 0' (expected 3 numbers after 'v', got 2)"),
+    ("v 0 0 0\x85v 1 0 0\u2028v 0 1 0\nf 1 2 3".encode(),  # whitespace, not line ends
+     ":2: the face refers to vertex 2, but the file has only 1"),
+])
+def test_lines_end_where_a_text_file_ends_them(tmp_path, data, outcome):
+    path = tmp_path / "m.obj"
+    path.write_bytes(data)
+    if isinstance(outcome, list):
+        assert read_obj(path).triangles.tolist() == outcome
+    else:
+        with pytest.raises(ObjError) as e:
+            read_obj(path)
+        assert str(e.value) == f"{path}{outcome}"
