@@ -790,6 +790,14 @@ def _box4_cone_python(bounds, node, nx, ny, nz, fx, fy, fz, ox, oy, oz, lx, ly, 
     return out[0], out[1], out[2], out[3]
 
 
+def _splat4(builder, x):
+    """The LLVM of a <4 x double> whose four lanes are the double x."""
+    v = ir.Constant(ir.VectorType(ir.DoubleType(), 4), ir.Undefined)
+    for lane in range(4):
+        v = builder.insert_element(v, x, ir.Constant(ir.IntType(32), lane))
+    return v
+
+
 def _box4_codegen(cone, shared_origin=False):
     """The LLVM of `_box4` (cone False; arguments bounds, node, nx .. fz, ox, oy, oz,
     ix, iy, iz, t_max) or of `_box4_cone` (cone True; the inverse direction bounds
@@ -812,10 +820,7 @@ def _box4_codegen(cone, shared_origin=False):
             return context.cast(builder, args[k], argtys[k], numba.types.float64)
 
         def splat(x):
-            v = ir.Constant(v4d, ir.Undefined)
-            for lane in range(4):
-                v = builder.insert_element(v, x, ir.Constant(ir.IntType(32), lane))
-            return v
+            return _splat4(builder, x)
 
         if shared_origin:
             rows, inv = 1, 7  # argument indices of nx and ix
@@ -1219,10 +1224,7 @@ def _tri4_codegen(context, builder, signature, args):
         return context.cast(builder, args[k], argtys[k], ty)
 
     def splat(x):
-        v = ir.Constant(v4d, ir.Undefined)
-        for lane in range(4):
-            v = builder.insert_element(v, x, ir.Constant(i32, lane))
-        return v
+        return _splat4(builder, x)
 
     def const(x):
         return ir.Constant(v4d, [x] * 4)
@@ -1586,7 +1588,8 @@ def mesh_any(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_off
                     st_ref[sp] = node_child[ref, j]
                     sp += 1
         else:
-            hit, cnt = _leaf_any(tri_verts, tri_index, ref, kx, ky, kz, okx, oky, okz, sx, sy, sz, t_max)
+            hit, cnt = _leaf_any(tri_verts, tri_index, ref, kx, ky, kz, okx, oky, okz,
+                                 sx, sy, sz, t_max)
             n_tri += cnt
             if hit:
                 return True, n_box, n_tri
@@ -1862,9 +1865,9 @@ def _packet_walk(node_bounds, node_child, tri_verts, tri_index, node_offset, tri
                     if not first_hit:
                         g[b + 13] += _leaf_record(tri_verts, tri_index, ref, f, g, b)
                         continue
-                    blocked, cnt = _leaf_any(tri_verts, tri_index, ref, g[b + 6], g[b + 7], g[b + 8],
-                                             f[b + 9], f[b + 10], f[b + 11], f[b + 6],
-                                             f[b + 7], f[b + 8], f[b + 12])
+                    blocked, cnt = _leaf_any(tri_verts, tri_index, ref, g[b + 6], g[b + 7],
+                                             g[b + 8], f[b + 9], f[b + 10], f[b + 11],
+                                             f[b + 6], f[b + 7], f[b + 8], f[b + 12])
                     g[b + 13] += cnt
                     if blocked:
                         hit |= 1 << q
