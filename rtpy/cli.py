@@ -4,8 +4,11 @@ import ctypes
 import os
 import sys
 import time
+from pathlib import Path
 
 from .scene.transforms import MODERN_ERA, OLD_ERA
+
+KNOB_FLAGS = ("a", "d", "s")  # rtpy.sweep.KNOBS, named here so that --help imports no numpy
 
 
 def _ranged(lo: int, hi: int):
@@ -37,33 +40,52 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
 
+def _scene_options(p: argparse.ArgumentParser) -> None:
+    """The flags `render` and `sweep` share: the scene, what is simulated, and how."""
+    p.add_argument("scene", help="the scene's Lua file")
+    p.add_argument("-a", type=_ranged(0, 3), default=0, metavar="N",
+                   help="anti-aliasing level 0-3: a 2^N x 2^N jittered grid per pixel (default 0)")
+    p.add_argument("-d", type=_ranged(0, 10), default=0, metavar="N",
+                   help="maximum recursion depth of reflected/refracted rays, 0-10 (default 0)")
+    p.add_argument("-n", action="store_true",
+                   help="no bounding volumes: test every primitive (slow; for testing)")
+    p.add_argument("-s", type=_ranged(0, 10), default=1, metavar="N",
+                   help="N x N shadow rays to each area light, 0-10 (default 1)")
+    p.add_argument("-p", action="store_true", help="interpolate vertex normals (smooth meshes)")
+    p.add_argument("--size", type=_size, metavar="WxH",
+                   help="override the scene's image size (previews, benchmarks)")
+    p.add_argument("--threads", type=_ranged(1, 1024), metavar="N",
+                   help="number of threads (default: all cores)")
+    p.add_argument("--era", choices=[OLD_ERA, MODERN_ERA],
+                   help="transform order: 2005 composes on the right, 2015 on the left "
+                        "(default: detected from the script)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress or statistics")
+    p.add_argument("--debug", action="store_true", help="show a traceback on errors")
+
+
 def parser() -> argparse.ArgumentParser:
     p = _Parser(prog="rtpy", description="A teaching ray tracer for CS488 Lua scenes.")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("render", help="render every gr.render call of a scene",
                        description="Render every gr.render call a Lua scene makes.")
-    r.add_argument("scene", help="the scene's Lua file")
-    r.add_argument("-a", type=_ranged(0, 3), default=0, metavar="N",
-                   help="anti-aliasing level 0-3: a 2^N x 2^N jittered grid per pixel (default 0)")
-    r.add_argument("-d", type=_ranged(0, 10), default=0, metavar="N",
-                   help="maximum recursion depth of reflected/refracted rays, 0-10 (default 0)")
+    _scene_options(r)
     r.add_argument("-f", action="store_true", help="do not write the partial image every 5%%")
-    r.add_argument("-n", action="store_true",
-                   help="no bounding volumes: test every primitive (slow; for testing)")
-    r.add_argument("-s", type=_ranged(0, 10), default=1, metavar="N",
-                   help="N x N shadow rays to each area light, 0-10 (default 1)")
-    r.add_argument("-p", action="store_true", help="interpolate vertex normals (smooth meshes)")
-    r.add_argument("--size", type=_size, metavar="WxH",
-                   help="override the scene's image size (previews, benchmarks)")
     r.add_argument("-o", "--output", metavar="PATH",
                    help="write the image here instead of the file the scene names")
-    r.add_argument("--threads", type=_ranged(1, 1024), metavar="N",
-                   help="number of threads (default: all cores)")
-    r.add_argument("--era", choices=[OLD_ERA, MODERN_ERA],
-                   help="transform order: 2005 composes on the right, 2015 on the left "
-                        "(default: detected from the script)")
-    r.add_argument("-q", "--quiet", action="store_true", help="no progress or statistics")
-    r.add_argument("--debug", action="store_true", help="show a traceback on errors")
+    w = sub.add_parser("sweep", help="what accuracy costs: error and seconds, level by level",
+                       description="Render a scene's first gr.render call at each level of "
+                                   "-a, -d and -s (those the scene calls for; the other flags "
+                                   "fixed) and compare each picture with a reference render: "
+                                   "a table of seconds, rays and error, and a plot.")
+    _scene_options(w)
+    w.add_argument("-k", "--knob", action="append", choices=sorted(KNOB_FLAGS),
+                   help="sweep only this knob (repeatable; default: every knob the scene calls for)")
+    w.add_argument("--runs", type=_ranged(1, 100), default=1, metavar="N",
+                   help="time each level N times and keep the fastest (default 1)")
+    w.add_argument("--plot", metavar="PATH", help="write the error-against-seconds plot here (PNG)")
+    w.add_argument("--json", metavar="PATH", help="write every figure here")
+    w.add_argument("--images", metavar="FOLDER",
+                   help="write each level's picture here, as SCENE-a0.png, SCENE-a1.png, ...")
     return p
 
 
@@ -108,7 +130,7 @@ def keep_freed_memory() -> None:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
-        return _render(args)
+        return _sweep(args) if args.command == "sweep" else _render(args)
     except KeyboardInterrupt:
         print("rtpy: interrupted", file=sys.stderr)
         return 130
@@ -149,4 +171,72 @@ def _render(args) -> int:
             progress.close()
         echo(stats.report())
     echo(f"Wall time: {time.perf_counter() - started:.3f} s")
+    return 0
+
+
+def _missing(module: str, package: str) -> str | None:
+    """Why `rtpy sweep` cannot run without `module`, or None when it imports."""
+    import importlib.util
+    if importlib.util.find_spec(module) is None:
+        return (f"rtpy sweep needs {package}, which is not installed: "
+                f"pip install 'rtpy[sweep]' (or: pip install {package})")
+    return None
+
+
+def _sweep(args) -> int:
+    """`rtpy sweep`: rtpy/sweep.py's sweeps of the scene's first gr.render call."""
+    for module, package in [("flip_evaluator", "flip-evaluator")] + (
+            [("matplotlib", "matplotlib")] if args.plot else []):
+        why = _missing(module, package)  # checked before renders that may take minutes
+        if why:
+            print(f"rtpy: error: {why}", file=sys.stderr)
+            return 1
+    from .lua.runtime import load_scene
+    echo = (lambda *a: None) if args.quiet else print
+    jobs = load_scene(args.scene, era=args.era, echo=echo)  # (a scene with none is an error)
+    import numba
+
+    from . import sweep as S
+    from .compile.world import build_world
+    from .render.film import write_png
+    from .render.options import RenderOptions
+    if args.threads:
+        numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
+    job = jobs[0]
+    base = RenderOptions(antialias=args.a, depth=args.d, shadow_grid=args.s,
+                         use_bounds=not args.n, smooth=args.p, size=args.size)
+    width, height = args.size or (job.width, job.height)
+    called = S.knobs_called_for(build_world(job).features)
+    knobs = []
+    for flag in dict.fromkeys(args.knob or [k.flag for k in called]):
+        if S.KNOBS[flag] in called:
+            knobs.append(S.KNOBS[flag])
+        else:
+            echo(f"-{flag} is not swept: {S.why_not_called_for(S.KNOBS[flag])} in this scene, "
+                 "so it changes nothing")
+    fixed = f"-a {args.a} -d {args.d} -s {args.s}" + " -p" * args.p + " -n" * args.n
+    echo(f"Sweeping {job.scene_file} ({width}x{height}); the settings not swept: {fixed}"
+         + (f"; the first of its {len(jobs)} gr.render calls" if len(jobs) > 1 else ""))
+    echo("Error against the reference render: mean FLIP (0: the same picture), RMSE of the "
+         "8-bit channels, pixels with a channel more than 1/255 off")
+    sweeps = {}
+    for knob in knobs:
+        echo(f"\n-{knob.flag}: {knob.title}; reference -{knob.flag} {knob.reference} "
+             f"({knob.describe(knob.reference)})")
+        echo(S.HEADER)
+        steps = []
+
+        def report(step, image, steps=steps):
+            steps.append(step)
+            echo(S.format_step(step, steps[0]))
+            if args.images:
+                write_png(Path(args.images) / f"{Path(job.scene_file).stem}-{step.flag}{step.level}.png",
+                          image / 255.0)
+        sweeps[knob.flag] = S.sweep(job, knob, base, args.runs, report)
+    if args.json:
+        S.write_json(args.json, job.scene_file, (width, height), base, sweeps)
+        echo(f"\nFigures: {args.json}")
+    if args.plot:
+        S.plot(args.plot, f"{Path(job.scene_file).name} at {width}x{height}, {fixed}", sweeps)
+        echo(f"Plot: {args.plot}")
     return 0

@@ -68,7 +68,7 @@ class PngStream:
             black -= _ZEROS
         stream = b"".join(self._deflated + tail) + rest.flush()
         png = self._header + _chunk(b"IDAT", stream) + _chunk(b"IEND", b"")
-        _replace_atomically(self.path, lambda f: f.write(png))
+        replace_atomically(self.path, lambda f: f.write(png))
 
 
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -91,7 +91,7 @@ def _sub_filtered(rgb8: np.ndarray) -> bytes:
     return lines.tobytes()
 
 
-def _replace_atomically(path: str | Path, write: Callable[[BinaryIO], object]) -> None:
+def replace_atomically(path: str | Path, write: Callable[[BinaryIO], object]) -> None:
     """Run `write` on a temporary file beside `path`, then swap it in; on failure the
     old file stays and the temporary is removed."""
     path = Path(path)
