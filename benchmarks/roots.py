@@ -1,13 +1,14 @@
 """Benchmark of rtpy.roots: ns per call and error in units of u*kappa (NUMERICS 9, 10).
 
-    python benchmarks/roots.py [--n 1000000] [--sample 2000] [--json out.json]
+    python benchmarks/roots.py [--n 1000000] [--sample 2000] [--json out.json] [--plot out.png]
 
 Timing: a batch of --n calls in a plain (prange-free) numba loop, run once to warm
 up (compile) and then timed. Error: for a subsample, every returned root against
 the nearest root of mpmath.polyroots on the same double coefficients, divided by
 u * kappa, kappa = sum |c_i| |t|^i / |p'(t)|; we report median, 99.9th percentile
 and max, and the fraction of problems whose real-root count differs from mpmath's.
-numpy.roots is timed per call from Python on a small sample.
+numpy.roots is timed per call from Python on a small sample. --plot draws the
+Pareto chart of NUMERICS 10: ns per call against the 99.9th-percentile error.
 """
 import argparse
 import json
@@ -163,6 +164,7 @@ def main():
     ap.add_argument("--numpy-sample", type=int, default=300, help="calls of numpy.roots")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--json", metavar="PATH", help="also write the rows as JSON")
+    ap.add_argument("--plot", metavar="PATH", help="also draw ns per call against error (PNG)")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
     mpmath.mp.dps = 50
@@ -208,6 +210,32 @@ def main():
         with open(args.json, "w") as f:
             json.dump({"n": args.n, "sample": args.sample, "seed": args.seed, "rows": rows}, f,
                       indent=2)
+    if args.plot:
+        plot(args.plot, rows)
+
+
+def plot(path, rows):
+    """Each method a point: ns per call against its 99.9th-percentile error (log-log),
+    quadratics as squares, quartics as dots; a wrong root count is in its legend entry."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(9, 4.5), dpi=100, layout="constrained")
+    for k, r in enumerate(rows):
+        marker = "s" if r["method"].startswith("quadratic") else "o"
+        error = max(r["p999"], 1e-3)  # an exact method still gets a point on the log scale
+        wrong = f", {100 * r['wrong_count']:.2f}% wrong count" if r["wrong_count"] else ""
+        ax.plot(r["ns_per_call"], error, marker, color=f"C{k}", markersize=8,
+                label=f"{r['method']}: {r['ns_per_call']:,.0f} ns, {r['p999']:.3g} u·κ{wrong}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("ns per call (numba; numpy.roots from Python)")
+    ax.set_ylabel("99.9th percentile error, u·κ")
+    ax.set_title("rtpy.roots: what solver accuracy costs", fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1))
+    fig.savefig(path)
+    plt.close(fig)
 
 
 if __name__ == "__main__":
