@@ -7,8 +7,7 @@ import time
 from pathlib import Path
 
 from .scene.transforms import MODERN_ERA, OLD_ERA
-
-KNOB_FLAGS = ("a", "d", "s")  # rtpy.sweep.KNOBS, named here so that --help imports no numpy
+from .sweep import KNOBS
 
 
 def _ranged(lo: int, hi: int):
@@ -59,7 +58,6 @@ def _scene_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--era", choices=[OLD_ERA, MODERN_ERA],
                    help="transform order: 2005 composes on the right, 2015 on the left "
                         "(default: detected from the script)")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress or statistics")
     p.add_argument("--debug", action="store_true", help="show a traceback on errors")
 
 
@@ -72,20 +70,24 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("-f", action="store_true", help="do not write the partial image every 5%%")
     r.add_argument("-o", "--output", metavar="PATH",
                    help="write the image here instead of the file the scene names")
+    r.add_argument("-q", "--quiet", action="store_true", help="no progress or statistics")
     w = sub.add_parser("sweep", help="what accuracy costs: error and seconds, level by level",
                        description="Render a scene's first gr.render call at each level of "
                                    "-a, -d and -s (those the scene calls for; the other flags "
                                    "fixed) and compare each picture with a reference render: "
                                    "a table of seconds, rays and error, and a plot.")
     _scene_options(w)
-    w.add_argument("-k", "--knob", action="append", choices=sorted(KNOB_FLAGS),
-                   help="sweep only this knob (repeatable; default: every knob the scene calls for)")
+    w.add_argument("-k", "--knob", action="append", choices=sorted(KNOBS),
+                   help="sweep only this knob (repeatable; default: every knob the scene "
+                        "calls for)")
     w.add_argument("--runs", type=_ranged(1, 100), default=1, metavar="N",
                    help="time each level N times and keep the fastest (default 1)")
     w.add_argument("--plot", metavar="PATH", help="write the error-against-seconds plot here (PNG)")
     w.add_argument("--json", metavar="PATH", help="write every figure here")
     w.add_argument("--images", metavar="FOLDER",
                    help="write each level's picture here, as SCENE-a0.png, SCENE-a1.png, ...")
+    w.add_argument("-q", "--quiet", action="store_true",
+                   help="print the tables only (no notes, nothing the scene prints)")
     return p
 
 
@@ -178,9 +180,26 @@ def _missing(module: str, package: str) -> str | None:
     """Why `rtpy sweep` cannot run without `module`, or None when it imports."""
     import importlib.util
     if importlib.util.find_spec(module) is None:
-        return (f"rtpy sweep needs {package}, which is not installed: "
-                f"pip install 'rtpy[sweep]' (or: pip install {package})")
+        return (f"rtpy sweep needs {package}, which is not installed: pip install {package} "
+                "(or, in rtpy's checkout: pip install -e '.[sweep]')")
     return None
+
+
+class _NothingToSweep(Exception):
+    """Every knob asked for changes nothing in the scene (a usage error: exit 2)."""
+
+
+def _writable(path: str | None, folder: bool = False) -> None:
+    """Make `path`'s folder (or `path` itself, a folder) now, so that a path that cannot
+    be written fails before the renders, not after them (OSError)."""
+    if path is None:
+        return
+    path = Path(path)
+    if folder and path.exists() and not path.is_dir():
+        raise NotADirectoryError(f"{path}: is a file, not a folder to write the pictures in")
+    (path if folder else path.parent).mkdir(parents=True, exist_ok=True)
+    if not folder and path.is_dir():
+        raise IsADirectoryError(f"{path}: is a folder, not a file to write")
 
 
 def _sweep(args) -> int:
@@ -191,52 +210,75 @@ def _sweep(args) -> int:
         if why:
             print(f"rtpy: error: {why}", file=sys.stderr)
             return 1
-    from .lua.runtime import load_scene
-    echo = (lambda *a: None) if args.quiet else print
-    jobs = load_scene(args.scene, era=args.era, echo=echo)  # (a scene with none is an error)
-    import numba
+    try:
+        return _run_sweeps(args)
+    except _NothingToSweep as e:
+        print(f"rtpy: error: {e}", file=sys.stderr)
+        return 2
 
-    from . import sweep as S
+
+def _run_sweeps(args) -> int:
     from .compile.world import build_world
+    from .lua.era import describe
+    from .lua.runtime import load_scene
     from .render.film import write_png
     from .render.options import RenderOptions
+    from .sweep import format_step, HEADER, knobs_called_for, plot, sweep_levels, \
+        why_not_called_for, write_json
+    note = (lambda *a: None) if args.quiet else print
+    jobs = load_scene(args.scene, era=args.era, echo=note)  # (a scene with none is an error)
+    job = jobs[0]
+    called = knobs_called_for(build_world(job).features)
+    knobs = []
+    for flag in dict.fromkeys(args.knob or [k.flag for k in called]):
+        if KNOBS[flag] in called:
+            knobs.append(KNOBS[flag])
+        else:
+            note(f"-{flag} is not swept: {why_not_called_for(KNOBS[flag])} in this scene, "
+                 "so it changes nothing")
+    if not knobs:
+        raise _NothingToSweep("nothing to sweep: " + "; ".join(
+            f"-{flag} changes nothing in {args.scene} ({why_not_called_for(KNOBS[flag])})"
+            for flag in dict.fromkeys(args.knob)))
+    _writable(args.json)
+    _writable(args.plot)
+    _writable(args.images, folder=True)
+    import numba
     if args.threads:
         numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
-    job = jobs[0]
     base = RenderOptions(antialias=args.a, depth=args.d, shadow_grid=args.s,
                          use_bounds=not args.n, smooth=args.p, size=args.size)
     width, height = args.size or (job.width, job.height)
-    called = S.knobs_called_for(build_world(job).features)
-    knobs = []
-    for flag in dict.fromkeys(args.knob or [k.flag for k in called]):
-        if S.KNOBS[flag] in called:
-            knobs.append(S.KNOBS[flag])
-        else:
-            echo(f"-{flag} is not swept: {S.why_not_called_for(S.KNOBS[flag])} in this scene, "
-                 "so it changes nothing")
     fixed = f"-a {args.a} -d {args.d} -s {args.s}" + " -p" * args.p + " -n" * args.n
-    echo(f"Sweeping {job.scene_file} ({width}x{height}); the settings not swept: {fixed}"
+    note(f"Sweeping {job.scene_file} ({width}x{height}); the settings not swept: {fixed}"
          + (f"; the first of its {len(jobs)} gr.render calls" if len(jobs) > 1 else ""))
-    echo("Error against the reference render: mean FLIP (0: the same picture), RMSE of the "
-         "8-bit channels, pixels with a channel more than 1/255 off")
+    note(f"Transform order: {describe(job.era)}: {job.era_reason}")
+    note("Seconds: tracing and shading (the render less building the World), the fewest of "
+         f"{args.runs} run{'s' * (args.runs > 1)}; the reference rendered once. Error against "
+         "the reference: mean FLIP, RMSE of the 8-bit channels, pixels with a channel more "
+         "than 1/255 off")
+    about = {"scene": job.scene_file, "size": [width, height], "era": job.era,
+             "fixed": {"antialias": args.a, "depth": args.d, "shadow_grid": args.s,
+                       "smooth": args.p, "use_bounds": not args.n},
+             "runs": args.runs, "threads": numba.get_num_threads()}
     sweeps = {}
     for knob in knobs:
-        echo(f"\n-{knob.flag}: {knob.title}; reference -{knob.flag} {knob.reference} "
-             f"({knob.describe(knob.reference)})")
-        echo(S.HEADER)
-        steps = []
-
-        def report(step, image, steps=steps):
+        print(f"\n-{knob.flag}: {knob.title}; reference -{knob.flag} {knob.reference} "
+              f"({knob.describe(knob.reference)})")
+        print(HEADER)
+        steps = sweeps[knob.flag] = []
+        for step, image in sweep_levels(job, knob, base, args.runs):
             steps.append(step)
-            echo(S.format_step(step, steps[0]))
+            print(format_step(step, unit_seconds=steps[0].seconds), flush=True)
             if args.images:
-                write_png(Path(args.images) / f"{Path(job.scene_file).stem}-{step.flag}{step.level}.png",
-                          image / 255.0)
-        sweeps[knob.flag] = S.sweep(job, knob, base, args.runs, report)
+                name = f"{Path(job.scene_file).stem}-{step.flag}{step.level}.png"
+                write_png(Path(args.images) / name, image / 255.0)
+        if args.json:  # after each knob: a later failure keeps the sweeps so far
+            write_json(args.json, about, sweeps)
     if args.json:
-        S.write_json(args.json, job.scene_file, (width, height), base, sweeps)
-        echo(f"\nFigures: {args.json}")
+        note(f"\nFigures: {args.json}")
     if args.plot:
-        S.plot(args.plot, f"{Path(job.scene_file).name} at {width}x{height}, {fixed}", sweeps)
-        echo(f"Plot: {args.plot}")
+        title = f"{Path(job.scene_file).name} at {width}x{height}; the settings not swept: {fixed}"
+        plot(args.plot, title, sweeps)
+        note(f"Plot: {args.plot}")
     return 0

@@ -5,7 +5,7 @@ anti-aliasing (-a) always, recursion depth (-d) when a material reflects or refr
 shadow rays per area light (-s) when a light is an area light; a knob that changes
 nothing in the scene is not swept. Every level's picture is compared with a reference
 render, the same knob at its reference level, and the sweep reports what each level
-costs (render seconds, rays) beside how far its picture is from the reference
+costs (seconds, rays) beside how far its picture is from the reference
 (`image_error`). docs/accuracy.md explains the choices.
 """
 import json
@@ -35,7 +35,10 @@ class Knob:
             n = 1 << level
             return f"{n}x{n} rays per pixel"
         if self.option == "shadow_grid":
-            return f"{level}x{level} shadow rays per area light" if level else "area lights unshadowed"
+            if level == 0:
+                return "area lights unshadowed"
+            return "1 shadow ray at each area light's centre" if level == 1 else \
+                f"{level}x{level} shadow rays per area light"
         return f"{level} bounce{'s' if level != 1 else ''}"
 
 
@@ -77,6 +80,9 @@ class ImageError:
     off: float
 
 
+NO_ERROR = ImageError(0.0, 0.0, 0.0)
+
+
 def image_error(reference: np.ndarray, test: np.ndarray) -> ImageError:
     """`ImageError` of `test` against `reference`, (h, w, 3) uint8 each."""
     import flip_evaluator
@@ -93,92 +99,106 @@ def image_error(reference: np.ndarray, test: np.ndarray) -> ImageError:
 
 @dataclass(frozen=True)
 class Step:
-    """One level of a knob: the best render seconds of the runs, the rays it traced,
-    and its picture's error against the reference (zero for the reference itself)."""
+    """One level of a knob: its fewest seconds over the runs, the rays it traced, and
+    its picture's error against the reference (none for the reference itself)."""
     flag: str
     level: int
     seconds: float
     rays: int
     error: ImageError
-    reference: bool
+    is_reference: bool
 
 
 WARM_UP_SIZE = (8, 8)  # a render this small loads (or compiles) a level's kernels first
 
 
 def render_timed(job, options: RenderOptions, runs: int) -> tuple[np.ndarray, float, int]:
-    """The 8-bit picture, the fewest render seconds of `runs` renders (after a warm-up
-    render that loads the kernels) and the rays traced."""
+    """The 8-bit picture, the fewest seconds of `runs` renders after a warm-up render
+    that loads the kernels, and the rays traced. The seconds are the render's less
+    building the World, which takes the same time at every level."""
     from .render.loop import render
     render(job, replace(options, size=WARM_UP_SIZE))
     best = math.inf
     for _ in range(runs):
         image, stats = render(job, options)
-        best = min(best, stats.render_seconds)
+        best = min(best, stats.render_seconds - stats.stage_seconds["compile_world"])
     return to_8bit(image), best, stats.total_rays
 
 
-def sweep(job, knob: Knob, base: RenderOptions, runs: int = 1, report=None) -> list[Step]:
-    """Render `job` at each of the knob's levels and at its reference level, the other
-    settings those of `base`; `report(step, picture)` is called as each level is
-    measured, the reference last."""
+def sweep_levels(job, knob: Knob, base: RenderOptions, runs: int = 1):
+    """Render `job` at the knob's reference level (once: it is the slowest render),
+    then at each of its levels (`runs` times each), the other settings those of
+    `base`; yields (Step, 8-bit picture) level by level as each is measured, the
+    reference's last."""
     def at(level):
         return replace(base, **{knob.option: level}, quiet=True, partial_writes=False)
-    reference, ref_seconds, ref_rays = render_timed(job, at(knob.reference), runs)
-    steps = []
+    reference, ref_seconds, ref_rays = render_timed(job, at(knob.reference), 1)
     for level in knob.levels:
         image, seconds, rays = render_timed(job, at(level), runs)
-        steps.append(Step(knob.flag, level, seconds, rays, image_error(reference, image), False))
-        if report:
-            report(steps[-1], image)
-    steps.append(Step(knob.flag, knob.reference, ref_seconds, ref_rays, ImageError(0.0, 0.0, 0.0),
-                      True))
-    if report:
-        report(steps[-1], reference)
-    return steps
+        yield Step(knob.flag, level, seconds, rays, image_error(reference, image), False), image
+    yield Step(knob.flag, knob.reference, ref_seconds, ref_rays, NO_ERROR, True), reference
 
 
-HEADER = (f"{'level':>7}  {'seconds':>8}  {'x time':>7}  {'rays':>11}  {'FLIP':>7}  {'RMSE':>7}"
-          f"  {'pixels off':>10}  means")
+# the table: a row per level, the error columns as wide as their headings
+_ERRORS = f"{'FLIP':>8}  {'RMSE':>8}  {'off':>7}"
+HEADER = f"{'level':>6}  {'seconds':>8}  {'x time':>7}  {'rays':>12}  {_ERRORS}  means"
 
 
-def format_step(step: Step, first: Step) -> str:
-    """A table row; `first` is the knob's cheapest level, the unit of 'x time'."""
-    knob = KNOBS[step.flag]
+def _figure(x: float) -> str:
+    return f"{x:8.4f}" if x >= 1e-4 or x == 0 else f"{x:8.1e}"
+
+
+def format_step(step: Step, unit_seconds: float) -> str:
+    """A row of the table; 'x time' is the step's seconds over `unit_seconds` (those of
+    the knob's first level)."""
     e = step.error
-    error = ("reference".rjust(37) if step.reference else
-             f"{e.flip:7.4f}  {e.rmse:7.4f}  {100 * e.off:9.2f}%")
-    return (f"{'-' + step.flag + ' ' + str(step.level):>7}  {step.seconds:8.3f}  "
-            f"{step.seconds / first.seconds:7.1f}  {step.rays:11,}  {error}  {knob.describe(step.level)}")
+    if step.is_reference:
+        errors = "reference".center(len(_ERRORS))
+    elif e.rmse == 0:
+        errors = "the reference's picture".center(len(_ERRORS))
+    else:
+        errors = f"{_figure(e.flip)}  {_figure(e.rmse)}  {100 * e.off:6.2f}%"
+    return (f"{'-' + step.flag + ' ' + str(step.level):>6}  {step.seconds:8.3f}  "
+            f"{step.seconds / unit_seconds:7.1f}  {step.rays:12,}  {errors}  "
+            f"{KNOBS[step.flag].describe(step.level)}")
 
 
-def write_json(path: str | Path, scene: str, size, base: RenderOptions, sweeps: dict) -> None:
-    """Every figure of the sweeps, by flag, written atomically."""
-    data = {"scene": scene, "size": list(size), "base": {k: getattr(base, k) for k in
-                                                         ("antialias", "depth", "shadow_grid",
-                                                          "smooth", "use_bounds")},
-            "sweeps": {flag: [asdict(s) for s in steps] for flag, steps in sweeps.items()}}
+def write_json(path: str | Path, about: dict, sweeps: dict[str, list[Step]]) -> None:
+    """`about` (the scene, size, settings, runs) and every step of the sweeps, each
+    sweep with its knob's reference level; written atomically."""
+    data = dict(about, sweeps={flag: {"reference": KNOBS[flag].reference,
+                                      "steps": [asdict(s) for s in steps]}
+                               for flag, steps in sweeps.items()})
     text = json.dumps(data, indent=1).encode()
     replace_atomically(path, lambda f: f.write(text))
 
 
-def plot(path: str | Path, title: str, sweeps: dict) -> None:
-    """Error against seconds, one line per knob, each point labelled with its level;
-    written atomically as PNG. The reference, of error 0, has no point on the log scale."""
-    import matplotlib
-    matplotlib.use("Agg")  # no display needed; set before pyplot is imported
-    import matplotlib.pyplot as plt
+def plot(path: str | Path, title: str, sweeps: dict[str, list[Step]]) -> None:
+    """`figure` written atomically as PNG."""
+    fig = figure(title, sweeps)
+    replace_atomically(path, lambda f: fig.savefig(f, format="png"))
+
+
+def figure(title: str, sweeps: dict[str, list[Step]]):
+    """Error against seconds, one line per knob, each point labelled with its level.
+    Levels whose picture is the reference's (and the reference) have no point on the
+    log scale: the legend names them."""
+    from matplotlib.figure import Figure  # (not pyplot: no global state, no display)
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
-    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=100, layout="constrained")
+    fig = Figure(figsize=(7, 4.5), dpi=100, layout="constrained")
+    ax = fig.add_subplot()
     for flag, steps in sweeps.items():
-        shown = [s for s in steps if not s.reference and s.error.flip > 0]
-        if not shown:
-            continue
         knob = KNOBS[flag]
-        same = ", ".join(f"-{flag} {s.level}" for s in steps if not s.reference and s.error.flip == 0)
+        shown = [s for s in steps if not s.is_reference and s.error.rmse > 0]
+        same = ", ".join(f"-{flag} {s.level}" for s in steps
+                         if not s.is_reference and s.error.rmse == 0)
+        label = f"-{flag}: {knob.title} (reference -{flag} {knob.reference}" + (
+            f"; {same}: the reference's picture)" if same else ")")
+        if not shown:
+            ax.plot([], [], " ", label=label)  # a legend entry only
+            continue
         line, = ax.plot([s.seconds for s in shown], [s.error.flip for s in shown], "o-",
-                        label=f"-{flag}: {knob.title} (reference -{flag} {knob.reference}"
-                              + (f"; {same}: the reference's picture" if same else "") + ")")
+                        label=label)
         for s in shown:
             ax.annotate(f"-{flag} {s.level}", (s.seconds, s.error.flip), textcoords="offset points",
                         xytext=(4, 4), fontsize=8, color=line.get_color())
@@ -188,11 +208,9 @@ def plot(path: str | Path, title: str, sweeps: dict) -> None:
         axis.set_major_locator(LogLocator(subs=(1, 2, 5)))
         axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
         axis.set_minor_formatter(NullFormatter())
-    ax.set_xlabel("render seconds")
+    ax.set_xlabel("seconds (tracing and shading)")
     ax.set_ylabel("mean FLIP error against the reference")
     ax.set_title(title, fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
-    if ax.lines:
-        ax.legend(fontsize=8)
-    replace_atomically(path, lambda f: fig.savefig(f, format="png"))
-    plt.close(fig)
+    ax.legend(fontsize=8)
+    return fig

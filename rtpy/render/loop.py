@@ -1,4 +1,5 @@
-"""The wavefront loop: the image in 20 bands of rows, each traced as one wave.
+"""The wavefront loop: the image in 20 bands of rows, each traced as one wave (or a
+few, where a band has more than MAX_WAVE_RAYS camera rays).
 
     generate_camera_rays → intersect_closest → (misses) add_background
                          → surface_frames → cast_shadow_rays
@@ -61,15 +62,15 @@ def render(job: RenderJob, options: RenderOptions = RenderOptions(), path: Path 
     png = PngStream(path, width, height) if path is not None else None
     reported = 0
     for k in range(len(bands) - 1):
-        row0, rows = bands[k], bands[k + 1] - bands[k]
-        with stats.stage("generate_camera_rays"):
-            rays = generate_camera_rays(job.camera, width, height, row0, rows, side)
-        stats.primary_rays += rays.size
-        radiance = trace(rays, world, stages, options, stats)
-        image[row0:row0 + rows] = radiance.reshape(rows, width, side * side, 3).mean(axis=2)
+        for row0, rows in wave_rows(bands[k], bands[k + 1], width * side * side):
+            with stats.stage("generate_camera_rays"):
+                rays = generate_camera_rays(job.camera, width, height, row0, rows, side)
+            stats.primary_rays += rays.size
+            radiance = trace(rays, world, stages, options, stats)
+            image[row0:row0 + rows] = radiance.reshape(rows, width, side * side, 3).mean(axis=2)
         if png is not None:
             with stats.stage("write_png"):
-                png.add_rows(image[row0:row0 + rows])
+                png.add_rows(image[bands[k]:bands[k + 1]])
         percent = 5 * (20 * (k + 1) // (len(bands) - 1))
         if percent > reported:
             reported = percent
@@ -83,6 +84,20 @@ def render(job: RenderJob, options: RenderOptions = RenderOptions(), path: Path 
         with stats.stage("write_png"):
             png.write()
     return image, stats
+
+
+# A wave's buffers take several hundred bytes per camera ray (about 560 measured at
+# -a 4: its rays, hits, surface frames, radiance), so a band of many samples per pixel
+# is traced in waves of at most this many camera rays, whatever the image size and -a.
+MAX_WAVE_RAYS = 2 ** 20
+
+
+def wave_rows(row0: int, row1: int, rays_per_row: int) -> list[tuple[int, int]]:
+    """(first row, rows) of each wave of the band row0 .. row1 - 1: waves of at most
+    MAX_WAVE_RAYS camera rays (one row, where a row alone has more). Every camera ray's
+    path id is its index in the whole image, so the waves change no pixel."""
+    step = max(1, MAX_WAVE_RAYS // rays_per_row)
+    return [(r, min(step, row1 - r)) for r in range(row0, row1, step)]
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,42 @@
+"""render/loop.py: a band of many camera rays is traced in several waves, with the same
+picture and statistics as in one."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, strategies as st
+
+from rtpy.lua.runtime import load_scene
+from rtpy.render import loop
+from rtpy.render.options import RenderOptions
+
+SCENES = Path(__file__).resolve().parents[2] / "scenes"
+
+
+@given(row0=st.integers(0, 50), rows=st.integers(1, 60), rays_per_row=st.integers(1, 3000),
+       limit=st.integers(1, 5000))
+def test_waves_cover_the_band_in_order_and_keep_to_the_limit(row0, rows, rays_per_row, limit):
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(loop, "MAX_WAVE_RAYS", limit)
+        waves = loop.wave_rows(row0, row0 + rows, rays_per_row)
+    assert waves[0][0] == row0 and sum(n for _, n in waves) == rows
+    assert all(a + n == b for (a, n), (b, _) in zip(waves, waves[1:]))
+    assert all(n >= 1 and (n * rays_per_row <= limit or n == 1) for _, n in waves)
+    assert len(waves) == -(-rows // max(1, limit // rays_per_row))  # no more waves than needed
+
+
+def test_a_band_split_into_waves_renders_the_same_picture(monkeypatch):
+    job = load_scene(SCENES / "glass-area-light.lua", echo=lambda *a: None)[0]
+    options = RenderOptions(size=(24, 60), antialias=1, depth=3, shadow_grid=2)  # bands of 3 rows
+    one_image, one_stats = loop.render(job, options)
+    calls = []
+    generate = loop.generate_camera_rays
+    monkeypatch.setattr(loop, "generate_camera_rays",
+                        lambda *a: calls.append(a[4]) or generate(*a))
+    monkeypatch.setattr(loop, "MAX_WAVE_RAYS", 200)  # 2 rows of 24 pixels of 4 samples
+    image, stats = loop.render(job, options)
+    assert calls == [2, 1] * 20  # each band of 3 rows in two waves
+    np.testing.assert_array_equal(image, one_image)
+    for name in ("primary_rays", "shadow_rays", "reflected_rays", "refracted_rays",
+                 "primitive_tests", "box_tests", "wave_rays"):
+        assert getattr(stats, name) == getattr(one_stats, name), name
