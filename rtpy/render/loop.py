@@ -86,9 +86,9 @@ def render(job: RenderJob, options: RenderOptions = RenderOptions(), path: Path 
     return image, stats
 
 
-# A wave's buffers take several hundred bytes per camera ray (about 560 measured at
-# -a 4: its rays, hits, surface frames, radiance), so a band of many samples per pixel
-# is traced in waves of at most this many camera rays, whatever the image size and -a.
+# A wave's buffers take several hundred bytes per camera ray (its rays, hits, surface
+# frames, radiance; 330-560 measured), so a band of many samples per pixel is traced in
+# waves of at most this many camera rays, whatever the image size and -a.
 MAX_WAVE_RAYS = 2 ** 20
 
 
