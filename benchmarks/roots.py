@@ -11,8 +11,10 @@ numpy.roots is timed per call from Python on a small sample. --plot draws the
 Pareto chart of NUMERICS 10: ns per call against the 99.9th-percentile error.
 """
 import argparse
+import importlib.util
 import json
 import math
+import os
 import time
 
 import mpmath
@@ -166,6 +168,10 @@ def main():
     ap.add_argument("--json", metavar="PATH", help="also write the rows as JSON")
     ap.add_argument("--plot", metavar="PATH", help="also draw ns per call against error (PNG)")
     args = ap.parse_args()
+    if args.plot:  # fail now, not after the minutes of the run
+        if importlib.util.find_spec("matplotlib") is None:
+            ap.error("--plot needs matplotlib: pip install matplotlib")
+        os.makedirs(os.path.dirname(os.path.abspath(args.plot)), exist_ok=True)
     rng = np.random.default_rng(args.seed)
     mpmath.mp.dps = 50
 

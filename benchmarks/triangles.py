@@ -6,14 +6,16 @@ an edge or a vertex of a closed mesh passes between its triangles.
 
 The mesh is an icosphere of 1,280 triangles, of radius --scale, centred at
 (1, -2, 0.5)·scale so that its vertices have no exact structure. Each ray aims at a
-target on the mesh from an origin o on a sphere of radius 4·scale around it, d = p − o:
+target p on the mesh from an origin o at distance 4·scale, d = p − o:
   edge rays:   p = a + s (b − a) on an edge a-b shared by two triangles (s uniform in
-               (0, 1); p is within rounding of the edge), tested against those two;
+               (0, 1)), rounded to doubles: within rounding of the edge, and exactly
+               on it for about 2% of the rays; tested against the two triangles;
   vertex rays: p = a vertex, tested against the 5 or 6 triangles around it.
-The origin is taken on the side the target's normal faces, so the ray enters the
-mesh at p. A crack is a ray that none of its triangles hits: a pixel of background
-seen through a closed mesh. A double is an edge ray that both triangles hit: the
-mesh entered twice, which breaks inside/outside parity (CSG, refraction).
+o is in front of every triangle at p, so the ray enters the solid there (a line that
+only touches the mesh, at a silhouette, is never drawn). A crack is a ray that none
+of its triangles hits: a pixel of background seen through a closed mesh. A double is
+a ray that more than one of its triangles hits: the mesh entered twice, which breaks
+inside/outside parity (CSG, refraction). For a closest hit a double is harmless.
 
 Methods: Möller–Trumbore as published (float64; a hit needs u >= 0, v >= 0,
 u + v <= 1), the same with those bounds widened by eps = 1e-9 (the usual fix of
@@ -31,6 +33,7 @@ import numpy as np
 from numba import njit
 
 from rtpy.shapes.triangle import intersect_triangle
+from throughput import icosphere  # (benchmarks/ is on the path of a script run from it)
 
 INF = math.inf
 
@@ -76,33 +79,6 @@ def hits(method, eps, o, d, v, faces, tris, count):
             if t < INF:
                 out[r] += 1
     return out
-
-
-def icosphere(level):
-    t = (1 + 5 ** 0.5) / 2
-    v = [(-1, t, 0), (1, t, 0), (-1, -t, 0), (1, -t, 0), (0, -1, t), (0, 1, t),
-         (0, -1, -t), (0, 1, -t), (t, 0, -1), (t, 0, 1), (-t, 0, -1), (-t, 0, 1)]
-    f = [(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4),
-         (11, 10, 2), (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8),
-         (3, 8, 9), (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1)]
-    v = [np.array(p, float) / np.linalg.norm(p) for p in v]
-    for _ in range(level):
-        mid, nf = {}, []
-        for a, b, c in f:
-            ab, bc, ca = (_midpoint(v, mid, a, b), _midpoint(v, mid, b, c),
-                          _midpoint(v, mid, c, a))
-            nf += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
-        f = nf
-    return np.array(v), np.array(f, np.int64)
-
-
-def _midpoint(v, mid, a, b):
-    key = (min(a, b), max(a, b))
-    if key not in mid:
-        p = v[a] + v[b]
-        v.append(p / np.linalg.norm(p))
-        mid[key] = len(v) - 1
-    return mid[key]
 
 
 def face_normals(v, faces):
@@ -196,7 +172,7 @@ def main():
     print(f"{len(faces)} triangles of an icosphere of radius {args.scale:g}; {args.rays:,} "
           "rays at edges, as many at vertices")
     print(f"{'method':26} {'ns/test':>8} {'(misses)':>9} {'edge cracks':>12} "
-          f"{'edge doubles':>13} {'vertex cracks':>14}")
+          f"{'edge doubles':>13} {'vertex cracks':>14} {'vertex doubles':>15}")
     for name, method, eps in METHODS:
         hits(method, eps, o[:10], d[:10], v, faces, tris[:10], count[:10])  # compile or load
         seconds = best_time(lambda: hits(method, eps, o, d, v, faces, tris, count))
@@ -207,11 +183,13 @@ def main():
                "ns_per_test_random_pairs": seconds_misses / (2 * args.rays) * 1e9,
                "edge_cracks": float(np.mean(on_edge == 0)),
                "edge_doubles": float(np.mean(on_edge == 2)),
-               "vertex_cracks": float(np.mean(at_vertex == 0))}
+               "vertex_cracks": float(np.mean(at_vertex == 0)),
+               "vertex_doubles": float(np.mean(at_vertex >= 2))}
         rows.append(row)
         print(f"{name:26} {row['ns_per_test']:8.1f} {row['ns_per_test_random_pairs']:9.1f} "
               f"{100 * row['edge_cracks']:11.4f}% {100 * row['edge_doubles']:12.4f}% "
-              f"{100 * row['vertex_cracks']:13.4f}%", flush=True)
+              f"{100 * row['vertex_cracks']:13.4f}% {100 * row['vertex_doubles']:14.4f}%",
+              flush=True)
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"rays": args.rays, "scale": args.scale, "seed": args.seed, "rows": rows},

@@ -250,8 +250,8 @@ def _run_sweeps(args) -> int:
                          use_bounds=not args.n, smooth=args.p, size=args.size)
     width, height = args.size or (job.width, job.height)
     fixed = f"-a {args.a} -d {args.d} -s {args.s}" + " -p" * args.p + " -n" * args.n
-    note(f"Sweeping {job.scene_file} ({width}x{height}); the settings not swept: {fixed}"
-         + (f"; the first of its {len(jobs)} gr.render calls" if len(jobs) > 1 else ""))
+    note(f"Sweeping {job.scene_file} ({width}x{height}); each knob swept with the others at "
+         f"{fixed}" + (f"; the first of its {len(jobs)} gr.render calls" if len(jobs) > 1 else ""))
     note(f"Transform order: {describe(job.era)}: {job.era_reason}")
     note("Seconds: tracing and shading (the render less building the World), the fewest of "
          f"{args.runs} run{'s' * (args.runs > 1)}; the reference rendered once. Error against "
@@ -278,7 +278,8 @@ def _run_sweeps(args) -> int:
     if args.json:
         note(f"\nFigures: {args.json}")
     if args.plot:
-        title = f"{Path(job.scene_file).name} at {width}x{height}; the settings not swept: {fixed}"
+        title = (f"{Path(job.scene_file).name} at {width}x{height}; "
+                 f"each knob with the others at {fixed}")
         plot(args.plot, title, sweeps)
         note(f"Plot: {args.plot}")
     return 0

@@ -42,11 +42,13 @@ class Knob:
         return f"{level} bounce{'s' if level != 1 else ''}"
 
 
-# -a 4 (256 rays per pixel) is beyond the command line's -a range: a reference
-# that the swept levels only approach, so that -a 3 has an error too.
+# The references of -a and -d are beyond the command line's ranges (0-3, 0-10), so
+# that its highest levels have an error too: -a 4 is 256 rays per pixel; by -d 64 a
+# ray's weight is below secondary.MIN_WEIGHT in every scene of scenes/ (two facing
+# 0.9 mirrors stop spawning after 33 bounces), so deeper changes nothing.
 KNOBS = {
     "a": Knob("a", "antialias", "anti-aliasing", (0, 1, 2, 3), 4),
-    "d": Knob("d", "depth", "recursion depth", (0, 1, 2, 3, 5), 10),
+    "d": Knob("d", "depth", "recursion depth", (0, 1, 2, 3, 5, 10), 64),
     "s": Knob("s", "shadow_grid", "shadow rays per area light", (0, 1, 2, 3, 5), 10),
 }
 

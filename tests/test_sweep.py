@@ -73,7 +73,7 @@ def test_a_knob_is_swept_only_where_it_changes_the_picture(scene, flags):
     assert "".join(k.flag for k in knobs) == flags
 
 
-def test_the_levels_are_the_command_lines_and_only_a_4_is_beyond_it():
+def test_the_levels_are_the_command_lines_and_the_references_of_a_and_d_beyond_it():
     def parses(flag, level):
         try:
             parser().parse_args(["sweep", "x.lua", f"-{flag}", str(level)])
@@ -83,8 +83,8 @@ def test_the_levels_are_the_command_lines_and_only_a_4_is_beyond_it():
     for knob in S.KNOBS.values():
         assert list(knob.levels) == sorted(set(knob.levels)) and knob.reference > knob.levels[-1]
         assert all(parses(knob.flag, level) for level in knob.levels)
-        assert parses(knob.flag, knob.reference) == (knob.flag != "a")
-    assert S.KNOBS["a"].reference == 4
+        assert parses(knob.flag, knob.reference) == (knob.flag == "s")
+    assert (S.KNOBS["a"].reference, S.KNOBS["d"].reference) == (4, 64)
 
 
 # -- sweeps -----------------------------------------------------------------------------
@@ -162,14 +162,14 @@ def test_the_table_keeps_its_columns():
 
 def test_the_plot_names_levels_it_cannot_draw():
     drawn = [S.Step("d", 0, 0.1, 10, S.ImageError(0.05, 0.1, 0.2), False),
-             S.Step("d", 1, 0.2, 20, S.NO_ERROR, False), S.Step("d", 10, 0.3, 30, S.NO_ERROR, True)]
+             S.Step("d", 1, 0.2, 20, S.NO_ERROR, False), S.Step("d", 64, 0.3, 30, S.NO_ERROR, True)]
     none = [S.Step("s", 0, 0.1, 10, S.NO_ERROR, False), S.Step("s", 10, 0.2, 20, S.NO_ERROR, True)]
     fig = S.figure("title", {"d": drawn, "s": none})
     ax = fig.axes[0]
     assert [len(line.get_xdata()) for line in ax.lines] == [1, 0]
     legend = [t.get_text() for t in ax.get_legend().get_texts()]
     assert legend == [
-        "-d: recursion depth (reference -d 10; -d 1: the reference's picture)",
+        "-d: recursion depth (reference -d 64; -d 1: the reference's picture)",
         "-s: shadow rays per area light (reference -s 10; -s 0: the reference's picture)"]
 
 
@@ -210,6 +210,32 @@ def test_sweep_prints_a_table_and_writes_json_a_plot_and_the_pictures(in_tmp):
     # the flags reach the renders: -a 1 is 4 camera rays a pixel, and room.lua's one
     # area light at -s 0 casts no shadow ray
     assert data["sweeps"]["s"]["steps"][0]["rays"] == 4 * 16 * 16
+
+
+def test_every_flag_reaches_the_renders(in_tmp, monkeypatch):
+    """-d, -s, -p, -n and --size as the renders' options, --runs as their number."""
+    seen = []
+    real = loop.render
+
+    def render(job, options):
+        seen.append(options)
+        return real(job, options)
+    monkeypatch.setattr(loop, "render", render)
+    code, out, err = run_cli("sweep", SCENES / "glass-area-light.lua", "-k", "a", "-d", "2",
+                             "-s", "2", "-p", "-n", "--size", "12x8", "--runs", "2",
+                             "--json", "s.json")
+    assert (code, err) == (0, "")
+    full = [o for o in seen if o.size == (12, 8)]
+    assert len(full) == 1 + 2 * 4  # the reference once, each of the 4 levels twice
+    assert {(o.depth, o.shadow_grid, o.smooth, o.use_bounds) for o in seen} == {(2, 2, True, False)}
+    assert [o.antialias for o in full] == [4, 0, 0, 1, 1, 2, 2, 3, 3]
+    data = json.loads((in_tmp / "s.json").read_text())
+    assert data["fixed"] == {"antialias": 0, "depth": 2, "shadow_grid": 2, "smooth": True,
+                             "use_bounds": False} and data["runs"] == 2
+    _, direct = real(job("glass-area-light.lua"),
+                     RenderOptions(size=(12, 8), depth=2, shadow_grid=2, smooth=True,
+                                   use_bounds=False))
+    assert data["sweeps"]["a"]["steps"][0]["rays"] == direct.total_rays
 
 
 def test_the_first_of_several_renders_is_swept(in_tmp):

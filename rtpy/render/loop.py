@@ -94,8 +94,10 @@ MAX_WAVE_RAYS = 2 ** 20
 
 def wave_rows(row0: int, row1: int, rays_per_row: int) -> list[tuple[int, int]]:
     """(first row, rows) of each wave of the band row0 .. row1 - 1: waves of at most
-    MAX_WAVE_RAYS camera rays (one row, where a row alone has more). Every camera ray's
-    path id is its index in the whole image, so the waves change no pixel."""
+    MAX_WAVE_RAYS camera rays (one row, where a row alone has more). The waves change no
+    pixel: a camera ray's jitter hashes its pixel and sample, its path id (which seeds
+    the shadow rays' jitter) is its index in the whole image, and no ray's hit depends
+    on the rays traced with it."""
     step = max(1, MAX_WAVE_RAYS // rays_per_row)
     return [(r, min(step, row1 - r)) for r in range(row0, row1, step)]
 

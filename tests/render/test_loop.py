@@ -1,13 +1,15 @@
 """render/loop.py: a band of many camera rays is traced in several waves, with the same
-picture and statistics as in one."""
+picture and rays as in one."""
 from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, strategies as st
+from PIL import Image
 
 from rtpy.lua.runtime import load_scene
 from rtpy.render import loop
+from rtpy.render.film import to_8bit
 from rtpy.render.options import RenderOptions
 
 SCENES = Path(__file__).resolve().parents[2] / "scenes"
@@ -25,7 +27,7 @@ def test_waves_cover_the_band_in_order_and_keep_to_the_limit(row0, rows, rays_pe
     assert len(waves) == -(-rows // max(1, limit // rays_per_row))  # no more waves than needed
 
 
-def test_a_band_split_into_waves_renders_the_same_picture(monkeypatch):
+def test_a_band_split_into_waves_renders_the_same_picture(monkeypatch, tmp_path):
     job = load_scene(SCENES / "glass-area-light.lua", echo=lambda *a: None)[0]
     options = RenderOptions(size=(24, 60), antialias=1, depth=3, shadow_grid=2)  # bands of 3 rows
     one_image, one_stats = loop.render(job, options)
@@ -34,9 +36,12 @@ def test_a_band_split_into_waves_renders_the_same_picture(monkeypatch):
     monkeypatch.setattr(loop, "generate_camera_rays",
                         lambda *a: calls.append(a[4]) or generate(*a))
     monkeypatch.setattr(loop, "MAX_WAVE_RAYS", 200)  # 2 rows of 24 pixels of 4 samples
-    image, stats = loop.render(job, options)
+    image, stats = loop.render(job, options, tmp_path / "waves.png")
     assert calls == [2, 1] * 20  # each band of 3 rows in two waves
     np.testing.assert_array_equal(image, one_image)
-    for name in ("primary_rays", "shadow_rays", "reflected_rays", "refracted_rays",
-                 "primitive_tests", "box_tests", "wave_rays"):
+    with Image.open(tmp_path / "waves.png") as png:  # every band's rows written once, in order
+        np.testing.assert_array_equal(np.asarray(png), to_8bit(one_image))
+    # the rays are the same; box and primitive tests may not be, since rays are tested
+    # four at a time and a wave's edge can regroup them (docs/rendering.md, "The loop")
+    for name in ("primary_rays", "shadow_rays", "reflected_rays", "refracted_rays", "wave_rays"):
         assert getattr(stats, name) == getattr(one_stats, name), name
