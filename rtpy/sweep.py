@@ -160,8 +160,9 @@ def format_step(step: Step, unit_seconds: float) -> str:
         errors = "the reference's picture".center(len(_ERRORS))
     else:
         errors = f"{_figure(e.flip)}  {_figure(e.rmse)}  {100 * e.off:6.2f}%"
+    ratio = step.seconds / unit_seconds if unit_seconds > 0 else math.nan  # (a timer's tick)
     return (f"{'-' + step.flag + ' ' + str(step.level):>6}  {step.seconds:8.3f}  "
-            f"{step.seconds / unit_seconds:7.1f}  {step.rays:12,}  {errors}  "
+            f"{ratio:7.1f}  {step.rays:12,}  {errors}  "
             f"{KNOBS[step.flag].describe(step.level)}")
 
 

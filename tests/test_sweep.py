@@ -158,6 +158,7 @@ def test_the_table_keeps_its_columns():
                                    "50.00%"]
     assert "2.5" in rows[1].split() and "the reference's picture" in rows[1]
     assert "123,456,789" in rows[2] and "reference" in rows[2] and "24.0" in rows[2].split()
+    assert S.format_step(steps[0], unit_seconds=0.0).split()[3] == "nan"  # a first level of 0 s
 
 
 def test_the_plot_names_levels_it_cannot_draw():
