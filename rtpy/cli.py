@@ -151,13 +151,13 @@ def _render(args) -> int:
     from .lua.runtime import load_scene
     echo = (lambda *a: None) if args.quiet else print
     jobs = load_scene(args.scene, era=args.era, echo=echo)
-    import numba  # after the scene loaded: a broken scene fails fast
+    from . import jit  # numba, after the scene loaded: a broken scene fails fast
 
     from .render.loop import output_path, render
     from .render.options import RenderOptions
     from .render.progress import Progress
     if args.threads:
-        numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
+        jit.set_threads(args.threads)
     options = RenderOptions(antialias=args.a, depth=args.d, shadow_grid=args.s,
                             partial_writes=not args.f, use_bounds=not args.n, smooth=args.p,
                             size=args.size, output=args.output, quiet=args.quiet)
@@ -243,9 +243,9 @@ def _run_sweeps(args) -> int:
     _writable(args.json)
     _writable(args.plot)
     _writable(args.images, folder=True)
-    import numba
+    from . import jit
     if args.threads:
-        numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
+        jit.set_threads(args.threads)
     base = RenderOptions(antialias=args.a, depth=args.d, shadow_grid=args.s,
                          use_bounds=not args.n, smooth=args.p, size=args.size)
     width, height = args.size or (job.width, job.height)
@@ -260,7 +260,7 @@ def _run_sweeps(args) -> int:
     about = {"scene": job.scene_file, "size": [width, height], "era": job.era,
              "fixed": {"antialias": args.a, "depth": args.d, "shadow_grid": args.s,
                        "smooth": args.p, "use_bounds": not args.n},
-             "runs": args.runs, "threads": numba.get_num_threads()}
+             "runs": args.runs, "threads": jit.threads()}
     sweeps = {}
     for knob in knobs:
         print(f"\n-{knob.flag}: {knob.title}; reference -{knob.flag} {knob.reference} "

@@ -41,3 +41,16 @@ scalar = _njit(error_model="numpy", nogil=True)
 # much as a whole BVH node visit).
 inline_scalar = _njit(error_model="numpy", nogil=True, inline="always")
 kernel = _njit(error_model="numpy", parallel=True, nogil=True)
+
+
+def set_threads(n: int) -> None:
+    """Run kernels on at most n threads (no more than numba started with). Here, so that
+    the command line needs no numba of its own: a file that imports numba is part of
+    every kernel's cache stamp (warm_start.KERNEL_SOURCES), and an edit of it would
+    compile them all again."""
+    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+
+
+def threads() -> int:
+    """The number of threads kernels run on."""
+    return numba.get_num_threads()

@@ -268,7 +268,7 @@ def test_an_edit_of_any_module_with_numba_code_makes_every_cached_kernel_compile
     # machine code of the helper as it was before an edit
     names = {name for name, _ in warm_start._numba_sources()}
     assert {"bvh.py", "render/intersect.py", "shapes/triangle.py", "jit.py"} <= names
-    assert "lua/api.py" not in names and "scene/nodes.py" not in names  # no numba code there
+    assert not names & {"lua/api.py", "scene/nodes.py", "cli.py"}  # no numba code there
     (tmp_path / "cached_kernels.py").write_text(MODULE)
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), PYTHONPATH=str(ROOT))
     env.pop("NUMBA_DISABLE_JIT", None)
