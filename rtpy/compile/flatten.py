@@ -3,18 +3,28 @@
 A node under several parents (instancing) yields one instance per path from the
 root. A geometry node without a material inherits the nearest ancestor's; with
 none at all it gets DEFAULT_MATERIAL (a grey, so a forgotten set_material shows).
+
+A CSG node becomes one instance holding its tree of operands (job.CsgTree), each
+operand an instance in world space. Which material a face of the solid shows
+follows the manual (§3.2: "in difference, the left child always goes up"): a face
+of a primitive shows that primitive's material, except the faces that a
+difference's b cuts into a, which show a's (the material of a's first primitive).
 """
 import numpy as np
 
-from ..scene.job import Instance
-from ..scene.nodes import Material, Node
+from ..scene.job import CsgTree, Instance
+from ..scene.nodes import CSG, NO_PARAMS, Material, Node
 from ..scene.transforms import compose
 
 DEFAULT_MATERIAL = Material((0.5, 0.5, 0.5), (0.0, 0.0, 0.0), 0.0)
 MAX_DEPTH = 256  # a cycle (a node added under itself) would recurse forever
 
 
-class CycleError(ValueError):
+class GraphError(ValueError):
+    """A scene graph that cannot be flattened; reported at the gr.render call."""
+
+
+class CycleError(GraphError):
     pass
 
 
@@ -29,8 +39,48 @@ def _walk(node: Node, parent: np.ndarray, material, era, out, depth):
         raise CycleError(f"node '{node.name}' is its own ancestor (a cycle in add_child)")
     m = parent @ compose(node.ops, era)
     material = node.material or material
-    if node.is_geometry:
+    if node.primitive == CSG:
+        out.append(Instance(node.name, CSG, m, material or DEFAULT_MATERIAL, None, NO_PARAMS,
+                            csg=_csg_tree(node, m, material, era, False, None, depth)))
+    elif node.is_geometry:
         out.append(Instance(node.name, node.primitive, m @ node.primitive_matrix,
                             material or DEFAULT_MATERIAL, node.mesh, node.params))
     for child in node.children:
         _walk(child, m, material, era, out, depth + 1)
+
+
+def _csg_tree(node: Node, m, material, era, inside_out, owner, depth) -> CsgTree:
+    """The tree of CSG node `node`, whose world matrix (its own transforms included)
+    is m. inside_out: it is subtracted an odd number of times; owner: the material
+    its faces show, when a difference above gave them a's."""
+    a, b = node.operands
+    b_owner = owner
+    if node.csg_op == "d" and owner is None:
+        b_owner = _first_material(a, material)
+    return CsgTree(node.csg_op,
+                   _operand(a, m, material, era, inside_out, owner, depth + 1),
+                   _operand(b, m, material, era, inside_out ^ (node.csg_op == "d"), b_owner,
+                            depth + 1))
+
+
+def _operand(node: Node, parent, material, era, inside_out, owner, depth):
+    if depth > MAX_DEPTH:
+        raise CycleError(f"CSG node '{node.name}' is its own operand (a cycle)")
+    if node.children:
+        raise GraphError(f"CSG operand '{node.name}' has children (add_child); an operand "
+                         f"is one primitive or CSG node, so put the children elsewhere")
+    m = parent @ compose(node.ops, era)
+    material = node.material or material
+    if node.primitive == CSG:
+        return _csg_tree(node, m, material, era, inside_out, owner, depth)
+    return Instance(node.name, node.primitive, m @ node.primitive_matrix,
+                    owner or material or DEFAULT_MATERIAL, None, node.params,
+                    inside_out=inside_out)
+
+
+def _first_material(node: Node, material):
+    """The material of the first primitive of an operand (through a's, recursively)."""
+    material = node.material or material
+    if node.primitive == CSG:
+        return _first_material(node.operands[0], material)
+    return material or DEFAULT_MATERIAL

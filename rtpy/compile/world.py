@@ -9,8 +9,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..bvh import BVH, build_bvh
-from ..scene.job import RenderJob
-from ..scene.nodes import BOX, CONE, CYLINDER, MESH, PLANE, SPHERE, TORUS, PlaneLight
+from ..csg import CSG_OPCODE
+from ..scene.job import Instance, RenderJob
+from ..scene.nodes import BOX, CONE, CSG, CYLINDER, MESH, PLANE, SPHERE, TORUS, PlaneLight
 from ..shapes.box import BOX_BOUNDS
 from ..shapes.cone import CONE_BOUNDS
 from ..shapes.cylinder import CYLINDER_BOUNDS
@@ -38,18 +39,26 @@ class Features:
     has_refraction: bool
     has_area_lights: bool
     n_lights: int
+    n_csg: int = 0  # CSG solids: each merges its operands' intervals in intersection
 
 
 @dataclass(frozen=True)
 class World:
     """Arrays of a compiled scene (n instances, m materials, L lights).
 
-    inst_type (n,) int32            SPHERE, BOX, MESH, CYLINDER, CONE, TORUS or PLANE
-    inst_mesh (n,) int32            mesh id for MESH instances, else -1
+    inst_type (n,) int32            SPHERE, BOX, MESH, CYLINDER, CONE, TORUS, PLANE or CSG
+    inst_mesh (n,) int32            mesh id for MESH instances, tree id for CSG, else -1
     inst_material (n,) int32
-    object_from_world (n, 3, 4)     affine inverse of the instance matrix
-    normal_from_object (n, 3, 3)    inverse transpose of its linear part
+    object_from_world (n, 3, 4)     affine inverse of the instance matrix (CSG: identity)
+    normal_from_object (n, 3, 3)    inverse transpose of its linear part, negated for a
+                                    CSG operand seen from inside (Instance.inside_out)
     inst_lo, inst_hi (n, 3)         world-space bounds
+                                    The first n_top instances are the scene's, under the
+                                    top-level BVH; after them come the primitives of CSG
+                                    trees, reached only through their tree.
+    csg_program (c,) int32          every tree in postfix: a primitive's instance (>= 0)
+                                    or an operator (csg.CSG_OPCODE, < 0)
+    csg_start (trees + 1,) int32    tree k is csg_program[csg_start[k]:csg_start[k + 1]]
     inst_params (n, 4)              shape parameters in object space (scene/nodes.py
                                     Node.params): cylinder (base, top radius over the larger),
                                     torus (tube over major radius); zeros otherwise
@@ -90,14 +99,16 @@ class World:
     features: Features
     names: tuple
     inst_params: np.ndarray
+    csg_program: np.ndarray
+    csg_start: np.ndarray
 
     @property
     def geometry(self) -> tuple:
-        """What intersection kernels take: instances, the mesh table (6 arrays), then
-        the instances' shape parameters (index 12)."""
+        """What intersection kernels take: instances, the mesh table (6 arrays), the
+        instances' shape parameters (index 12), then the CSG trees (13, 14)."""
         return ((self.inst_type, self.inst_mesh, self.object_from_world,
                  self.top.bounds, self.top.child, self.top.prim_order) + self.meshes.arrays
-                + (self.inst_params,))
+                + (self.inst_params, self.csg_program, self.csg_start))
 
     @property
     def n_lights(self) -> int:
@@ -105,7 +116,8 @@ class World:
 
 
 def build_world(job: RenderJob) -> World:
-    instances = job.instances
+    n_top = len(job.instances)
+    instances, program, start = _with_csg_operands(job.instances)
     n = len(instances)
     meshes, mesh_ids = [], {}
     materials, material_ids = [], {}
@@ -119,14 +131,18 @@ def build_world(job: RenderJob) -> World:
     for i, inst in enumerate(instances):
         inst_type[i] = inst.primitive
         inst_params[i] = inst.params
+        if inst.primitive == CSG:  # its operands carry their own matrices
+            inst_mesh[i] = (inst_type[:i] == CSG).sum()
         if inst.material not in material_ids:  # materials are shared by identity
             material_ids[inst.material] = len(materials)
             materials.append(inst.material)
         inst_material[i] = material_ids[inst.material]
-        m = inst.world_from_object
+        m = inst.world_from_object if inst.primitive != CSG else np.eye(4)
         inverse = np.linalg.inv(m)
         object_from_world[i] = inverse[:3, :]
-        normal_from_object[i] = inverse[:3, :3].T
+        normal_from_object[i] = (-1.0 if inst.inside_out else 1.0) * inverse[:3, :3].T
+        if inst.primitive == CSG:
+            continue  # bounds from its operands', below
         if inst.primitive == MESH:
             if inst.mesh not in mesh_ids:  # one packed copy per mesh, shared by instances
                 mesh_ids[inst.mesh] = len(meshes)
@@ -137,6 +153,9 @@ def build_world(job: RenderJob) -> World:
         else:
             lo, hi = map(np.array, canonical_bounds(inst.primitive, inst_params[i]))
         inst_lo[i], inst_hi[i] = transform_bounds(m, lo, hi)
+    for i in np.flatnonzero(inst_type[:n_top] == CSG):
+        tree = program[start[inst_mesh[i]]:start[inst_mesh[i] + 1]]
+        inst_lo[i], inst_hi[i] = _csg_bounds(tree, inst_lo, inst_hi)
     lights = job.lights
     area = [isinstance(lt, PlaneLight) for lt in lights]
     corner = np.array([lt.p1 if a else lt.position for lt, a in zip(lights, area)], float).reshape(-1, 3)
@@ -150,7 +169,7 @@ def build_world(job: RenderJob) -> World:
     # then the shape's own test or its mesh's tree) costs several box tests, which the
     # SAH's unit costs do not know; leaves of up to 8 made a ray test every instance of a
     # leaf it entered (docs/bvh.md, "The top level")
-    top = build_bvh(inst_lo, inst_hi, max_leaf=1)
+    top = build_bvh(inst_lo[:n_top], inst_hi[:n_top], max_leaf=1)
     return World(
         inst_type, inst_mesh, inst_material, object_from_world, normal_from_object,
         inst_lo, inst_hi, top,
@@ -165,10 +184,52 @@ def build_world(job: RenderJob) -> World:
         pack_meshes(meshes),
         Features(has_reflection=bool((reflective > 0).any()),
                  has_refraction=bool((refractive > 0).any()),
-                 has_area_lights=any(area), n_lights=len(lights)),
+                 has_area_lights=any(area), n_lights=len(lights),
+                 n_csg=int((inst_type[:n_top] == CSG).sum())),
         tuple(inst.name for inst in instances),
-        inst_params,
+        inst_params, program, start,
     )
+
+
+def _with_csg_operands(scene: tuple) -> tuple[list, np.ndarray, np.ndarray]:
+    """The scene's instances followed by every CSG tree's primitives, and the trees in
+    postfix (World.csg_program, csg_start)."""
+    instances, program, start = list(scene), [], [0]
+    for inst in scene:
+        if inst.primitive == CSG:
+            _postfix(inst.csg, instances, program)
+            start.append(len(program))
+    return instances, np.array(program, np.int32), np.array(start, np.int32)
+
+
+def _postfix(node, instances: list, program: list) -> None:
+    if isinstance(node, Instance):
+        program.append(len(instances))
+        instances.append(node)
+        return
+    _postfix(node.a, instances, program)
+    _postfix(node.b, instances, program)
+    program.append(CSG_OPCODE[node.op])
+
+
+def _csg_bounds(tree: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple:
+    """World bounds of a CSG tree (postfix): of a union, both operands'; of an
+    intersection, their overlap (a point if there is none: the solid is empty); of
+    a - b, a's."""
+    stack = []
+    for code in tree:
+        if code >= 0:
+            stack.append((lo[code], hi[code]))
+            continue
+        (b_lo, b_hi), (a_lo, a_hi) = stack.pop(), stack.pop()
+        if code == CSG_OPCODE["u"]:
+            stack.append((np.minimum(a_lo, b_lo), np.maximum(a_hi, b_hi)))
+        elif code == CSG_OPCODE["i"]:
+            o_lo = np.maximum(a_lo, b_lo)
+            stack.append((o_lo, np.maximum(o_lo, np.minimum(a_hi, b_hi))))
+        else:
+            stack.append((a_lo, a_hi))
+    return stack.pop()
 
 
 def transform_bounds(m: np.ndarray, lo, hi) -> tuple[np.ndarray, np.ndarray]:

@@ -7,11 +7,12 @@ Each function takes the raw Lua arguments, checks them (args.py) and returns
 import numpy as np
 
 from ..compile.flatten import flatten
+from ..csg import MAX_CSG_PRIMITIVES
 from ..scene import transforms
 from ..scene.camera import Camera
 from ..scene.job import RenderJob
-from ..scene.nodes import (BOX, CONE, CYLINDER, MESH, PLANE, SPHERE, TORUS, Material, MeshData,
-                           Node, PlaneLight, PointLight)
+from ..scene.nodes import (BOX, CONE, CSG, CSG_OPS, CYLINDER, MESH, PLANE, SPHERE, TORUS,
+                           Material, MeshData, Node, PlaneLight, PointLight)
 from ..scene.obj import ObjError, read_obj, triangulate
 from . import args as a
 from .args import ArgError
@@ -29,7 +30,7 @@ class GrApi:
 
     FUNCTIONS = ("node", "joint", "sphere", "cube", "nh_sphere", "nh_box", "mesh",
                  "material", "light", "render", "rr_material", "planelight",
-                 "cylinder", "cone", "torus", "plane")
+                 "cylinder", "cone", "torus", "plane", "csg")
     METHODS = {
         "node": ("add_child", "set_material", "translate", "scale", "rotate", "render"),
         "material": (),
@@ -111,6 +112,32 @@ class GrApi:
     def plane(self, where, *args):
         a.count(args, ["name"])
         return "node", Node(a.string(args[0], a.label(1, "name")), primitive=PLANE)
+
+    def csg(self, where, *args):
+        """A boolean of two solids: 'u' union, 'i' intersection, 'd' difference (a
+        minus b). Operands are geometry nodes of primitives other than meshes (a mesh
+        need not be closed, so it has no inside), or CSG nodes."""
+        a.count(args, ["name", "op", "a", "b"])
+        name = a.string(args[0], a.label(1, "name"))
+        op = a.string(args[1], a.label(2, "op")).lower()
+        if op not in CSG_OPS:
+            raise ArgError(f"argument 2 (op) must be 'u' (union), 'i' (intersection) or "
+                           f"'d' (difference), got {op!r}")
+        operands = []
+        for i, what in ((3, "a"), (4, "b")):
+            node = a.instance_of(args[i - 1], Node, a.label(i, what), "a primitive or CSG node")
+            if node.primitive is None:
+                raise ArgError(f"{a.label(i, what)} must be a primitive or CSG node, got the "
+                               f"transform node '{node.name}'")
+            if node.primitive == MESH:
+                raise ArgError(f"{a.label(i, what)} is the mesh '{node.name}': a mesh has no "
+                               f"inside that CSG could rely on; use solid primitives")
+            operands.append(node)
+        primitives = sum(_primitives(node) for node in operands)
+        if primitives > MAX_CSG_PRIMITIVES:
+            raise ArgError(f"the solid would have {primitives} primitives; a CSG tree may have "
+                           f"at most {MAX_CSG_PRIMITIVES}")
+        return "node", Node(name, primitive=CSG, csg_op=op, operands=tuple(operands))
 
     def mesh(self, where, *args):
         if len(args) == 2:
@@ -255,3 +282,8 @@ class GrApi:
     def node_render(self, node, *args):
         a.count(args, self.RENDER_ARGS[1:])
         return self._render(node, args, first=1)
+
+
+def _primitives(node: Node) -> int:
+    """How many primitives a CSG operand holds."""
+    return sum(map(_primitives, node.operands)) if node.primitive == CSG else 1

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import lupa.lua54 as lupa
 
-from ..compile.flatten import CycleError
+from ..compile.flatten import GraphError
 from ..scene.job import RenderJob
 from .api import GrApi
 from .args import ArgError
@@ -56,14 +56,14 @@ def _host(lua, api: GrApi, sandbox: Sandbox, echo, where: list, chunks: list):
     def call_gr(name, where, *args):
         try:
             kind, obj = getattr(api, name)(where, *args)
-        except (ArgError, PermissionError, CycleError) as e:
+        except (ArgError, PermissionError, GraphError) as e:
             return False, f"gr.{name}: {e}", None
         return True, kind, obj
 
     def call_method(kind, name, obj, *args):
         try:
             result = getattr(api, f"{kind}_{name}")(obj, *args)
-        except (ArgError, PermissionError, CycleError) as e:
+        except (ArgError, PermissionError, GraphError) as e:
             return False, f"{kind} '{obj.name}':{name}: {e}", None
         return (True,) + (result or (None, None))
 

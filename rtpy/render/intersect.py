@@ -12,14 +12,16 @@ import math
 import numpy as np
 from numba import prange
 
+from ..csg import csg_hit
 from ..jit import inline_scalar, kernel, scalar
-from ..scene.nodes import BOX, CONE, CYLINDER, MESH, PLANE, SPHERE, TORUS
+from ..scene.nodes import BOX, CONE, CSG, CYLINDER, MESH, PLANE, SPHERE, TORUS
 from ..shapes.box import intersect_box
 from ..shapes.cone import intersect_cone
 from ..shapes.cylinder import intersect_cylinder
 from ..shapes.plane import intersect_plane
 from ..shapes.sphere import intersect_sphere
 from ..shapes.torus import intersect_torus
+from ..shapes.transform import to_object
 from ..bvh import (LEAF_BITS, PACKET, TIE_WIDEN, TIES_LOSE, TIES_WIN, _coherent,
                    _new_stack_f64, _new_stack_i32,
                    _packet_step, _packet_walk, _pop_masked, _rays_to_trace, _setup_box_record,
@@ -28,18 +30,6 @@ from ..bvh import (LEAF_BITS, PACKET, TIE_WIDEN, TIES_LOSE, TIES_WIN, _coherent,
 from .records import HitBatch, RayBatch
 
 INF = math.inf
-
-
-@inline_scalar
-def to_object(ofw, i, ox, oy, oz, dx, dy, dz):
-    """The ray in instance i's object space (direction not normalised, so t is kept)."""
-    m = ofw[i]
-    return (m[0, 0] * ox + m[0, 1] * oy + m[0, 2] * oz + m[0, 3],
-            m[1, 0] * ox + m[1, 1] * oy + m[1, 2] * oz + m[1, 3],
-            m[2, 0] * ox + m[2, 1] * oy + m[2, 2] * oz + m[2, 3],
-            m[0, 0] * dx + m[0, 1] * dy + m[0, 2] * dz,
-            m[1, 0] * dx + m[1, 1] * dy + m[1, 2] * dz,
-            m[2, 0] * dx + m[2, 1] * dy + m[2, 2] * dz)
 
 
 @inline_scalar
@@ -64,6 +54,21 @@ def intersect_shape(kind, params, i, px, py, pz, qx, qy, qz, t_max):
 
 
 @inline_scalar
+def intersect_solid(geometry, i, ox, oy, oz, dx, dy, dz, t_max):
+    """Nearest hit (t, part, primitive tests) in (0, t_max) of instance i, a primitive
+    other than a mesh or a CSG solid (its part is then csg.csg_hit's prim), with the
+    ray in world space."""
+    inst_type, ofw, params = geometry[0], geometry[2], geometry[12]
+    if inst_type[i] == CSG:
+        t, part, _, tests = csg_hit(inst_type, ofw, params, geometry[13], geometry[14],
+                                    geometry[1][i], ox, oy, oz, dx, dy, dz, 0.0, t_max)
+        return t, part, tests
+    px, py, pz, qx, qy, qz = to_object(ofw, i, ox, oy, oz, dx, dy, dz)
+    t, part = intersect_shape(inst_type[i], params, i, px, py, pz, qx, qy, qz, t_max)
+    return t, part, 1
+
+
+@inline_scalar
 def intersect_instance(geometry, use_bounds, first_hit, i, ox, oy, oz, dx, dy, dz, t_max,
                        ties_win, t_cull):
     """Nearest hit of instance i in (0, t_max), or at t_max too when `ties_win`:
@@ -75,11 +80,10 @@ def intersect_instance(geometry, use_bounds, first_hit, i, ox, oy, oz, dx, dy, d
     limit widened for ties); `_takes` sorts it out."""
     inst_type, inst_mesh, ofw = geometry[0], geometry[1], geometry[2]
     node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[6:12]
-    px, py, pz, qx, qy, qz = to_object(ofw, i, ox, oy, oz, dx, dy, dz)
     if inst_type[i] != MESH:
-        t, part = intersect_shape(inst_type[i], geometry[12], i, px, py, pz, qx, qy, qz,
-                                  t_max * TIE_WIDEN)
-        return t, part, 0.0, 0.0, 0, 1, (t if t < INF else t_cull)
+        t, part, tests = intersect_solid(geometry, i, ox, oy, oz, dx, dy, dz, t_max * TIE_WIDEN)
+        return t, part, 0.0, 0.0, 0, tests, (t if t < INF else t_cull)
+    px, py, pz, qx, qy, qz = to_object(ofw, i, ox, oy, oz, dx, dy, dz)
     mesh = inst_mesh[i]
     if first_hit:  # any triangle will do; t = 0 stands for "somewhere before t_max"
         if use_bounds:
@@ -134,11 +138,11 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
     With bounds, the ray walks the top-level BVH over the instances' world
     bounds (near child first, subtrees beyond the closest hit skipped); with -n
     it tries every instance."""
-    inst_type, top_bounds, top_child, top_order = geometry[0], geometry[3], geometry[4], geometry[5]
+    top_bounds, top_child, top_order = geometry[3], geometry[4], geometry[5]
     best_t, best_i, best_prim, best_b1, best_b2 = t_max, -1, -1, 0.0, 0.0
     t_cull = t_max  # boxes beyond it are skipped: best_t plus its error bound (bvh.mesh_closest)
     box_tests, prim_tests = 0, 0
-    n = inst_type.shape[0]
+    n = top_order.shape[0]  # the scene's instances (CSG primitives come after them)
     ix, iy, iz, nx, ny, nz, _, _, _ = _slab_setup(dx, dy, dz)
     stack_ref, stack_t = _new_stack_i32(), _new_stack_f64()
     sp, first, count = 0, 0, 0
@@ -195,7 +199,6 @@ def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, pri
     visits); primitive tests only for the rays that met the primitive."""
     inst_type, inst_mesh, ofw, top_bounds, top_child, top_order = geometry[:6]
     node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[6:12]
-    params = geometry[12]
     f = _new_stack_f64()    # world-space records of the rays (bvh._setup_box_record), ...
     g = _new_stack_i32()
     fo = _new_stack_f64()   # ... and the same rays in a mesh instance's object space
@@ -218,7 +221,7 @@ def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, pri
     active = _rays_to_trace(t_max, r0)
     todo = active
     hit = 0  # with first_hit: the rays done
-    found = inst_type.shape[0] > 0 and active != 0
+    found = top_order.shape[0] > 0 and active != 0
     while found:
         if ref >= 0:
             n_box += 4
@@ -266,12 +269,10 @@ def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, pri
                         continue
                     r = r0 + q
                     b = 16 * q
-                    prim_tests[r] += 1
-                    px, py, pz, qx, qy, qz = to_object(
-                        ofw, i, origin[r, 0], origin[r, 1], origin[r, 2],
-                        direction[r, 0], direction[r, 1], direction[r, 2])
-                    tq, pq = intersect_shape(inst_type[i], params, i, px, py, pz, qx, qy, qz,
-                                             f[b + 12] * TIE_WIDEN)
+                    tq, pq, tests = intersect_solid(geometry, i, origin[r, 0], origin[r, 1],
+                                                    origin[r, 2], direction[r, 0], direction[r, 1],
+                                                    direction[r, 2], f[b + 12] * TIE_WIDEN)
+                    prim_tests[r] += tests
                     if (tq < f[b + 12]) if first_hit else _takes(tq, i, f[b + 12], inst[r]):
                         f[b + 12] = 0.0 if first_hit else tq
                         f[b + 15] = f[b + 12]

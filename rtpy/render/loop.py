@@ -55,6 +55,7 @@ def render(job: RenderJob, options: RenderOptions = RenderOptions(), path: Path 
     width, height = options.size or (job.width, job.height)
     with stats.stage("compile_world"):
         world = build_world(job)
+    stats.csg_solids = world.features.n_csg
     stages = Stages.plan(world, options)
     side = samples_per_side(options.antialias)
     image = np.zeros((height, width, 3))

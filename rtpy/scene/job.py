@@ -12,7 +12,9 @@ class Instance:
     """One primitive placed in the world (a path from the root to a geometry node).
 
     world_from_object (4, 4); params: the shape's 4 parameters (nodes.Node.params);
-    mesh is set only for primitive == MESH.
+    mesh is set only for primitive == MESH, csg only for primitive == CSG (its
+    operands' instances, each in world space). inside_out: a CSG operand that an odd
+    number of differences subtract, whose faces the solid sees from inside.
     """
     name: str
     primitive: int
@@ -20,6 +22,17 @@ class Instance:
     material: Material
     mesh: MeshData | None
     params: tuple
+    csg: "CsgTree | None" = None
+    inside_out: bool = False
+
+
+@dataclass(frozen=True)
+class CsgTree:
+    """A boolean of two solids (gr.csg): op 'u', 'i' or 'd' (a minus b); a and b are
+    Instances (the primitives) or CsgTrees."""
+    op: str
+    a: "Instance | CsgTree"
+    b: "Instance | CsgTree"
 
 
 @dataclass(frozen=True)

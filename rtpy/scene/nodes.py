@@ -8,9 +8,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-SPHERE, BOX, MESH, CYLINDER, CONE, TORUS, PLANE = 0, 1, 2, 3, 4, 5, 6
+SPHERE, BOX, MESH, CYLINDER, CONE, TORUS, PLANE, CSG = 0, 1, 2, 3, 4, 5, 6, 7
 PRIMITIVE_NAMES = {SPHERE: "sphere", BOX: "box", MESH: "mesh", CYLINDER: "cylinder",
-                   CONE: "cone", TORUS: "torus", PLANE: "plane"}
+                   CONE: "cone", TORUS: "torus", PLANE: "plane", CSG: "CSG"}
+CSG_OPS = {"u": "union", "i": "intersection", "d": "difference"}
 NO_PARAMS = (0.0, 0.0, 0.0, 0.0)
 
 
@@ -75,6 +76,10 @@ class Node:
     #   TORUS    (tube radius / major radius,); the major radius is a scale.
     params: tuple = NO_PARAMS
     mesh: MeshData | None = None
+    # gr.csg: primitive CSG, op 'u', 'i' or 'd' (CSG_OPS), operands (a, b): geometry
+    # nodes of solid primitives or CSG nodes, each with its own transforms
+    csg_op: str | None = None
+    operands: tuple = ()
 
     @property
     def is_geometry(self) -> bool:

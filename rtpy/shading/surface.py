@@ -10,8 +10,9 @@ import math
 import numpy as np
 from numba import prange
 
+from ..csg import PART_SLOTS
 from ..jit import kernel, scalar
-from ..scene.nodes import BOX, CONE, CYLINDER, MESH, PLANE, TORUS
+from ..scene.nodes import BOX, CONE, CSG, CYLINDER, MESH, PLANE, TORUS
 from ..shapes.box import box_normal
 from ..shapes.cone import cone_normal
 from ..shapes.cylinder import cylinder_normal
@@ -82,12 +83,15 @@ def _frame_kernel(index, origin, direction, t, inst, prim, b1, b2,
     for s in prange(index.shape[0]):
         r = index[s]
         i = inst[r]
+        part = prim[r]
+        if inst_type[i] == CSG:  # the solid's primitive that was hit, and its part
+            i, part = part // PART_SLOTS, part % PART_SLOTS
         dx, dy, dz = direction[r, 0], direction[r, 1], direction[r, 2]
         px = origin[r, 0] + t[r] * dx
         py = origin[r, 1] + t[r] * dy
         pz = origin[r, 2] + t[r] * dz
         gx, gy, gz, sx, sy, sz = object_normal(
-            inst_type[i], ofw, i, prim[r], b1[r], b2[r], vertices, triangles, tri_offset,
+            inst_type[i], ofw, i, part, b1[r], b2[r], vertices, triangles, tri_offset,
             inst_mesh[i], corner_normals, smooth, px, py, pz, params)
         m = nfo[i]
         gx, gy, gz = _normalise(m[0, 0] * gx + m[0, 1] * gy + m[0, 2] * gz,

@@ -6,7 +6,7 @@ import pytest
 
 from rtpy.compile.flatten import DEFAULT_MATERIAL
 from rtpy.scene import transforms as tf
-from rtpy.scene.nodes import BOX, MESH, SPHERE
+from rtpy.scene.nodes import BOX, CSG, MESH, SPHERE
 
 from ..conftest import MODERN, OLD, needs_corpus, run_scene, scene_error, write_scene
 
@@ -354,3 +354,68 @@ def test_corpus_mesh_tables_and_obj_files_agree():
         a, b = old[name].mesh, new[name].mesh
         assert len(a.triangles) == len(b.triangles)
         np.testing.assert_allclose(np.sort(a.vertices, axis=0), np.sort(b.vertices, axis=0), atol=1e-6)
+
+
+# -- gr.csg --------------------------------------------------------------------------------
+
+def test_csg_is_one_instance_holding_its_operands_in_world_space(tmp_path):
+    """Each operand keeps its own transforms under the CSG node's; a face shows its own
+    primitive's material, or the CSG node's; b of a difference is turned inside out and
+    shows a's material (the manual: "the left child always goes up")."""
+    body = ("red = gr.material({1, 0, 0}, {0, 0, 0}, 1)\nblue = gr.material({0, 0, 1}, {0, 0, 0}, 1)\n"
+            "grey = gr.material({0.5, 0.5, 0.5}, {0, 0, 0}, 1)\n"
+            "a = gr.sphere('a')\na:set_material(red)\n"
+            "b = gr.cube('b')\nb:set_material(blue)\nb:translate(1, 0, 0)\n"
+            "c = gr.nh_sphere('c', {0, 2, 0}, 0.5)\n"
+            "d = gr.csg('d', 'd', a, b)\n"
+            "u = gr.csg('u', 'U', d, c)\nu:set_material(grey)\nu:translate(0, 0, -3)\n"
+            "root:add_child(u)\n")
+    (solid,) = instances(tmp_path, body)
+    assert solid.primitive == CSG and solid.csg.op == "u" and solid.csg.a.op == "d"
+    a, b, c = solid.csg.a.a, solid.csg.a.b, solid.csg.b
+    assert (a.primitive, b.primitive, c.primitive) == (SPHERE, BOX, SPHERE)
+    assert np.allclose(a.world_from_object, tf.translation(0, 0, -3))
+    assert np.allclose(b.world_from_object, tf.translation(1, 0, -3))
+    assert np.allclose(c.world_from_object, tf.translation(0, 2, -3) @ tf.scaling(0.5, 0.5, 0.5))
+    assert (a.material.kd, b.material.kd, c.material.kd) == ((1, 0, 0), (1, 0, 0), (0.5, 0.5, 0.5))
+    assert (a.inside_out, b.inside_out, c.inside_out) == (False, True, False)
+
+
+def test_csg_subtracted_twice_faces_outward_again(tmp_path):
+    body = ("a = gr.sphere('a')\nb = gr.sphere('b')\nc = gr.sphere('c')\n"
+            "root:add_child(gr.csg('x', 'd', a, gr.csg('y', 'd', b, c)))\n")
+    (solid,) = instances(tmp_path, body)
+    assert (solid.csg.a.inside_out, solid.csg.b.a.inside_out, solid.csg.b.b.inside_out) == (
+        False, True, False)
+
+
+@pytest.mark.parametrize("body, message", [
+    ("a = gr.sphere('a')\nx = gr.csg('x', 'x', a, a)\n",
+     "2: gr.csg: argument 2 (op) must be 'u' (union), 'i' (intersection) or 'd' (difference), got 'x'"),
+    ("a = gr.sphere('a')\nn = gr.node('n')\nx = gr.csg('x', 'u', a, n)\n",
+     "3: gr.csg: argument 4 (b) must be a primitive or CSG node, got the transform node 'n'"),
+    ("m = gr.mesh('m', {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, {{0, 1, 2}})\na = gr.sphere('a')\n"
+     "x = gr.csg('x', 'i', m, a)\n",
+     "3: gr.csg: argument 3 (a) is the mesh 'm': a mesh has no inside that CSG could rely on; "
+     "use solid primitives"),
+    ("a = gr.sphere('a')\nx = gr.csg('x', 'u', a)\n",
+     "2: gr.csg: expects 4 arguments (name, op, a, b), got 3"),
+    ("x = gr.sphere('a')\nfor i = 1, 6 do x = gr.csg('x', 'u', x, x) end\n",
+     "2: gr.csg: the solid would have 64 primitives; a CSG tree may have at most 32"),
+])
+def test_csg_arguments_are_checked(tmp_path, body, message):
+    assert error(tmp_path, body) == message
+
+
+def test_csg_of_32_primitives_is_allowed(tmp_path):
+    body = "x = gr.sphere('a')\nfor i = 1, 5 do x = gr.csg('x', 'u', x, x) end\nroot:add_child(x)\n"
+    (solid,) = instances(tmp_path, body)
+    assert solid.primitive == CSG
+
+
+def test_csg_operand_with_children_is_reported_at_the_render_call(tmp_path):
+    body = ("a = gr.sphere('a')\nb = gr.sphere('b')\na:add_child(gr.cube('c'))\n"
+            "root = gr.node('root')\nroot:add_child(gr.csg('x', 'u', a, b))\n")
+    message = error(tmp_path, body + "gr.render(root, 'out.png', 8, 8, " + CAMERA + ")\n")
+    assert message == ("6: gr.render: CSG operand 'a' has children (add_child); an operand is "
+                       "one primitive or CSG node, so put the children elsewhere")

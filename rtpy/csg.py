@@ -1,0 +1,162 @@
+"""CSG: where a ray crosses the surface of a boolean of solids (gr.csg).
+
+A tree's primitives are closed solids (a plane is one of zero thickness). Along the
+whole line of the ray, each primitive's crossings (shapes/*: `*_hits`, ascending, an
+even number) are gathered and sorted, and the line is swept from t = -inf, where the
+point is outside everything, keeping a bitmask of the primitives it is inside: each
+crossing flips its primitive's bit. Whether the point is inside the solid is the
+tree evaluated on that mask (`contains`), so membership is decided by crossing
+parity, never by how many ENTER or EXIT events came before: a ray that starts inside
+an operand (a camera in the solid, a ray spawned on its surface) is handled like any
+other, since crossings behind the origin count too (NUMERICS.md §6.3).
+
+Crossings closer together than τ = CSG_TAU · (|o|∞ + |t| |d|∞) form one cluster,
+treated as a single point (regularised booleans, NUMERICS.md §6.1): the solid's
+state is compared before and after the whole cluster, so flush faces (a cutter level
+with a face, two boxes side by side) neither flicker nor leave slivers, and a
+tangent graze (a double root) or a plane's crossing enters and leaves at once. A
+cluster where the point is outside the solid on both sides, but inside it when every
+primitive the cluster touches counts as containing it (a zero-thickness part: a
+plane in a union, or a plane cut by an intersection), is a two-sided sheet, as a
+plane alone is.
+
+docs/csg.md explains the choices and how they are tested.
+"""
+import math
+
+from .bvh import _new_stack_f64, _new_stack_i32
+from .jit import scalar
+from .scene.nodes import BOX, CONE, CYLINDER, PLANE, SPHERE, TORUS
+from .shapes.box import box_hits
+from .shapes.cone import cone_hits
+from .shapes.cylinder import cylinder_hits
+from .shapes.plane import plane_hits
+from .shapes.sphere import sphere_hits
+from .shapes.torus import torus_hits
+from .shapes.transform import to_object
+
+INF = math.inf
+UNION, INTERSECTION, DIFFERENCE = -1, -2, -3
+ENTERS, LEAVES, SHEET = 1, -1, 0  # which way a crossing goes
+CSG_OPCODE = {"u": UNION, "i": INTERSECTION, "d": DIFFERENCE}
+# a hit on a CSG solid names the primitive hit and its part: prim = instance·8 + part
+PART_SLOTS = 8
+# crossings of one tree are kept on the stack (bvh's 128-entry arrays), at most 4 per
+# primitive (a torus), and the inside-mask is one int64
+MAX_CSG_PRIMITIVES = 32
+# crossings closer than this, relative to the size of o + t d, are one point: ~1e7
+# times their rounding error, as the spawn offset (shading/surface.py)
+CSG_TAU = 1e-9
+
+
+@scalar
+def primitive_hits(kind, params, ofw, i, ox, oy, oz, dx, dy, dz):
+    """Every crossing of the world-space line o + t d with primitive instance i:
+    (n, t0..t3, part0..part3), ascending (the `*_hits` of shapes/)."""
+    px, py, pz, qx, qy, qz = to_object(ofw, i, ox, oy, oz, dx, dy, dz)
+    if kind == SPHERE:
+        return sphere_hits(px, py, pz, qx, qy, qz)
+    if kind == BOX:
+        return box_hits(px, py, pz, qx, qy, qz)
+    if kind == CYLINDER:
+        return cylinder_hits(px, py, pz, qx, qy, qz, params[i, 0], params[i, 1])
+    if kind == CONE:
+        return cone_hits(px, py, pz, qx, qy, qz)
+    if kind == TORUS:
+        return torus_hits(px, py, pz, qx, qy, qz, params[i, 0])
+    if kind == PLANE:
+        return plane_hits(px, py, pz, qx, qy, qz)
+    return 0, INF, INF, INF, INF, -1, -1, -1, -1
+
+
+@scalar
+def contains(program, first, last, inside):
+    """Is a point in the tree program[first:last] (postfix), given `inside`, the bitmask
+    of its primitives (numbered in program order) that the point is in? The operands
+    are a stack of bits in one integer, the top in bit 0."""
+    stack = 0
+    leaf = 0
+    for k in range(first, last):
+        code = program[k]
+        if code >= 0:
+            stack = (stack << 1) | ((inside >> leaf) & 1)
+            leaf += 1
+            continue
+        b = stack & 1
+        a = (stack >> 1) & 1
+        stack >>= 2
+        if code == UNION:
+            r = a | b
+        elif code == INTERSECTION:
+            r = a & b
+        else:
+            r = a & (1 - b)
+        stack = (stack << 1) | r
+    return stack & 1
+
+
+@scalar
+def csg_hit(inst_type, ofw, params, program, start, tree, ox, oy, oz, dx, dy, dz,
+            t_from, t_max):
+    """The first crossing of the ray with the surface of CSG tree `tree` in
+    (t_from, t_max): (t, prim, side, primitive tests), prim = the primitive's
+    instance · PART_SLOTS + its part, side ENTERS, LEAVES or SHEET; (inf, -1, SHEET,
+    tests) if none."""
+    ts = _new_stack_f64()      # crossings, ascending
+    codes = _new_stack_i32()   # their primitive (number in the tree) · PART_SLOTS + part
+    leaf_inst = _new_stack_i32()
+    first, last = start[tree], start[tree + 1]
+    ne, leaves = 0, 0
+    for k in range(first, last):
+        i = program[k]
+        if i < 0:
+            continue
+        leaf_inst[leaves] = i
+        n, t0, t1, t2, t3, k0, k1, k2, k3 = primitive_hits(inst_type[i], params, ofw, i,
+                                                            ox, oy, oz, dx, dy, dz)
+        for j in range(n):
+            t = t0 if j == 0 else (t1 if j == 1 else (t2 if j == 2 else t3))
+            part = k0 if j == 0 else (k1 if j == 1 else (k2 if j == 2 else k3))
+            p = ne  # insertion: the lists are short
+            while p > 0 and ts[p - 1] > t:
+                ts[p] = ts[p - 1]
+                codes[p] = codes[p - 1]
+                p -= 1
+            ts[p] = t
+            codes[p] = leaves * PART_SLOTS + part
+            ne += 1
+        leaves += 1
+    size_o = max(abs(ox), abs(oy), abs(oz))
+    size_d = max(abs(dx), abs(dy), abs(dz))
+    inside = 0       # the primitives the point is in
+    was = 0          # is it in the solid
+    e = 0
+    while e < ne and ts[e] < t_max:
+        f = e + 1    # the cluster: crossings within τ of the one before
+        while f < ne and ts[f] - ts[f - 1] <= CSG_TAU * (size_o + abs(ts[f]) * size_d):
+            f += 1
+        touched = inside  # the primitives the point is in before the cluster or meets in it
+        surface = -1      # the crossing where the solid's state last changed
+        now = was
+        for j in range(e, f):
+            bit = 1 << (codes[j] // PART_SLOTS)
+            inside ^= bit
+            touched |= bit
+            v = contains(program, first, last, inside)
+            if v != now:
+                surface, now = j, v
+        side = ENTERS if now == 1 else LEAVES
+        if now == was:
+            surface = -1
+            # outside on both sides, but the closure of the solid is met: a sheet
+            if was == 0 and contains(program, first, last, touched):
+                surface, side = e, SHEET
+        was = now
+        if surface >= 0 and ts[surface] > t_from:
+            if ts[surface] >= t_max:
+                break
+            c = codes[surface]
+            return (ts[surface], leaf_inst[c // PART_SLOTS] * PART_SLOTS + c % PART_SLOTS,
+                    side, leaves)
+        e = f
+    return INF, -1, SHEET, leaves
