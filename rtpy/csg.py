@@ -15,10 +15,11 @@ treated as a single point (regularised booleans, NUMERICS.md §6.1): the solid's
 state is compared before and after the whole cluster, so flush faces (a cutter level
 with a face, two boxes side by side) neither flicker nor leave slivers, and a
 tangent graze (a double root) or a plane's crossing enters and leaves at once. A
-cluster where the point is outside the solid on both sides, but inside it when every
-primitive the cluster touches counts as containing it (a zero-thickness part: a
-plane in a union, or a plane cut by an intersection), is a two-sided sheet, as a
-plane alone is.
+cluster where the point is outside the solid on both sides, but inside it on both
+sides if the primitives the cluster enters and leaves at once (a plane, a graze)
+counted as containing it, is a two-sided sheet, as a plane alone is: a plane in a
+union, or the disc a ball cuts from a plane. Two solids that only touch have an
+empty intersection.
 
 docs/csg.md explains the choices and how they are tested.
 """
@@ -44,9 +45,10 @@ PART_SLOTS = 8
 # crossings of one tree are kept on the stack (bvh's 128-entry arrays), at most 4 per
 # primitive (a torus), and the inside-mask is one int64
 MAX_CSG_PRIMITIVES = 32
-# crossings closer than this, relative to the size of o + t d, are one point: ~1e7
-# times their rounding error, as the spawn offset (shading/surface.py)
-CSG_TAU = 1e-9
+# crossings closer than this, relative to the size of o + t d, are one point: some
+# thousands of times their rounding error (NUMERICS.md §6.1: above ~1e3 u), so that
+# walls of 1e-6 stay walls when seen from 1e4 away
+CSG_TAU = 1e-12
 
 
 @scalar
@@ -135,22 +137,30 @@ def csg_hit(inst_type, ofw, params, program, start, tree, ox, oy, oz, dx, dy, dz
         f = e + 1    # the cluster: crossings within τ of the one before
         while f < ne and ts[f] - ts[f - 1] <= CSG_TAU * (size_o + abs(ts[f]) * size_d):
             f += 1
-        touched = inside  # the primitives the point is in before the cluster or meets in it
-        surface = -1      # the crossing where the solid's state last changed
+        before = inside
+        surface = -1  # the crossing where the solid's state last changed
         now = was
         for j in range(e, f):
-            bit = 1 << (codes[j] // PART_SLOTS)
-            inside ^= bit
-            touched |= bit
+            inside ^= 1 << (codes[j] // PART_SLOTS)
             v = contains(program, first, last, inside)
             if v != now:
                 surface, now = j, v
         side = ENTERS if now == 1 else LEAVES
         if now == was:
             surface = -1
-            # outside on both sides, but the closure of the solid is met: a sheet
-            if was == 0 and contains(program, first, last, touched):
-                surface, side = e, SHEET
+        if now == 0 and was == 0:
+            # a sheet: primitives the cluster enters and leaves at once (a plane, a graze)
+            # that hold the point in the solid on both sides of it
+            paired = 0
+            for j in range(e, f):
+                paired |= 1 << (codes[j] // PART_SLOTS)
+            paired &= ~(before ^ inside)
+            if (paired != 0 and contains(program, first, last, before | paired)
+                    and contains(program, first, last, inside | paired)):
+                for j in range(e, f):
+                    if (paired >> (codes[j] // PART_SLOTS)) & 1:
+                        surface, side = j, SHEET
+                        break
         was = now
         if surface >= 0 and ts[surface] > t_from:
             if ts[surface] >= t_max:

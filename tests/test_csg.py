@@ -14,6 +14,7 @@ from rtpy.scene.camera import Camera
 from rtpy.scene.job import RenderJob
 from rtpy.scene.nodes import BOX, CONE, CSG, CYLINDER, PLANE, SPHERE, TORUS, Node
 from rtpy.scene.transforms import rotation, scaling, translation
+from rtpy.shading.surface import SPAWN_OFFSET, object_normal
 
 INF = math.inf
 SOLIDS = (SPHERE, BOX, CYLINDER, CONE, TORUS)
@@ -235,55 +236,101 @@ def test_the_boolean_identities_hold_exactly(a, b, c, line):
 @settings(max_examples=100, deadline=None)
 @given(primitives(), primitives(), lines())
 def test_a_minus_b_lies_within_a_and_outside_b(a, b, line):
-    """A − B ⊆ A: every span of the difference is inside A's and outside B's."""
+    """A − B ⊆ A: the middle of every span of the difference is inside A and outside B,
+    by the implicit tests of each operand alone."""
     world = world_of(csg("d", a, b))
     o, d = line
-    found = crossings(world, 0, o, d)
+    found = [c for c in crossings(world, 0, o, d) if c[3] != SHEET]
+    leaf_a, leaf_b = tree_leaves(world, 0)
     for (t0, *_), (t1, *_) in zip(found[::2], found[1::2]):
-        mid = o + 0.5 * (t0 + t1) * d
-        assert inside_tree(world, 0, mid) in (True, None) or t1 - t0 < 1e-6
+        p = o + 0.5 * (t0 + t1) * d
+        ma, mb = world.object_from_world[leaf_a], world.object_from_world[leaf_b]
+        in_a = depth(a.primitive, a.params, ma[:, :3] @ p + ma[:, 3])
+        in_b = depth(b.primitive, b.params, mb[:, :3] @ p + mb[:, 3])
+        assert in_a > -1e-9 and in_b < 1e-9, (t0, t1)
+
+
+@settings(max_examples=150, deadline=None)
+@given(trees(), lines())
+def test_each_crossing_enters_against_the_normal_the_renderer_uses(tree, line):
+    """ENTERS where d · n < 0 and LEAVES where d · n > 0, n the world normal that
+    surface_frames makes (object_normal through normal_from_object, which is negated
+    for a primitive the solid sees from inside), at crossings that are not grazes."""
+    world = world_of(tree)
+    o, d = line
+    mt = world.meshes
+    for t, inst, part, side in crossings(world, 0, o, d):
+        if side == SHEET:
+            continue
+        p = o + t * d
+        g = object_normal(world.inst_type[inst], world.object_from_world, inst, part, 0.0, 0.0,
+                          mt.vertices, mt.triangles, mt.tri_offset, -1, mt.corner_normals, False,
+                          *p, world.inst_params)[:3]
+        n = world.normal_from_object[inst] @ np.array(g)
+        cosine = (n @ d) / (np.linalg.norm(n) * np.linalg.norm(d))
+        if abs(cosine) > 1e-6:
+            assert (cosine < 0) == (side == ENTERS), (t, inst, part, side, cosine)
 
 
 # ------------------------------------------------------------------ regularisation
-def moved_copy(node, how):
+def moved_copy(node, how, *after):
     """The same primitive, placed by a matrix that rounds differently: turned a full
-    circle, or translated by v and back."""
+    circle, or translated by v and back (then the transforms `after`)."""
     if how == "turned":
         extra = [rotation("x", 360.0), rotation("y", 360.0)]
     else:
         extra = [translation(0.3, -0.7, 0.1), translation(-0.3, 0.7, -0.1)]
-    return leaf(node.primitive, *node.ops, *extra, params=node.params)
+    return leaf(node.primitive, *node.ops, *extra, *after, params=node.params)
 
 
 @settings(max_examples=150, deadline=None)
 @given(primitives(kinds=(SPHERE, BOX, CYLINDER, CONE)), st.sampled_from(["turned", "moved"]),
-       lines())
-def test_a_solid_minus_its_rounded_copy_is_empty(a, how, line):
+       lines(), st.sampled_from([0.0, 1e3, 1e5]))
+def test_a_solid_minus_its_rounded_copy_is_empty(a, how, line, far):
     """A − A' = ∅, A ∪ A' = A, A ∩ A' = A for a copy A' whose crossings differ from A's by
-    rounding (NUMERICS.md §6: "make A − A a real test"). Without the clusters of CSG_TAU
-    the difference leaves slivers and the others have crossings a few ulps apart. (Not the
-    torus: at a grazing angle its roots differ by more than τ, √u, and a sliver of the
-    difference is then real in floating point; NUMERICS.md §3 allows hits beyond 10×
-    the offset there.) Lines that only touch A (tangent, through the cone's apex) or
-    lie in a face (a box's edge) are left out: such a point is in A and, rounded the
-    other way, not in A', a difference no τ along the line can see."""
+    rounding (NUMERICS.md §6: "make A − A a real test"), near the origin and, with the
+    line, moved `far` along x (where rounding grows with the coordinates, which τ
+    follows). Without the clusters of CSG_TAU the difference leaves slivers and the
+    others have crossings a few ulps apart. (Not the torus: at a grazing angle its
+    roots differ by more than τ, √u, and a sliver of the difference is then real in
+    floating point; NUMERICS.md §3 allows hits beyond 10× the offset there.) Lines
+    that only touch A or A' (tangent, through the cone's apex) or lie in a face (a
+    box's edge) are left out: such a point is in one and, rounded the other way, not
+    in the other, a difference no τ along the line can see."""
     o, d = line
-    world = world_of(csg("d", a, moved_copy(a, how)), csg("u", copy(a), moved_copy(a, how)),
-                     csg("i", copy(a), moved_copy(a, how)), copy(a))
-    bare = len(world.csg_start) - 1  # the bare copy comes after the three trees
+    shift = translation(far, 0.0, 0.0)
+    o = o + np.array([far, 0.0, 0.0])
+    first, second = leaf(a.primitive, *a.ops, shift, params=a.params), moved_copy(a, how, shift)
+    world = world_of(csg("d", first, second), csg("u", copy(first), moved_copy(a, how, shift)),
+                     csg("i", copy(first), moved_copy(a, how, shift)), copy(first),
+                     moved_copy(a, how, shift))
+    bare = len(world.csg_start) - 1  # the bare copies come after the three trees
     reference = alone(world, bare, o, d)
-    assume(all(side != SHEET for _, side in reference))  # a tangent line, the cone's apex
-    m = world.object_from_world[bare]
-    for (t0, side), (t1, _) in zip(reference, reference[1:]):
-        p = o + 0.5 * (t0 + t1) * d
-        if side == ENTERS:  # not a line in a face (a box's edge): in A, and not in A'
-            assume(depth(a.primitive, a.params, m[:, :3] @ p + m[:, 3]) > 1e-9)
+    for inst in (bare, bare + 1):
+        spans = alone(world, inst, o, d)
+        assume(all(side != SHEET for _, side in spans))  # a tangent line, the cone's apex
+        m = world.object_from_world[inst]
+        for (t0, side), (t1, _) in zip(spans, spans[1:]):
+            p = o + 0.5 * (t0 + t1) * d
+            if side == ENTERS:  # not a line in a face (a box's edge)
+                assume(depth(a.primitive, a.params, m[:, :3] @ p + m[:, 3]) > 1e-9 * (1 + far))
     assert crossings(world, 0, o, d) == []
     for tree in (1, 2):
         got = crossings(world, tree, o, d)
         assert [side for *_, side in got] == [side for _, side in reference]
         for (t, *_), (t_ref, _) in zip(got, reference):
             assert abs(t - t_ref) <= 1e-12 * (np.abs(o).max() + abs(t_ref) * np.abs(d).max())
+
+
+def test_touching_solids_meet_in_no_face():
+    """Two cubes side by side: their union has no face where they touch, their
+    intersection is empty (a regularised boolean has no zero-thickness parts), and
+    so is that of two balls touching at a point, seen through it."""
+    a, b = leaf(BOX, name="a"), leaf(BOX, translation(1.0, 0.0, 0.0), name="b")
+    p, q = leaf(SPHERE, name="p"), leaf(SPHERE, translation(2.0, 0.0, 0.0), name="q")
+    world = world_of(csg("i", a, b), csg("i", p, q))
+    assert crossings(world, 0, np.array([-1.0, 0.3, 0.6]), np.array([1.0, 0.0, 0.0])) == []
+    assert crossings(world, 1, np.array([-3.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0])) == []
 
 
 def test_flush_faces_leave_no_sliver_and_no_inner_face():
@@ -353,9 +400,54 @@ def test_a_ray_starting_anywhere_sees_the_crossings_ahead_of_it(tree, line, shar
     if ahead:
         assert t == pytest.approx(ahead[0][0] - t_origin, rel=1e-6, abs=1e-6)
         assert side == ahead[0][3]
+    else:
+        assert t == INF
     before = sum(1 for c in found if c[0] < t_origin and c[3] != SHEET) % 2 == 1
     if not any(abs(c[0] - t_origin) < 1e-6 for c in found):
         assert inside_tree(world, 0, start) in (before, None)
+
+
+@settings(max_examples=100, deadline=None)
+@given(trees(), lines(), st.integers(0, 2 ** 32 - 1))
+def test_rays_spawned_on_a_solid_do_not_meet_it_again_at_once(tree, line, seed):
+    """From every crossing, rays leave as the renderer spawns them (shading/surface.py:
+    SPAWN_OFFSET · max(|p|∞, t) along the normal, to the side they go): reflected
+    ones away from the solid, transmitted ones into it or out of it. None meets the
+    solid again within 10× the offset (NUMERICS.md §3: the bound for CSG). Points on
+    an edge of the solid, where another primitive's surface passes within 1e-6, and
+    lines along a face are left out: a ray leaving there may rightly meet the other
+    face at once."""
+    world = world_of(tree)
+    o, d = line
+    rng = np.random.default_rng(seed)
+    mt = world.meshes
+    for t, inst, part, side in crossings(world, 0, o, d):
+        if side == SHEET:  # a graze, or a cone's apex: the surface is right there
+            continue
+        p = o + t * d
+        step = 1e-3 * d / np.linalg.norm(d)
+        near = [(k, q) for k in tree_leaves(world, 0) for q in (p, p - step, p + step)
+                if k != inst or q is not p]
+        if any(abs(depth(world.inst_type[k], world.inst_params[k],
+                         world.object_from_world[k][:, :3] @ q + world.object_from_world[k][:, 3]))
+               < 1e-6 for k, q in near):
+            continue  # on an edge of the solid, or a line along a face
+        g = object_normal(world.inst_type[inst], world.object_from_world, inst, part, 0.0, 0.0,
+                          mt.vertices, mt.triangles, mt.tri_offset, -1, mt.corner_normals, False,
+                          *p, world.inst_params)[:3]
+        n = world.normal_from_object[inst] @ np.array(g)
+        n = n / np.linalg.norm(n)
+        if n @ d > 0:
+            n = -n  # the side the ray came from
+        offset = SPAWN_OFFSET * max(np.abs(p).max(), t * np.linalg.norm(d))
+        for sign in (1.0, -1.0):  # back the way it came (reflected), on through (transmitted)
+            w = rng.normal(size=3)
+            w = w - (w @ n) * n + sign * (0.05 + rng.random()) * n
+            w /= np.linalg.norm(w)
+            start = p + sign * offset * n
+            hit, *_ = csg_hit(world.inst_type, world.object_from_world, world.inst_params,
+                              world.csg_program, world.csg_start, 0, *start, *w, 0.0, INF)
+            assert hit > 10 * offset, (t, side, sign, hit, offset)
 
 
 def test_contains_evaluates_the_postfix_tree():
@@ -448,21 +540,22 @@ gr.render(root, 'out.png', 24, 24, {{0.3, 1.2, 4}}, {{-0.1, -0.4, -1}}, {{0, 1, 
           {{0.2, 0.2, 0.2}}, {{gr.light({{2, 4, 3}}, {{0.9, 0.9, 0.9}}, {{1, 0, 0}})}})
 """
 BALL = "g = gr.sphere('g')\ng:set_material(glass)\nroot:add_child(g)\n"
-BALL_AS_CSG = ("g = gr.sphere('g')\nh = gr.sphere('h')\nh:rotate('z', 0)\n"
+BALL_AS_CSG = ("g = gr.sphere('g')\nh = gr.sphere('h')\nh:rotate('z', 360)\n"
                "c = gr.csg('c', 'i', g, h)\nc:set_material(glass)\nroot:add_child(c)\n")
 
 
 def test_a_solid_equal_to_a_primitive_renders_as_the_primitive(tmp_path):
-    """A glass ball and the intersection of two copies of it give the same picture,
-    reflected and refracted rays (which start on or inside the solid) and shadow rays
-    included; and -n gives it too."""
+    """A glass ball and its intersection with a copy turned a full circle (whose
+    crossings differ by rounding) give the same picture, reflected and refracted rays
+    (which start on or inside the solid) and shadow rays included; and -n gives it
+    too."""
     plain, _ = render_lua(tmp_path, GLASS.format(solid=BALL), depth=4)
     solid, stats = render_lua(tmp_path, GLASS.format(solid=BALL_AS_CSG), depth=4)
     brute, _ = render_lua(tmp_path, GLASS.format(solid=BALL_AS_CSG), depth=4, use_bounds=False)
     assert stats.refracted_rays > 0 and stats.csg_solids == 1
-    assert np.array_equal(plain, solid) and np.array_equal(solid, brute)
-    assert "CSG solids:                  1 (intervals merged in intersect_closest and " \
-           "cast_shadow_rays)" in stats.report()
+    assert np.abs(plain - solid).max() < 1e-6 and np.array_equal(solid, brute)
+    assert "CSG solids:                  1 (their operands' crossings swept in " \
+           "intersect_closest and cast_shadow_rays)" in stats.report()
     _, no_csg = render_lua(tmp_path, GLASS.format(solid=BALL), depth=4)
     assert "CSG" not in no_csg.report()
 
@@ -496,3 +589,41 @@ def test_light_passes_through_a_hole_cut_by_a_difference(tmp_path):
     assert image[16, 7] == pytest.approx([lit] * 3, abs=0.02)        # the spot, x = -2
     assert image[16, 4] == pytest.approx([0.08] * 3, abs=1e-9)       # the shadow around it
     assert image[14:19, 3:10].max() == pytest.approx(lit, abs=0.02)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(trees(), min_size=3, max_size=3), st.integers(0, 2 ** 32 - 1))
+def test_the_top_level_tree_packets_and_brute_force_find_each_solids_first_crossing(solids, seed):
+    """Three CSG solids side by side, with the rays of a camera (neighbours, which go
+    through the packets of four) and random ones: the BVH walk, -n and each tree's own
+    csg_hit agree on t, the solid and the primitive hit (a solid's bounds must hold all
+    of it, each solid must sweep its own tree)."""
+    for k, tree in enumerate(solids):
+        tree.ops.append(translation(3.0 * k - 3.0, 0, 0))
+    world = world_of(*solids)
+    rng = np.random.default_rng(seed)
+    ys, xs = np.mgrid[-1:1:12j, -1:1:12j]
+    camera = np.stack([xs.ravel() * 0.6, ys.ravel() * 0.4, -np.ones(xs.size)], axis=1)
+    origin = np.vstack([np.tile([0.0, 0.0, 8.0], (len(camera), 1)), rng.uniform(-8, 8, (200, 3))])
+    direction = np.vstack([camera, rng.uniform(-3, 3, (200, 3)) - origin[len(camera):]])
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    n = len(origin)
+    z = np.zeros(n, np.int64)
+    from rtpy.render.intersect import intersect_closest
+    from rtpy.render.records import RayBatch
+    rays = RayBatch(origin, direction, np.full(n, INF), z, np.ones((n, 3)), z)
+    walk, _, _ = intersect_closest(rays, world.geometry, True)
+    brute, _, _ = intersect_closest(rays, world.geometry, False)
+    assert np.array_equal(walk.t, brute.t) and np.array_equal(walk.inst, brute.inst)
+    assert np.array_equal(walk.prim, brute.prim)
+    for r in range(n):
+        best = (INF, -1, -1)
+        for k in range(3):
+            t, prim, _, _ = csg_hit(world.inst_type, world.object_from_world, world.inst_params,
+                                    world.csg_program, world.csg_start, k, *origin[r], *direction[r],
+                                    0.0, INF)
+            if t < best[0]:
+                best = (t, k, prim)
+        assert (walk.t[r], walk.inst[r] if walk.inst[r] >= 0 else -1) == best[:2]
+        if best[1] >= 0:
+            assert walk.prim[r] == best[2]

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..bvh import BVH, build_bvh
-from ..csg import CSG_OPCODE
+from ..csg import CSG_OPCODE, MAX_CSG_PRIMITIVES
 from ..scene.job import Instance, RenderJob
 from ..scene.nodes import BOX, CONE, CSG, CYLINDER, MESH, PLANE, SPHERE, TORUS, PlaneLight
 from ..shapes.box import BOX_BOUNDS
@@ -39,7 +39,7 @@ class Features:
     has_refraction: bool
     has_area_lights: bool
     n_lights: int
-    n_csg: int = 0  # CSG solids: each merges its operands' intervals in intersection
+    n_csg: int = 0  # CSG solids: intersection sweeps their operands' crossings (csg.py)
 
 
 @dataclass(frozen=True)
@@ -48,7 +48,7 @@ class World:
 
     inst_type (n,) int32            SPHERE, BOX, MESH, CYLINDER, CONE, TORUS, PLANE or CSG
     inst_mesh (n,) int32            mesh id for MESH instances, tree id for CSG, else -1
-    inst_material (n,) int32
+    inst_material (n,) int32        (CSG: -1; its faces show their primitives')
     object_from_world (n, 3, 4)     affine inverse of the instance matrix (CSG: identity)
     normal_from_object (n, 3, 3)    inverse transpose of its linear part, negated for a
                                     CSG operand seen from inside (Instance.inside_out)
@@ -131,12 +131,14 @@ def build_world(job: RenderJob) -> World:
     for i, inst in enumerate(instances):
         inst_type[i] = inst.primitive
         inst_params[i] = inst.params
-        if inst.primitive == CSG:  # its operands carry their own matrices
+        if inst.primitive == CSG:  # its operands carry their own matrices and materials
             inst_mesh[i] = (inst_type[:i] == CSG).sum()
-        if inst.material not in material_ids:  # materials are shared by identity
-            material_ids[inst.material] = len(materials)
-            materials.append(inst.material)
-        inst_material[i] = material_ids[inst.material]
+            inst_material[i] = -1
+        else:
+            if inst.material not in material_ids:  # materials are shared by identity
+                material_ids[inst.material] = len(materials)
+                materials.append(inst.material)
+            inst_material[i] = material_ids[inst.material]
         m = inst.world_from_object if inst.primitive != CSG else np.eye(4)
         inverse = np.linalg.inv(m)
         object_from_world[i] = inverse[:3, :]
@@ -197,8 +199,12 @@ def _with_csg_operands(scene: tuple) -> tuple[list, np.ndarray, np.ndarray]:
     instances, program, start = list(scene), [], [0]
     for inst in scene:
         if inst.primitive == CSG:
+            first = len(instances)
             _postfix(inst.csg, instances, program)
             start.append(len(program))
+            if len(instances) - first > MAX_CSG_PRIMITIVES:  # (gr.csg refuses them first)
+                raise ValueError(f"CSG '{inst.name}' has {len(instances) - first} primitives; "
+                                 f"at most {MAX_CSG_PRIMITIVES} fit csg_hit's stacks")
     return instances, np.array(program, np.int32), np.array(start, np.int32)
 
 

@@ -119,10 +119,11 @@ class GrApi:
         need not be closed, so it has no inside), or CSG nodes."""
         a.count(args, ["name", "op", "a", "b"])
         name = a.string(args[0], a.label(1, "name"))
-        op = a.string(args[1], a.label(2, "op")).lower()
+        given = a.string(args[1], a.label(2, "op"))
+        op = given.lower()
         if op not in CSG_OPS:
             raise ArgError(f"argument 2 (op) must be 'u' (union), 'i' (intersection) or "
-                           f"'d' (difference), got {op!r}")
+                           f"'d' (difference), got {given!r}")
         operands = []
         for i, what in ((3, "a"), (4, "b")):
             node = a.instance_of(args[i - 1], Node, a.label(i, what), "a primitive or CSG node")
@@ -132,6 +133,9 @@ class GrApi:
             if node.primitive == MESH:
                 raise ArgError(f"{a.label(i, what)} is the mesh '{node.name}': a mesh has no "
                                f"inside that CSG could rely on; use solid primitives")
+            if node.children:  # (children added later are reported at gr.render)
+                raise ArgError(f"{a.label(i, what)} '{node.name}' has children (add_child); "
+                               f"an operand is one primitive or CSG node")
             operands.append(node)
         primitives = sum(_primitives(node) for node in operands)
         if primitives > MAX_CSG_PRIMITIVES:

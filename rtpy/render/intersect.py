@@ -53,19 +53,6 @@ def intersect_shape(kind, params, i, px, py, pz, qx, qy, qz, t_max):
     return INF, -1
 
 
-@inline_scalar
-def intersect_solid(geometry, i, ox, oy, oz, dx, dy, dz, t_max):
-    """Nearest hit (t, part, primitive tests) in (0, t_max) of instance i, a primitive
-    other than a mesh or a CSG solid (its part is then csg.csg_hit's prim), with the
-    ray in world space."""
-    inst_type, ofw, params = geometry[0], geometry[2], geometry[12]
-    if inst_type[i] == CSG:
-        t, part, _, tests = csg_hit(inst_type, ofw, params, geometry[13], geometry[14],
-                                    geometry[1][i], ox, oy, oz, dx, dy, dz, 0.0, t_max)
-        return t, part, tests
-    px, py, pz, qx, qy, qz = to_object(ofw, i, ox, oy, oz, dx, dy, dz)
-    t, part = intersect_shape(inst_type[i], params, i, px, py, pz, qx, qy, qz, t_max)
-    return t, part, 1
 
 
 @inline_scalar
@@ -80,10 +67,11 @@ def intersect_instance(geometry, use_bounds, first_hit, i, ox, oy, oz, dx, dy, d
     limit widened for ties); `_takes` sorts it out."""
     inst_type, inst_mesh, ofw = geometry[0], geometry[1], geometry[2]
     node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[6:12]
-    if inst_type[i] != MESH:
-        t, part, tests = intersect_solid(geometry, i, ox, oy, oz, dx, dy, dz, t_max * TIE_WIDEN)
-        return t, part, 0.0, 0.0, 0, tests, (t if t < INF else t_cull)
     px, py, pz, qx, qy, qz = to_object(ofw, i, ox, oy, oz, dx, dy, dz)
+    if inst_type[i] != MESH:
+        t, part = intersect_shape(inst_type[i], geometry[12], i, px, py, pz, qx, qy, qz,
+                                  t_max * TIE_WIDEN)
+        return t, part, 0.0, 0.0, 0, 1, (t if t < INF else t_cull)
     mesh = inst_mesh[i]
     if first_hit:  # any triangle will do; t = 0 stands for "somewhere before t_max"
         if use_bounds:
@@ -138,7 +126,8 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
     With bounds, the ray walks the top-level BVH over the instances' world
     bounds (near child first, subtrees beyond the closest hit skipped); with -n
     it tries every instance."""
-    top_bounds, top_child, top_order = geometry[3], geometry[4], geometry[5]
+    inst_type, inst_mesh, ofw, top_bounds, top_child, top_order = geometry[:6]
+    params, csg_program, csg_start = geometry[12], geometry[13], geometry[14]
     best_t, best_i, best_prim, best_b1, best_b2 = t_max, -1, -1, 0.0, 0.0
     t_cull = t_max  # boxes beyond it are skipped: best_t plus its error bound (bvh.mesh_closest)
     box_tests, prim_tests = 0, 0
@@ -153,9 +142,15 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
     while True:
         for k in range(first, first + count):
             i = top_order[k] if use_bounds else k
-            t, prim, b1, b2, boxes, tests, cull = intersect_instance(
-                geometry, use_bounds, first_hit, i, ox, oy, oz, dx, dy, dz, best_t, i < best_i,
-                t_cull)
+            if inst_type[i] == CSG:  # here, not in intersect_instance: see docs/csg.md, "Cost"
+                t, prim, _, tests = csg_hit(inst_type, ofw, params, csg_program, csg_start,
+                                            inst_mesh[i], ox, oy, oz, dx, dy, dz, 0.0,
+                                            best_t * TIE_WIDEN)
+                b1, b2, boxes, cull = 0.0, 0.0, 0, (t if t < INF else t_cull)
+            else:
+                t, prim, b1, b2, boxes, tests, cull = intersect_instance(
+                    geometry, use_bounds, first_hit, i, ox, oy, oz, dx, dy, dz, best_t,
+                    i < best_i, t_cull)
             box_tests += boxes
             prim_tests += tests
             if (t < best_t) if first_hit else _takes(t, i, best_t, best_i):
@@ -199,6 +194,7 @@ def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, pri
     visits); primitive tests only for the rays that met the primitive."""
     inst_type, inst_mesh, ofw, top_bounds, top_child, top_order = geometry[:6]
     node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[6:12]
+    params, csg_program, csg_start = geometry[12], geometry[13], geometry[14]
     f = _new_stack_f64()    # world-space records of the rays (bvh._setup_box_record), ...
     g = _new_stack_i32()
     fo = _new_stack_f64()   # ... and the same rays in a mesh instance's object space
@@ -269,9 +265,18 @@ def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, pri
                         continue
                     r = r0 + q
                     b = 16 * q
-                    tq, pq, tests = intersect_solid(geometry, i, origin[r, 0], origin[r, 1],
-                                                    origin[r, 2], direction[r, 0], direction[r, 1],
-                                                    direction[r, 2], f[b + 12] * TIE_WIDEN)
+                    if inst_type[i] == CSG:
+                        tq, pq, _, tests = csg_hit(inst_type, ofw, params, csg_program, csg_start,
+                                                   inst_mesh[i], origin[r, 0], origin[r, 1],
+                                                   origin[r, 2], direction[r, 0], direction[r, 1],
+                                                   direction[r, 2], 0.0, f[b + 12] * TIE_WIDEN)
+                    else:
+                        px, py, pz, qx, qy, qz = to_object(
+                            ofw, i, origin[r, 0], origin[r, 1], origin[r, 2],
+                            direction[r, 0], direction[r, 1], direction[r, 2])
+                        tq, pq = intersect_shape(inst_type[i], params, i, px, py, pz, qx, qy, qz,
+                                                 f[b + 12] * TIE_WIDEN)
+                        tests = 1
                     prim_tests[r] += tests
                     if (tq < f[b + 12]) if first_hit else _takes(tq, i, f[b + 12], inst[r]):
                         f[b + 12] = 0.0 if first_hit else tq

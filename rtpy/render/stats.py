@@ -2,8 +2,8 @@
 
 The manual's list (render time; primary, shadow, reflected, refracted and total
 rays; primitive and box tests and their averages per ray) plus the stages that
-ran and the seconds spent in each, and the CSG solids whose intervals were merged
-(inside the intersection stages) when the scene has any.
+ran and the seconds spent in each, and the CSG solids (whose operands' crossings
+the intersection stages sweep, csg.py) when the scene has any.
 """
 import time
 from contextlib import contextmanager
@@ -21,7 +21,7 @@ class RenderStats:
     render_seconds: float = 0.0
     stage_seconds: dict = field(default_factory=dict)  # stage name → seconds, in order run
     wave_rays: list = field(default_factory=list)  # rays traced at bounce 0, 1, 2 ... (all bands)
-    csg_solids: int = 0  # CSG solids, whose intervals intersection merges (csg.py)
+    csg_solids: int = 0  # CSG solids, whose operands' crossings intersection sweeps (csg.py)
 
     @property
     def total_rays(self) -> int:
@@ -64,8 +64,8 @@ class RenderStats:
             f"  per ray:                   {self.box_tests / per_ray:.2f}",
         ]
         if self.csg_solids:
-            lines.append(f"CSG solids:                  {self.csg_solids:,} (intervals merged "
-                         f"in intersect_closest{' and cast_shadow_rays' * (self.shadow_rays > 0)})")
+            lines.append(f"CSG solids:                  {self.csg_solids:,} (their operands' crossings "
+                         f"swept in intersect_closest{' and cast_shadow_rays' * (self.shadow_rays > 0)})")
         if len(self.wave_rays) > 1:
             lines.append("Rays per bounce:             " + " → ".join(f"{n:,}" for n in self.wave_rays))
         lines += ["Stages (seconds):"]

@@ -132,3 +132,33 @@ gr.render(root, 'out.png', 16, 16, {0.25, 0.25, 3}, {0, 0, -1}, {0, 1, 0}, 20, {
     image, stats = render(job, RenderOptions())
     assert (image[8, 8] == [1.0, 0.0, 0.0]).all()  # the chain's red, lit by the ambient alone
     assert stats.primitive_tests > 0
+
+
+CSG_SCENE = """
+red = gr.material({1, 0, 0}, {0, 0, 0}, 1)
+glass = gr.rr_material({0, 0, 0}, {1, 1, 1}, 10, 0.1, 0.9, 1.5)
+root = gr.node('root')
+a = gr.sphere('a')
+a:set_material(red)
+b = gr.sphere('b')
+b:set_material(red)
+b:translate(1.5, 0, 0)
+x = gr.csg('x', 'u', a, b)
+x:set_material(glass)
+root:add_child(x)
+gr.render(root, 'out.png', 4, 4, {0, 0, 20}, {0, 0, -1}, {0, 1, 0}, 50, {0, 0, 0}, {})
+"""
+
+
+def test_a_csg_solid_is_one_top_level_instance_with_its_primitives_after(tmp_path):
+    """The scene's instances come first, under the top-level tree; a union's bounds
+    hold both operands; the CSG node's own material, which no face shows here (both
+    operands have theirs), calls for no refraction stage."""
+    (tmp_path / "scene.lua").write_text(CSG_SCENE)
+    world = build_world(load_scene(tmp_path / "scene.lua", echo=lambda *a: None)[0])
+    assert list(world.inst_type) == [7, 0, 0] and len(world.top.prim_order) == 1
+    assert list(world.csg_program) == [1, 2, -1] and list(world.csg_start) == [0, 3]
+    assert np.allclose(world.inst_lo[0], [-1, -1, -1], atol=1e-9)
+    assert np.allclose(world.inst_hi[0], [2.5, 1, 1], atol=1e-9)
+    assert world.inst_material[0] == -1 and world.features.n_csg == 1
+    assert not world.features.has_refraction and not world.features.has_reflection

@@ -390,8 +390,11 @@ def test_csg_subtracted_twice_faces_outward_again(tmp_path):
 
 
 @pytest.mark.parametrize("body, message", [
-    ("a = gr.sphere('a')\nx = gr.csg('x', 'x', a, a)\n",
-     "2: gr.csg: argument 2 (op) must be 'u' (union), 'i' (intersection) or 'd' (difference), got 'x'"),
+    ("a = gr.sphere('a')\nx = gr.csg('x', 'X', a, a)\n",
+     "2: gr.csg: argument 2 (op) must be 'u' (union), 'i' (intersection) or 'd' (difference), got 'X'"),
+    ("a = gr.sphere('a')\nb = gr.sphere('b')\na:add_child(b)\nx = gr.csg('x', 'u', a, b)\n",
+     "4: gr.csg: argument 3 (a) 'a' has children (add_child); an operand is one primitive or "
+     "CSG node"),
     ("a = gr.sphere('a')\nn = gr.node('n')\nx = gr.csg('x', 'u', a, n)\n",
      "3: gr.csg: argument 4 (b) must be a primitive or CSG node, got the transform node 'n'"),
     ("m = gr.mesh('m', {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, {{0, 1, 2}})\na = gr.sphere('a')\n"
@@ -413,9 +416,34 @@ def test_csg_of_32_primitives_is_allowed(tmp_path):
     assert solid.primitive == CSG
 
 
-def test_csg_operand_with_children_is_reported_at_the_render_call(tmp_path):
-    body = ("a = gr.sphere('a')\nb = gr.sphere('b')\na:add_child(gr.cube('c'))\n"
-            "root = gr.node('root')\nroot:add_child(gr.csg('x', 'u', a, b))\n")
+def test_csg_operand_given_children_later_is_reported_at_the_render_call(tmp_path):
+    body = ("a = gr.sphere('a')\nb = gr.sphere('b')\nroot = gr.node('root')\n"
+            "root:add_child(gr.csg('x', 'u', a, b))\na:add_child(gr.cube('c'))\n")
     message = error(tmp_path, body + "gr.render(root, 'out.png', 8, 8, " + CAMERA + ")\n")
     assert message == ("6: gr.render: CSG operand 'a' has children (add_child); an operand is "
                        "one primitive or CSG node, so put the children elsewhere")
+
+
+def test_csg_faces_cut_by_nested_differences_show_the_outermost_a(tmp_path):
+    """In A − (C − D), D's faces bound A ∩ D: the manual's rule sends A's material up
+    through both differences. In (A1 ∪ A2) − B, B's faces show A1's, the first
+    primitive of a."""
+    mats = "".join(f"{c} = gr.material({{{i}, 0, 0}}, {{0, 0, 0}}, 1)\n" for i, c in enumerate("mnpq", 1))
+    body = mats + ("a = gr.sphere('a')\na:set_material(m)\nc = gr.sphere('c')\nc:set_material(n)\n"
+                   "d = gr.sphere('d')\nd:set_material(p)\n"
+                   "root:add_child(gr.csg('x', 'd', a, gr.csg('y', 'd', c, d)))\n"
+                   "a1 = gr.sphere('a1')\na1:set_material(n)\na2 = gr.sphere('a2')\na2:set_material(p)\n"
+                   "b = gr.sphere('b')\nb:set_material(q)\n"
+                   "root:add_child(gr.csg('z', 'd', gr.csg('w', 'u', a1, a2), b))\n")
+    first, second = instances(tmp_path, body)
+    assert [leaf.material.kd[0] for leaf in (first.csg.a, first.csg.b.a, first.csg.b.b)] == [1, 1, 1]
+    assert [leaf.material.kd[0] for leaf in (second.csg.a.a, second.csg.a.b, second.csg.b)] == [2, 3, 2]
+
+
+@pytest.mark.parametrize("era, expected", [("2005", tf.translation(1, 0, 0) @ tf.scaling(2, 2, 2)),
+                                           ("2015", tf.scaling(2, 2, 2) @ tf.translation(1, 0, 0))])
+def test_csg_operands_compose_their_transforms_in_the_scene_era(tmp_path, era, expected):
+    body = ("a = gr.sphere('a')\na:translate(1, 0, 0)\na:scale(2, 2, 2)\nb = gr.sphere('b')\n"
+            "x = gr.csg('x', 'u', a, b)\nx:translate(0, 5, 0)\nroot:add_child(x)\n")
+    (solid,) = instances(tmp_path, body, era=era)
+    assert np.allclose(solid.csg.a.world_from_object, tf.translation(0, 5, 0) @ expected)
