@@ -98,16 +98,15 @@ def contains(program, first, last, inside):
 
 
 @scalar
-def csg_hit(inst_type, ofw, params, program, start, tree, ox, oy, oz, dx, dy, dz,
+def csg_hit(inst_type, ofw, params, program, first, last, ox, oy, oz, dx, dy, dz,
             t_from, t_max):
-    """The first crossing of the ray with the surface of CSG tree `tree` in
-    (t_from, t_max): (t, prim, side, primitive tests), prim = the primitive's
+    """The first crossing of the ray with the surface of the CSG tree program[first:last]
+    in (t_from, t_max): (t, prim, side, primitive tests), prim = the primitive's
     instance · PART_SLOTS + its part, side ENTERS, LEAVES or SHEET; (inf, -1, SHEET,
     tests) if none."""
     ts = _new_stack_f64()      # crossings, ascending
     codes = _new_stack_i32()   # their primitive (number in the tree) · PART_SLOTS + part
     leaf_inst = _new_stack_i32()
-    first, last = start[tree], start[tree + 1]
     ne, leaves = 0, 0
     for k in range(first, last):
         i = program[k]

@@ -43,14 +43,18 @@ def crossings(world, tree, o, d):
     [(t, instance, part, side)], side ENTERS, LEAVES or SHEET."""
     out, t_from = [], -INF
     for _ in range(400):
-        t, prim, side, _ = csg_hit(world.inst_type, world.object_from_world,
-                                   world.inst_params, world.csg_program, world.csg_start,
-                                   tree, *o, *d, t_from, INF)
+        t, prim, side, _ = csg_hit(*tree_args(world, tree), *o, *d, t_from, INF)
         if t == INF:
             return out
         out.append((t, prim // PART_SLOTS, prim % PART_SLOTS, side))
         t_from = t
     raise AssertionError("crossings do not end")
+
+
+def tree_args(world, tree):
+    """csg_hit's first arguments for tree number `tree` of the World."""
+    return (world.inst_type, world.object_from_world, world.inst_params, world.csg_program,
+            world.csg_start[tree], world.csg_start[tree + 1])
 
 
 def tree_leaves(world, tree):
@@ -395,8 +399,7 @@ def test_a_ray_starting_anywhere_sees_the_crossings_ahead_of_it(tree, line, shar
     t_origin = found[0][0] + share * (found[-1][0] - found[0][0] + 1.0)
     start = o + t_origin * d
     ahead = [c for c in found if c[0] > t_origin * (1 + 1e-9) + 1e-9]
-    t, prim, side, _ = csg_hit(world.inst_type, world.object_from_world, world.inst_params,
-                               world.csg_program, world.csg_start, 0, *start, *d, 0.0, INF)
+    t, prim, side, _ = csg_hit(*tree_args(world, 0), *start, *d, 0.0, INF)
     if ahead:
         assert t == pytest.approx(ahead[0][0] - t_origin, rel=1e-6, abs=1e-6)
         assert side == ahead[0][3]
@@ -445,8 +448,7 @@ def test_rays_spawned_on_a_solid_do_not_meet_it_again_at_once(tree, line, seed):
             w = w - (w @ n) * n + sign * (0.05 + rng.random()) * n
             w /= np.linalg.norm(w)
             start = p + sign * offset * n
-            hit, *_ = csg_hit(world.inst_type, world.object_from_world, world.inst_params,
-                              world.csg_program, world.csg_start, 0, *start, *w, 0.0, INF)
+            hit, *_ = csg_hit(*tree_args(world, 0), *start, *w, 0.0, INF)
             assert hit > 10 * offset, (t, side, sign, hit, offset)
 
 
@@ -619,8 +621,7 @@ def test_the_top_level_tree_packets_and_brute_force_find_each_solids_first_cross
     for r in range(n):
         best = (INF, -1, -1)
         for k in range(3):
-            t, prim, _, _ = csg_hit(world.inst_type, world.object_from_world, world.inst_params,
-                                    world.csg_program, world.csg_start, k, *origin[r], *direction[r],
+            t, prim, _, _ = csg_hit(*tree_args(world, k), *origin[r], *direction[r],
                                     0.0, INF)
             if t < best[0]:
                 best = (t, k, prim)

@@ -5,6 +5,7 @@ shape given below; `geometry` and `lights` give the tuples that kernels take
 (numba cannot take a dataclass), in the order the kernels unpack them.
 """
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -59,6 +60,8 @@ class World:
     csg_program (c,) int32          every tree in postfix: a primitive's instance (>= 0)
                                     or an operator (csg.CSG_OPCODE, < 0)
     csg_start (trees + 1,) int32    tree k is csg_program[csg_start[k]:csg_start[k + 1]]
+                                    A CSG instance's inst_params row is (length of its
+                                    program, 0, 0, 0).
     inst_params (n, 4)              shape parameters in object space (scene/nodes.py
                                     Node.params): cylinder (base, top radius over the larger),
                                     torus (tube over major radius); zeros otherwise
@@ -104,11 +107,23 @@ class World:
 
     @property
     def geometry(self) -> tuple:
-        """What intersection kernels take: instances, the mesh table (6 arrays), the
-        instances' shape parameters (index 12), then the CSG trees (13, 14)."""
-        return ((self.inst_type, self.inst_mesh, self.object_from_world,
+        """What intersection kernels take: instances, the mesh table (6 arrays), then the
+        instances' shape parameters (index 12). The CSG programs ride at the end of the
+        second array, `mesh_or_program`: every array of the tuple costs each traced ray
+        (trace_ray takes it by value), and two more made cast_shadow_rays 25-40% slower."""
+        return ((self.inst_type, self.mesh_or_program, self.object_from_world,
                  self.top.bounds, self.top.child, self.top.prim_order) + self.meshes.arrays
-                + (self.inst_params, self.csg_program, self.csg_start))
+                + (self.inst_params,))
+
+    @cached_property
+    def mesh_or_program(self) -> np.ndarray:
+        """inst_mesh, then csg_program; a CSG instance's entry is where its program
+        starts in it (its inst_params[:, 0] the program's length)."""
+        n = self.inst_type.shape[0]
+        entry = self.inst_mesh.copy()
+        trees = self.inst_type == CSG
+        entry[trees] = n + self.csg_start[self.inst_mesh[trees]]
+        return np.concatenate([entry, self.csg_program]).astype(np.int32)
 
     @property
     def n_lights(self) -> int:
@@ -158,6 +173,7 @@ def build_world(job: RenderJob) -> World:
     for i in np.flatnonzero(inst_type[:n_top] == CSG):
         tree = program[start[inst_mesh[i]]:start[inst_mesh[i] + 1]]
         inst_lo[i], inst_hi[i] = _csg_bounds(tree, inst_lo, inst_hi)
+        inst_params[i, 0] = len(tree)
     lights = job.lights
     area = [isinstance(lt, PlaneLight) for lt in lights]
     corner = np.array([lt.p1 if a else lt.position for lt, a in zip(lights, area)], float).reshape(-1, 3)

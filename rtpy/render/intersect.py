@@ -127,7 +127,7 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
     bounds (near child first, subtrees beyond the closest hit skipped); with -n
     it tries every instance."""
     inst_type, inst_mesh, ofw, top_bounds, top_child, top_order = geometry[:6]
-    params, csg_program, csg_start = geometry[12], geometry[13], geometry[14]
+    params = geometry[12]
     best_t, best_i, best_prim, best_b1, best_b2 = t_max, -1, -1, 0.0, 0.0
     t_cull = t_max  # boxes beyond it are skipped: best_t plus its error bound (bvh.mesh_closest)
     box_tests, prim_tests = 0, 0
@@ -142,10 +142,10 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
     while True:
         for k in range(first, first + count):
             i = top_order[k] if use_bounds else k
-            if inst_type[i] == CSG:  # here, not in intersect_instance: see docs/csg.md, "Cost"
-                t, prim, _, tests = csg_hit(inst_type, ofw, params, csg_program, csg_start,
-                                            inst_mesh[i], ox, oy, oz, dx, dy, dz, 0.0,
-                                            best_t * TIE_WIDEN)
+            if inst_type[i] == CSG:  # here, not in intersect_instance: docs/csg.md, "Cost"
+                t, prim, _, tests = csg_hit(inst_type, ofw, params, inst_mesh, inst_mesh[i],
+                                            inst_mesh[i] + int(params[i, 0]), ox, oy, oz,
+                                            dx, dy, dz, 0.0, best_t * TIE_WIDEN)
                 b1, b2, boxes, cull = 0.0, 0.0, 0, (t if t < INF else t_cull)
             else:
                 t, prim, b1, b2, boxes, tests, cull = intersect_instance(
@@ -194,7 +194,7 @@ def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, pri
     visits); primitive tests only for the rays that met the primitive."""
     inst_type, inst_mesh, ofw, top_bounds, top_child, top_order = geometry[:6]
     node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[6:12]
-    params, csg_program, csg_start = geometry[12], geometry[13], geometry[14]
+    params = geometry[12]
     f = _new_stack_f64()    # world-space records of the rays (bvh._setup_box_record), ...
     g = _new_stack_i32()
     fo = _new_stack_f64()   # ... and the same rays in a mesh instance's object space
@@ -266,10 +266,11 @@ def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, pri
                     r = r0 + q
                     b = 16 * q
                     if inst_type[i] == CSG:
-                        tq, pq, _, tests = csg_hit(inst_type, ofw, params, csg_program, csg_start,
-                                                   inst_mesh[i], origin[r, 0], origin[r, 1],
-                                                   origin[r, 2], direction[r, 0], direction[r, 1],
-                                                   direction[r, 2], 0.0, f[b + 12] * TIE_WIDEN)
+                        tq, pq, _, tests = csg_hit(inst_type, ofw, params, inst_mesh, inst_mesh[i],
+                                                   inst_mesh[i] + int(params[i, 0]), origin[r, 0],
+                                                   origin[r, 1], origin[r, 2], direction[r, 0],
+                                                   direction[r, 1], direction[r, 2], 0.0,
+                                                   f[b + 12] * TIE_WIDEN)
                     else:
                         px, py, pz, qx, qy, qz = to_object(
                             ofw, i, origin[r, 0], origin[r, 1], origin[r, 2],

@@ -161,4 +161,6 @@ def test_a_csg_solid_is_one_top_level_instance_with_its_primitives_after(tmp_pat
     assert np.allclose(world.inst_lo[0], [-1, -1, -1], atol=1e-9)
     assert np.allclose(world.inst_hi[0], [2.5, 1, 1], atol=1e-9)
     assert world.inst_material[0] == -1 and world.features.n_csg == 1
+    # what the kernels see: the program after the instances' entries, and its length
+    assert list(world.geometry[1]) == [3, -1, -1, 1, 2, -1] and world.inst_params[0, 0] == 3
     assert not world.features.has_refraction and not world.features.has_reflection
