@@ -452,6 +452,37 @@ def test_rays_spawned_on_a_solid_do_not_meet_it_again_at_once(tree, line, seed):
             assert hit > 10 * offset, (t, side, sign, hit, offset)
 
 
+@settings(max_examples=100, deadline=None)
+@given(trees(), lines(), st.sampled_from(["moved", "scaled", "started later"]),
+       st.sampled_from([1e-3, 0.5, 7.0, 1e4]))
+def test_crossings_follow_the_scene_and_the_ray(tree, line, how, k):
+    """Metamorphic (NUMERICS.md §6): moving scene and ray by v leaves t alone (to within
+    the rounding of coordinates of size |v|), scaling both by k (the direction too)
+    leaves t alone, and starting the ray k further along subtracts k from every t."""
+    o, d = line
+    world = world_of(tree)
+    base = crossings(world, 0, o, d)
+    assume(all(side != SHEET for *_, side in base))
+    # not a line along a face (a box's edge), where moving it decides in or out
+    along = np.linspace(0.0, 2.0 * np.linalg.norm(o) / np.linalg.norm(d), 600)
+    assume(all(inside_tree(world, 0, o + t * d, 1e-7) is not None
+               for t in list(along) + sample_points(world, 0, o, d)))
+    assume(all(b[0] - a[0] > 1e-6 for a, b in zip(base, base[1:])))
+    if how == "moved":
+        v = np.array([k, -0.5 * k, 0.25 * k])
+        tree.ops.append(translation(*v))
+        o2, d2, shift, tol = o + v, d, 0.0, 1e-9 * (1 + k)
+    elif how == "scaled":
+        tree.ops.append(scaling(k, k, k))
+        o2, d2, shift, tol = k * o, k * d, 0.0, 1e-9
+    else:
+        o2, d2, shift, tol = o + k * d, d, k, 1e-9 * (1 + k)
+    moved = crossings(world_of(tree), 0, o2, d2)
+    assert [c[3] for c in moved] == [c[3] for c in base]  # (which of two flush faces: either)
+    for (t, *_), (t_base, *_) in zip(moved, base):
+        assert abs(t - (t_base - shift)) <= tol * (1 + abs(t_base))
+
+
 def test_contains_evaluates_the_postfix_tree():
     """a b u c d: (a ∪ b) − c, primitives numbered 0, 1, 2 in program order."""
     program = np.array([5, 6, -1, 7, -3], np.int32)
