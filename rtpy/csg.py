@@ -15,11 +15,11 @@ treated as a single point (regularised booleans, NUMERICS.md §6.1): the solid's
 state is compared before and after the whole cluster, so flush faces (a cutter level
 with a face, two boxes side by side) neither flicker nor leave slivers, and a
 tangent graze (a double root) or a plane's crossing enters and leaves at once. A
-cluster where the point is outside the solid on both sides, but inside it on both
-sides if the primitives the cluster enters and leaves at once (a plane, a graze)
-counted as containing it, is a two-sided sheet, as a plane alone is: a plane in a
-union, or the disc a ball cuts from a plane. Two solids that only touch have an
-empty intersection.
+cluster where the point is outside the solid on both sides may still be on a
+two-sided sheet, as a plane alone is: the primitives it enters and leaves at once
+(a plane, a graze) are sheets, kept through the tree by `has_sheet` (a plane in a
+union, the disc a ball cuts from a plane; a subtracted plane cuts nothing). Two
+solids that only touch have an empty intersection.
 
 docs/csg.md explains the choices and how they are tested.
 """
@@ -98,6 +98,40 @@ def contains(program, first, last, inside):
 
 
 @scalar
+def has_sheet(program, first, last, interior, sheet):
+    """Does a sheet of the tree pass through a point? `interior`: the primitives the point
+    is inside (on both sides of it), `sheet`: those of zero thickness there (a plane's
+    crossing, a graze). A union keeps both operands' sheets; an intersection those
+    inside the other's interior (and two coinciding sheets); a − b a's outside b's
+    interior, and none of b's: they cut nothing, as in regularised booleans. A sheet
+    shows where the solid's interior does not cover it. Two stacks of bits, as in
+    `contains`."""
+    inner = 0
+    thin = 0
+    leaf = 0
+    for k in range(first, last):
+        code = program[k]
+        if code >= 0:
+            inner = (inner << 1) | ((interior >> leaf) & 1)
+            thin = (thin << 1) | ((sheet >> leaf) & 1)
+            leaf += 1
+            continue
+        ib, ia = inner & 1, (inner >> 1) & 1
+        sb, sa = thin & 1, (thin >> 1) & 1
+        inner >>= 2
+        thin >>= 2
+        if code == UNION:  # (a sheet inside the other's interior stays inside the solid's)
+            i, s = ia | ib, sa | sb
+        elif code == INTERSECTION:
+            i, s = ia & ib, (sa & ib) | (sb & ia) | (sa & sb)
+        else:
+            i, s = ia & (1 - ib), sa & (1 - ib)
+        inner = (inner << 1) | i
+        thin = (thin << 1) | s
+    return (thin & 1) == 1 and (inner & 1) == 0
+
+
+@scalar
 def csg_hit(inst_type, ofw, params, program, first, last, ox, oy, oz, dx, dy, dz,
             t_from, t_max):
     """The first crossing of the ray with the surface of the CSG tree program[first:last]
@@ -149,13 +183,12 @@ def csg_hit(inst_type, ofw, params, program, first, last, ox, oy, oz, dx, dy, dz
             surface = -1
         if now == 0 and was == 0:
             # a sheet: primitives the cluster enters and leaves at once (a plane, a graze)
-            # that hold the point in the solid on both sides of it
             paired = 0
             for j in range(e, f):
                 paired |= 1 << (codes[j] // PART_SLOTS)
             paired &= ~(before ^ inside)
-            if (paired != 0 and contains(program, first, last, before | paired)
-                    and contains(program, first, last, inside | paired)):
+            if paired & ~before and has_sheet(program, first, last, before & inside,
+                                              paired & ~before):
                 for j in range(e, f):
                     if (paired >> (codes[j] // PART_SLOTS)) & 1:
                         surface, side = j, SHEET

@@ -210,7 +210,8 @@ def alone(world, inst, o, d):
 
 
 @settings(max_examples=100, deadline=None)
-@given(primitives(), primitives(), primitives(), lines())
+@given(primitives(SOLIDS + (PLANE,)), primitives(SOLIDS + (PLANE,)), primitives(SOLIDS + (PLANE,)),
+       lines())
 def test_the_boolean_identities_hold_exactly(a, b, c, line):
     """NUMERICS.md §6's identities. Both sides sweep the same crossings (copies in the
     same place give the same numbers), so the lists must be equal, not only close."""
@@ -332,9 +333,12 @@ def test_touching_solids_meet_in_no_face():
     so is that of two balls touching at a point, seen through it."""
     a, b = leaf(BOX, name="a"), leaf(BOX, translation(1.0, 0.0, 0.0), name="b")
     p, q = leaf(SPHERE, name="p"), leaf(SPHERE, translation(2.0, 0.0, 0.0), name="q")
-    world = world_of(csg("i", a, b), csg("i", p, q))
-    assert crossings(world, 0, np.array([-1.0, 0.3, 0.6]), np.array([1.0, 0.0, 0.0])) == []
-    assert crossings(world, 1, np.array([-3.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0])) == []
+    world = world_of(csg("i", a, b), csg("i", p, q), csg("u", copy(a), copy(b)))
+    x = np.array([1.0, 0.0, 0.0])
+    assert crossings(world, 0, np.array([-1.0, 0.3, 0.6]), x) == []
+    assert crossings(world, 1, np.array([-3.0, 0.0, 0.0]), x) == []
+    assert [c[::3] for c in crossings(world, 2, np.array([-1.0, 0.3, 0.6]), x)] == [
+        (1.0, ENTERS), (3.0, LEAVES)]
 
 
 def test_flush_faces_leave_no_sliver_and_no_inner_face():
@@ -381,7 +385,41 @@ def test_a_plane_is_a_sheet_where_the_solid_closure_meets_it():
     assert sides[3] == []                                  # the hole
     assert crossings(world, 0, rim, down)[0][::3] == (5.0, SHEET)
     assert crossings(world, 1, rim, down) == []
+    assert crossings(world, 2, rim, down) == []             # outside the ball: nothing
     assert crossings(world, 3, rim, down)[0][::3] == (5.0, SHEET)
+
+
+def test_sheets_follow_regularised_booleans_through_the_tree():
+    """A plane subtracted from b cuts nothing, so A − (B − P) is A − B (no lid inside
+    the bite); a floor plane with a box resting on it keeps the square under the box
+    in P − B, seen from above and below, and P ∩ B is empty there, so (P ∩ B) ∪ (P − B)
+    is the floor."""
+    A = leaf(BOX, translation(-0.5, -0.5, -0.5), scaling(2.0, 2.0, 2.0), name="block")
+    B = leaf(SPHERE, scaling(0.6, 0.6, 0.6), translation(0.0, 1.0, 0.0), name="ball")
+    P = leaf(PLANE, translation(0.0, 0.8, 0.0), name="cut")
+    world = world_of(csg("d", A, B), csg("d", copy(A), csg("d", copy(B), P)))
+    o, d = np.array([0.1, 5.0, 0.1]), np.array([0.0, -1.0, 0.0])
+    assert [c[::3] for c in crossings(world, 1, o, d)] == [c[::3] for c in crossings(world, 0, o, d)]
+    floor = leaf(PLANE, scaling(3.0, 1.0, 3.0), name="floor")
+    cube = leaf(BOX, name="cube")
+    world = world_of(csg("d", floor, cube), csg("i", copy(floor), copy(cube)),
+                     csg("u", csg("i", copy(floor), copy(cube)), csg("d", copy(floor), copy(cube))))
+    for o, d in ((np.array([0.4, 5.0, 0.3]), np.array([0.0, -1.0, 0.0])),
+                 (np.array([0.4, -5.0, 0.3]), np.array([0.0, 1.0, 0.0]))):
+        assert [c[::3] for c in crossings(world, 0, o, d)] == [(5.0, SHEET)]
+        assert crossings(world, 1, o, d) == []
+        assert [c[::3] for c in crossings(world, 2, o, d)] == [(5.0, SHEET)]
+
+
+@settings(max_examples=150, deadline=None)
+@given(primitives(kinds=(SPHERE, BOX, CYLINDER, CONE)), primitives(kinds=(SPHERE, BOX, CYLINDER, CONE)),
+       lines())
+def test_a_convex_result_is_crossed_at_most_twice(a, b, line):
+    """The intersection of two convex solids is convex: a line enters it at most once
+    (NUMERICS.md §6, metamorphic properties)."""
+    world = world_of(csg("i", a, b))
+    o, d = line
+    assert len([c for c in crossings(world, 0, o, d) if c[3] != SHEET]) in (0, 2)
 
 
 # ------------------------------------------------------------------ rays from inside
@@ -389,8 +427,9 @@ def test_a_plane_is_a_sheet_where_the_solid_closure_meets_it():
 @given(trees(), lines(), st.floats(0.05, 0.95))
 def test_a_ray_starting_anywhere_sees_the_crossings_ahead_of_it(tree, line, share):
     """From any origin on the line (inside the solid or not) the first hit in (0, inf) is
-    the first crossing of the whole line beyond it, and `contains` agrees with the
-    implicit test about where the origin is (NUMERICS.md §6.3)."""
+    the first crossing of the whole line beyond it, going the same way (NUMERICS.md
+    §6.3), and the implicit test agrees that the origin is inside exactly when an odd
+    number of crossings lie behind it."""
     world = world_of(tree)
     o, d = line
     found = crossings(world, 0, o, d)
@@ -511,7 +550,7 @@ def world_from_lua(tmp_path, text, camera="{0, 0, 6}, {0, 0, -1}, {0, 1, 0}, 50"
     return build_world(load_scene(scene, echo=lambda *a: None)[0])
 
 
-def frames_of(world, origin, direction):
+def frames_of(world, origin, direction, use_bounds=True):
     from rtpy.render.intersect import intersect_closest
     from rtpy.render.records import RayBatch
     from rtpy.shading.surface import surface_frames
@@ -519,7 +558,7 @@ def frames_of(world, origin, direction):
     z = np.zeros(n, np.int64)
     rays = RayBatch(np.array(origin, float), np.array(direction, float), np.full(n, INF), z,
                     np.ones((n, 3)), z)
-    hits, _, prim_tests = intersect_closest(rays, world.geometry, True)
+    hits, _, prim_tests = intersect_closest(rays, world.geometry, use_bounds)
     return hits, surface_frames(rays, hits, world, False), prim_tests
 
 
@@ -530,7 +569,7 @@ def test_a_face_cut_by_a_difference_is_entered_and_shows_a_material(tmp_path, us
     ball's (the manual's rule). A ray beside the bite meets the ball itself."""
     world = world_from_lua(tmp_path, BITE)
     hits, frames, prim_tests = frames_of(world, [[3.0, 0.3, 0.3], [3.0, -0.3, 0.3]],
-                                         [[-1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
+                                         [[-1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]], use_bounds)
     assert hits.t[0] == 3.0 and hits.t[1] == pytest.approx(3.0 - math.sqrt(1 - 0.18))
     assert list(frames.entering) == [True, True]
     assert np.allclose(frames.ng[0], [1.0, 0.0, 0.0])

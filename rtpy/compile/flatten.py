@@ -65,7 +65,8 @@ def _csg_tree(node: Node, m, material, era, inside_out, owner, depth) -> CsgTree
 
 def _operand(node: Node, parent, material, era, inside_out, owner, depth):
     if depth > MAX_DEPTH:
-        raise CycleError(f"CSG node '{node.name}' is its own operand (a cycle)")
+        raise CycleError(f"node '{node.name}' is its own ancestor or operand (a cycle in "
+                         f"add_child or gr.csg)")
     if node.children:
         raise GraphError(f"CSG operand '{node.name}' has children (add_child); an operand "
                          f"is one primitive or CSG node, so put the children elsewhere")
