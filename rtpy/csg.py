@@ -17,7 +17,7 @@ with a face, two boxes side by side) neither flicker nor leave slivers, and a
 tangent graze (a double root) or a plane's crossing enters and leaves at once. A
 cluster where the point is outside the solid on both sides may still be on a
 two-sided sheet, as a plane alone is: the primitives it enters and leaves at once
-(a plane, a graze) are sheets, kept through the tree by `has_sheet` (a plane in a
+(a plane, a graze) are sheets, kept through the tree by `evaluate` (a plane in a
 union, the disc a ball cuts from a plane; a subtracted plane cuts nothing). Two
 solids that only touch have an empty intersection.
 
@@ -72,40 +72,15 @@ def primitive_hits(kind, params, ofw, i, ox, oy, oz, dx, dy, dz):
 
 
 @scalar
-def contains(program, first, last, inside):
-    """Is a point in the tree program[first:last] (postfix), given `inside`, the bitmask
-    of its primitives (numbered in program order) that the point is in? The operands
-    are a stack of bits in one integer, the top in bit 0."""
-    stack = 0
-    leaf = 0
-    for k in range(first, last):
-        code = program[k]
-        if code >= 0:
-            stack = (stack << 1) | ((inside >> leaf) & 1)
-            leaf += 1
-            continue
-        b = stack & 1
-        a = (stack >> 1) & 1
-        stack >>= 2
-        if code == UNION:
-            r = a | b
-        elif code == INTERSECTION:
-            r = a & b
-        else:
-            r = a & (1 - b)
-        stack = (stack << 1) | r
-    return stack & 1
-
-
-@scalar
-def has_sheet(program, first, last, interior, sheet):
-    """Does a sheet of the tree pass through a point? `interior`: the primitives the point
-    is inside (on both sides of it), `sheet`: those of zero thickness there (a plane's
-    crossing, a graze). A union keeps both operands' sheets; an intersection those
-    inside the other's interior (and two coinciding sheets); a − b a's outside b's
-    interior, and none of b's: they cut nothing, as in regularised booleans. A sheet
-    shows where the solid's interior does not cover it. Two stacks of bits, as in
-    `contains`."""
+def evaluate(program, first, last, interior, sheet):
+    """The tree program[first:last] (postfix) at a point: (inside, on a sheet), given
+    the bitmasks of its primitives (numbered in program order) that the point is
+    inside (`interior`) and that are of zero thickness there (`sheet`: a plane's
+    crossing, a graze). The operands are two stacks of bits in two integers, the tops
+    in bit 0. Inside: a | b, a & b, a & ~b. Sheets: a union keeps both operands'; an
+    intersection those inside the other's interior (and two coinciding sheets); a − b
+    a's outside b's interior, and none of b's: they cut nothing, as in regularised
+    booleans. A sheet shows where the solid's interior does not cover it."""
     inner = 0
     thin = 0
     leaf = 0
@@ -128,7 +103,13 @@ def has_sheet(program, first, last, interior, sheet):
             i, s = ia & (1 - ib), sa & (1 - ib)
         inner = (inner << 1) | i
         thin = (thin << 1) | s
-    return (thin & 1) == 1 and (inner & 1) == 0
+    return inner & 1, (thin & 1) & (1 - (inner & 1))
+
+
+@scalar
+def contains(program, first, last, inside):
+    """Is a point in the tree, given `inside`, the bitmask of the primitives it is in?"""
+    return evaluate(program, first, last, inside, 0)[0]
 
 
 @scalar
@@ -187,8 +168,8 @@ def csg_hit(inst_type, ofw, params, program, first, last, ox, oy, oz, dx, dy, dz
             for j in range(e, f):
                 paired |= 1 << (codes[j] // PART_SLOTS)
             paired &= ~(before ^ inside)
-            if paired & ~before and has_sheet(program, first, last, before & inside,
-                                              paired & ~before):
+            if paired & ~before and evaluate(program, first, last, before & inside,
+                                             paired & ~before)[1]:
                 for j in range(e, f):
                     if (paired >> (codes[j] // PART_SLOTS)) & 1:
                         surface, side = j, SHEET
