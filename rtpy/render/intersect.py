@@ -53,8 +53,6 @@ def intersect_shape(kind, params, i, px, py, pz, qx, qy, qz, t_max):
     return INF, -1
 
 
-
-
 @inline_scalar
 def intersect_instance(geometry, use_bounds, first_hit, i, ox, oy, oz, dx, dy, dz, t_max,
                        ties_win, t_cull):
@@ -126,6 +124,7 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
     With bounds, the ray walks the top-level BVH over the instances' world
     bounds (near child first, subtrees beyond the closest hit skipped); with -n
     it tries every instance."""
+    # geometry[1]: the mesh ids, then the CSG programs (World.mesh_or_program)
     inst_type, inst_mesh, ofw, top_bounds, top_child, top_order = geometry[:6]
     params = geometry[12]
     best_t, best_i, best_prim, best_b1, best_b2 = t_max, -1, -1, 0.0, 0.0
