@@ -16,6 +16,9 @@ from rtpy.scene.nodes import BOX, CONE, CSG, CYLINDER, PLANE, SPHERE, TORUS, Nod
 from rtpy.scene.transforms import rotation, scaling, translation
 from rtpy.shading.surface import SPAWN_OFFSET, object_normal
 
+from .render.test_intersect import ray_batch
+from .render.test_pixels import render_text
+
 INF = math.inf
 SOLIDS = (SPHERE, BOX, CYLINDER, CONE, TORUS)
 
@@ -552,12 +555,8 @@ def world_from_lua(tmp_path, text, camera="{0, 0, 6}, {0, 0, -1}, {0, 1, 0}, 50"
 
 def frames_of(world, origin, direction, use_bounds=True):
     from rtpy.render.intersect import intersect_closest
-    from rtpy.render.records import RayBatch
     from rtpy.shading.surface import surface_frames
-    n = len(origin)
-    z = np.zeros(n, np.int64)
-    rays = RayBatch(np.array(origin, float), np.array(direction, float), np.full(n, INF), z,
-                    np.ones((n, 3)), z)
+    rays = ray_batch(np.array(origin, float), np.array(direction, float), np.full(len(origin), INF))
     hits, _, prim_tests = intersect_closest(rays, world.geometry, use_bounds)
     return hits, surface_frames(rays, hits, world, False), prim_tests
 
@@ -589,15 +588,6 @@ def test_a_ray_from_inside_a_solid_leaves_it(tmp_path):
     assert np.allclose(frames.ng, [[0.0, 0.0, -1.0], [0.0, 0.0, 1.0]])
 
 
-def render_lua(tmp_path, text, **options):
-    from rtpy.lua.runtime import load_scene
-    from rtpy.render.loop import render
-    from rtpy.render.options import RenderOptions
-    scene = tmp_path / "scene.lua"
-    scene.write_text(text)
-    return render(load_scene(scene, echo=lambda *a: None)[0], RenderOptions(**options))
-
-
 GLASS = """
 glass = gr.rr_material({{0.1, 0.1, 0.1}}, {{0.8, 0.8, 0.8}}, 50, 0.1, 0.9, 1.5)
 floor = gr.material({{0.7, 0.6, 0.3}}, {{0, 0, 0}}, 0)
@@ -621,14 +611,14 @@ def test_a_solid_equal_to_a_primitive_renders_as_the_primitive(tmp_path):
     crossings differ by rounding) give the same picture, reflected and refracted rays
     (which start on or inside the solid) and shadow rays included; and -n gives it
     too."""
-    plain, _ = render_lua(tmp_path, GLASS.format(solid=BALL), depth=4)
-    solid, stats = render_lua(tmp_path, GLASS.format(solid=BALL_AS_CSG), depth=4)
-    brute, _ = render_lua(tmp_path, GLASS.format(solid=BALL_AS_CSG), depth=4, use_bounds=False)
+    plain, _ = render_text(tmp_path, GLASS.format(solid=BALL), depth=4)
+    solid, stats = render_text(tmp_path, GLASS.format(solid=BALL_AS_CSG), depth=4)
+    brute, _ = render_text(tmp_path, GLASS.format(solid=BALL_AS_CSG), depth=4, use_bounds=False)
     assert stats.refracted_rays > 0 and stats.csg_solids == 1
     assert np.abs(plain - solid).max() < 1e-6 and np.array_equal(solid, brute)
     assert "CSG solids:                  1 (their operands' crossings swept in " \
            "intersect_closest and cast_shadow_rays)" in stats.report()
-    _, no_csg = render_lua(tmp_path, GLASS.format(solid=BALL), depth=4)
+    _, no_csg = render_text(tmp_path, GLASS.format(solid=BALL), depth=4)
     assert "CSG" not in no_csg.report()
 
 
@@ -655,7 +645,7 @@ def test_light_passes_through_a_hole_cut_by_a_difference(tmp_path):
     light comes through the hole, as bright as the lit floor (kd (n·l) + ambient kd,
     n·l = cos 45°). Shadow rays cross the solid's bounds and must not be blocked by
     the part the difference removed."""
-    image, stats = render_lua(tmp_path, RING.format(solid=HOLED))
+    image, stats = render_text(tmp_path, RING.format(solid=HOLED))
     assert stats.csg_solids == 1
     lit = 0.8 * math.cos(math.radians(45)) + 0.1 * 0.8
     assert image[16, 7] == pytest.approx([lit] * 3, abs=0.02)        # the spot, x = -2
@@ -680,10 +670,8 @@ def test_the_top_level_tree_packets_and_brute_force_find_each_solids_first_cross
     direction = np.vstack([camera, rng.uniform(-3, 3, (200, 3)) - origin[len(camera):]])
     direction /= np.linalg.norm(direction, axis=1, keepdims=True)
     n = len(origin)
-    z = np.zeros(n, np.int64)
     from rtpy.render.intersect import intersect_closest
-    from rtpy.render.records import RayBatch
-    rays = RayBatch(origin, direction, np.full(n, INF), z, np.ones((n, 3)), z)
+    rays = ray_batch(origin, direction, np.full(n, INF))
     walk, _, _ = intersect_closest(rays, world.geometry, True)
     brute, _, _ = intersect_closest(rays, world.geometry, False)
     assert np.array_equal(walk.t, brute.t) and np.array_equal(walk.inst, brute.inst)
