@@ -98,7 +98,8 @@ def main() -> None:
         print(f"warm start (1x1 render): {warm:.3f} s")
         print(f"{'scene':38} {'wall s':>7} {'min s':>6} {'render s':>8} {'Mrays/s':>8} {'prims/ray':>9} {'boxes/ray':>9}"
               + ("  -n: render s, prims/ray" if a.brute else ""))
-        for scene in CORPUS_SCENES + [ROOT / "scenes" / "demo.lua", ROOT / "scenes" / "csg.lua"]:
+        for scene in CORPUS_SCENES + [ROOT / "scenes" / "demo.lua", ROOT / "scenes" / "csg.lua",
+                                      ROOT / "scenes" / "textures.lua"]:
             if not scene.is_file():
                 continue
             walls = [wall_time(scene, ["--size", a.size]) for _ in range(a.runs)]

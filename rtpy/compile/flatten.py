@@ -9,7 +9,13 @@ operand an instance in world space. Which material a face of the solid shows
 follows the manual (§3.2: "in difference, the left child always goes up"): a face
 of a primitive shows that primitive's material, except the faces that a
 difference's b cuts into a, which show a's (the material of a's first primitive).
+
+Materials are copied at the gr.render call (one copy per material, so instances
+still share it), so that a set_texture after it changes only later renders.
 """
+import copy
+from dataclasses import replace
+
 import numpy as np
 
 from ..scene.job import CsgTree, Instance
@@ -31,7 +37,19 @@ class CycleError(GraphError):
 def flatten(root: Node, era: str) -> list[Instance]:
     out: list[Instance] = []
     _walk(root, np.eye(4), None, era, out, 0)
-    return out
+    copies: dict = {}
+    return [_snapshot(inst, copies) for inst in out]
+
+
+def _snapshot(node, copies: dict):
+    """The instance (or CSG tree) with each material replaced by its copy in `copies`."""
+    if not isinstance(node, Instance):
+        return replace(node, a=_snapshot(node.a, copies), b=_snapshot(node.b, copies))
+    if node.material not in copies:  # (DEFAULT_MATERIAL is out of the scene's reach)
+        copies[node.material] = (node.material if node.material is DEFAULT_MATERIAL
+                                 else copy.copy(node.material))
+    csg = _snapshot(node.csg, copies) if node.csg is not None else None
+    return replace(node, material=copies[node.material], csg=csg)
 
 
 def _walk(node: Node, parent: np.ndarray, material, era, out, depth):
@@ -41,29 +59,32 @@ def _walk(node: Node, parent: np.ndarray, material, era, out, depth):
     material = node.material or material
     if node.primitive == CSG:
         out.append(Instance(node.name, CSG, m, material or DEFAULT_MATERIAL, None, NO_PARAMS,
-                            csg=_csg_tree(node, m, material, era, False, None, depth)))
+                            csg=_csg_tree(node, m, material, era, False, None, depth, m),
+                            world_from_local=m))
     elif node.is_geometry:
         out.append(Instance(node.name, node.primitive, m @ node.primitive_matrix,
-                            material or DEFAULT_MATERIAL, node.mesh, node.params))
+                            material or DEFAULT_MATERIAL, node.mesh, node.params,
+                            world_from_local=m))
     for child in node.children:
         _walk(child, m, material, era, out, depth + 1)
 
 
-def _csg_tree(node: Node, m, material, era, inside_out, owner, depth) -> CsgTree:
+def _csg_tree(node: Node, m, material, era, inside_out, owner, depth, frame) -> CsgTree:
     """The tree of CSG node `node`, whose world matrix (its own transforms included)
     is m. inside_out: it is subtracted an odd number of times; owner: the material
-    its faces show, when a difference above gave them a's."""
+    its faces show, when a difference above gave them a's; frame: the whole solid's
+    world_from_local."""
     a, b = node.operands
     b_owner = owner
     if node.csg_op == "d" and owner is None:
         b_owner = _first_material(a, material)
     return CsgTree(node.csg_op,
-                   _operand(a, m, material, era, inside_out, owner, depth + 1),
+                   _operand(a, m, material, era, inside_out, owner, depth + 1, frame),
                    _operand(b, m, material, era, inside_out ^ (node.csg_op == "d"), b_owner,
-                            depth + 1))
+                            depth + 1, frame))
 
 
-def _operand(node: Node, parent, material, era, inside_out, owner, depth):
+def _operand(node: Node, parent, material, era, inside_out, owner, depth, frame):
     if depth > MAX_DEPTH:
         raise CycleError(f"node '{node.name}' is its own ancestor or operand (a cycle in "
                          f"add_child or gr.csg)")
@@ -73,10 +94,10 @@ def _operand(node: Node, parent, material, era, inside_out, owner, depth):
     m = parent @ compose(node.ops, era)
     material = node.material or material
     if node.primitive == CSG:
-        return _csg_tree(node, m, material, era, inside_out, owner, depth)
+        return _csg_tree(node, m, material, era, inside_out, owner, depth, frame)
     return Instance(node.name, node.primitive, m @ node.primitive_matrix,
                     owner or material or DEFAULT_MATERIAL, None, node.params,
-                    inside_out=inside_out)
+                    inside_out=inside_out, world_from_local=frame)
 
 
 def _first_material(node: Node, material):

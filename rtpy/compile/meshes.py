@@ -5,8 +5,10 @@ instances use it; `packed` holds them all for the intersection kernels.
 For shading, triangles of mesh k are rows tri_offset[k]:tri_offset[k+1] of
 `triangles` (in the mesh's own order), whose entries index the concatenated
 `vertices`. `corner_normals` (T, 3, 3) holds the
-shading normal at each triangle corner for -p: the OBJ file's `vn` where it has
-them, else the area-weighted average of the faces around the vertex.
+shading normal at each triangle corner for -p: the OBJ file's `vn` (or
+gr.fullmesh's normals) where it has them, else the area-weighted average of the
+faces around the vertex. `corner_uvs` (T, 3, 2) holds each corner's texture
+coordinates (gr.fullmesh, OBJ `vt`), zeros for a mesh without them.
 """
 from dataclasses import dataclass
 
@@ -20,12 +22,14 @@ from ..scene.nodes import MeshData
 @dataclass(frozen=True)
 class MeshTable:
     """vertices (V, 3) float64, triangles (T, 3) int32, tri_offset (M+1,) int32,
-    corner_normals (T, 3, 3) float64, packed: the meshes' BVHs (bvh.PackedMeshes)."""
+    corner_normals (T, 3, 3) float64, packed: the meshes' BVHs (bvh.PackedMeshes),
+    corner_uvs (T, 3, 2) float64."""
     vertices: np.ndarray
     triangles: np.ndarray
     tri_offset: np.ndarray
     corner_normals: np.ndarray
     packed: PackedMeshes
+    corner_uvs: np.ndarray
 
     @property
     def arrays(self) -> tuple:
@@ -38,21 +42,24 @@ class MeshTable:
 
 
 def pack_meshes(meshes: list[MeshData]) -> MeshTable:
-    vertices, triangles, normals, offsets = [], [], [], [0]
+    vertices, triangles, normals, uvs, offsets = [], [], [], [], [0]
     base = 0
     for mesh in meshes:
         vertices.append(mesh.vertices)
         triangles.append(mesh.triangles + base)
         normals.append(corner_normals(mesh))
+        uvs.append(mesh.uvs[mesh.uv_index] if len(mesh.uvs) else np.zeros((len(mesh.triangles), 3, 2)))
         base += len(mesh.vertices)
         offsets.append(offsets[-1] + len(mesh.triangles))
     if not meshes:
         return MeshTable(np.zeros((1, 3)), np.zeros((0, 3), np.int32),
-                         np.zeros(1, np.int32), np.zeros((0, 3, 3)), pack_bvhs([]))
+                         np.zeros(1, np.int32), np.zeros((0, 3, 3)), pack_bvhs([]),
+                         np.zeros((0, 3, 2)))
     packed = pack_bvhs([build_mesh_bvh(m.vertices, m.triangles) for m in meshes])
     return MeshTable(np.concatenate(vertices).astype(np.float64),
                      np.concatenate(triangles).astype(np.int32),
-                     np.array(offsets, np.int32), np.concatenate(normals), packed)
+                     np.array(offsets, np.int32), np.concatenate(normals), packed,
+                     np.concatenate(uvs).astype(np.float64))
 
 
 def corner_normals(mesh: MeshData) -> np.ndarray:

@@ -20,6 +20,7 @@ from ..shapes.plane import PLANE_BOUNDS
 from ..shapes.sphere import SPHERE_BOUNDS
 from ..shapes.torus import torus_bounds
 from .meshes import MeshTable, pack_meshes
+from .textures import TextureTable, pack_textures
 
 # object-space bounds of the canonical primitives (the torus's depend on its tube)
 CANONICAL_BOUNDS = {SPHERE: SPHERE_BOUNDS, BOX: BOX_BOUNDS, CYLINDER: CYLINDER_BOUNDS,
@@ -41,6 +42,7 @@ class Features:
     has_area_lights: bool
     n_lights: int
     n_csg: int = 0  # CSG solids: intersection sweeps their operands' crossings (csg.py)
+    has_textures: bool = False  # a material has a texture or a bump map (apply_textures)
 
 
 @dataclass(frozen=True)
@@ -75,6 +77,14 @@ class World:
     light_colour, light_falloff (L, 3)
     ambient (3,)
     meshes                          MeshTable (packed triangles, see meshes.py)
+    mat_texture, mat_bump (m,) int32
+                                    the material's texture and bump map in `textures`,
+                                    or -1
+    textures                        TextureTable (compile/textures.py)
+    tangent_from_object (n, 3, 3)   linear part of the instance matrix (tangent vectors
+                                    ∂p/∂u, ∂p/∂v go to world space with it)
+    local_from_world (n, 3, 4)      a solid texture's 'l' frame (Instance.world_from_local),
+                                    inverted
     """
     inst_type: np.ndarray
     inst_mesh: np.ndarray
@@ -104,6 +114,11 @@ class World:
     inst_params: np.ndarray
     csg_program: np.ndarray
     csg_start: np.ndarray
+    mat_texture: np.ndarray
+    mat_bump: np.ndarray
+    textures: TextureTable
+    tangent_from_object: np.ndarray
+    local_from_world: np.ndarray
 
     @property
     def geometry(self) -> tuple:
@@ -143,6 +158,8 @@ def build_world(job: RenderJob) -> World:
     normal_from_object = np.zeros((n, 3, 3))
     inst_lo, inst_hi = np.zeros((n, 3)), np.zeros((n, 3))
     inst_params = np.zeros((n, 4))
+    tangent_from_object = np.zeros((n, 3, 3))
+    local_from_world = np.zeros((n, 3, 4))
     for i, inst in enumerate(instances):
         inst_type[i] = inst.primitive
         inst_params[i] = inst.params
@@ -158,6 +175,9 @@ def build_world(job: RenderJob) -> World:
         inverse = np.linalg.inv(m)
         object_from_world[i] = inverse[:3, :]
         normal_from_object[i] = (-1.0 if inst.inside_out else 1.0) * inverse[:3, :3].T
+        tangent_from_object[i] = m[:3, :3]
+        frame = inst.world_from_local if inst.world_from_local is not None else m
+        local_from_world[i] = np.linalg.inv(frame)[:3, :]
         if inst.primitive == CSG:
             continue  # bounds from its operands', below
         if inst.primitive == MESH:
@@ -181,6 +201,13 @@ def build_world(job: RenderJob) -> World:
                      float).reshape(-1, 3)
     edge2 = np.array([np.subtract(lt.p3, lt.p1) if a else (0, 0, 0) for lt, a in zip(lights, area)],
                      float).reshape(-1, 3)
+    textures, texture_ids = [], {}
+    for tex in [t for mt in materials for t in (mt.texture, mt.bump) if t is not None]:
+        if tex not in texture_ids:  # (by identity, as materials)
+            texture_ids[tex] = len(textures)
+            textures.append(tex)
+    mat_texture = np.array([texture_ids.get(mt.texture, -1) for mt in materials], np.int32)
+    mat_bump = np.array([texture_ids.get(mt.bump, -1) for mt in materials], np.int32)
     reflective = np.array([mt.reflective for mt in materials], float)
     refractive = np.array([mt.refractive for mt in materials], float)
     # one instance per top-level leaf: an instance test (the ray moved into object space,
@@ -203,9 +230,11 @@ def build_world(job: RenderJob) -> World:
         Features(has_reflection=bool((reflective > 0).any()),
                  has_refraction=bool((refractive > 0).any()),
                  has_area_lights=any(area), n_lights=len(lights),
-                 n_csg=int((inst_type[:n_top] == CSG).sum())),
+                 n_csg=int((inst_type[:n_top] == CSG).sum()),
+                 has_textures=bool(textures)),
         tuple(inst.name for inst in instances),
         inst_params, program, start,
+        mat_texture, mat_bump, pack_textures(textures), tangent_from_object, local_from_world,
     )
 
 

@@ -14,6 +14,8 @@ from ..scene.job import RenderJob
 from ..scene.nodes import (BOX, CONE, CSG, CSG_OPS, CYLINDER, MESH, PLANE, SPHERE, TORUS,
                            Material, MeshData, Node, PlaneLight, PointLight)
 from ..scene.obj import ObjError, read_obj, triangulate
+from ..scene.textures import (CHECKERBOARD, LOCAL, MARBLE, SIMPLENOISE, WOODGRAIN, WORLD,
+                              BitmapTexture, SolidTexture)
 from . import args as a
 from .args import ArgError
 from .sandbox import Sandbox
@@ -27,14 +29,18 @@ class GrApi:
         self.era = era_detector
         self.forced_era = forced_era
         self.jobs: list[RenderJob] = []
+        self.bitmaps: dict = {}  # path -> BitmapTexture, each file read once
 
     FUNCTIONS = ("node", "joint", "sphere", "cube", "nh_sphere", "nh_box", "mesh",
                  "material", "light", "render", "rr_material", "planelight",
-                 "cylinder", "cone", "torus", "plane", "csg")
+                 "cylinder", "cone", "torus", "plane", "csg", "fullmesh",
+                 "bitmap_texture", "checkerboard_texture", "simplenoise_texture",
+                 "woodgrain_texture", "marble_texture")
     METHODS = {
         "node": ("add_child", "set_material", "translate", "scale", "rotate", "render"),
-        "material": (),
+        "material": ("set_texture", "set_bump"),
         "light": (),
+        "texture": (),
     }
 
     # -- nodes ---------------------------------------------------------------
@@ -180,6 +186,111 @@ class GrApi:
             raise ArgError(f"{label_f} is empty")
         return MeshData(np.array(verts, dtype=np.float64).reshape(-1, 3), triangulate(faces))
 
+    def fullmesh(self, where, *args):
+        """gr.fullmesh(name, generate_normals, verts, uvs, normals, vert_faces, uv_faces,
+        normal_faces): a mesh with texture coordinates and vertex normals. Indices
+        count from 0, as gr.mesh's tables do; uv_faces and normal_faces are empty or
+        give every face's corners. With generate_normals the normals are the
+        area-weighted averages of the faces around each vertex (any given are
+        unused). The normals are interpolated under -p, as every mesh's are."""
+        a.count(args, ["name", "generate_normals", "verts", "uvs", "normals", "vert_faces",
+                       "uv_faces", "normal_faces"])
+        name = a.string(args[0], a.label(1, "name"))
+        generate = a.boolean(args[1], a.label(2, "generate_normals"))
+        verts = self._points(args[2], a.label(3, "verts"), 3)
+        uvs = self._points(args[3], a.label(4, "uvs"), 2)
+        normals = self._points(args[4], a.label(5, "normals"), 3)
+        faces = self._faces(args[5], a.label(6, "vert_faces"), len(verts), None)
+        if not faces:
+            raise ArgError(f"{a.label(6, 'vert_faces')} is empty")
+        uv_faces = self._faces(args[6], a.label(7, "uv_faces"), len(uvs), faces)
+        normal_faces = self._faces(args[7], a.label(8, "normal_faces"), len(normals), faces)
+        mesh = MeshData(np.array(verts, np.float64).reshape(-1, 3), triangulate(faces))
+        if uv_faces:
+            mesh.uvs, mesh.uv_index = np.array(uvs, np.float64), triangulate(uv_faces)
+        if normal_faces and not generate:
+            mesh.normals = np.array(normals, np.float64)
+            mesh.normal_index = triangulate(normal_faces)
+        return "node", Node(name, primitive=MESH, mesh=mesh)
+
+    @staticmethod
+    def _points(value, label: str, size: int) -> list:
+        points = []
+        for i, p in enumerate(a.sequence(value, label), 1):
+            here = f"{label}[{i}]"
+            items = a.sequence(p, here)
+            if len(items) != size:
+                raise ArgError(f"{here} must have exactly {size} numbers, got {len(items)}")
+            points.append([a.number(x, f"{here}[{j}]") for j, x in enumerate(items, 1)])
+        return points
+
+    @staticmethod
+    def _faces(value, label: str, count: int, like: list | None) -> list:
+        """Faces of 0-based indices below count; with `like`, none at all or one per
+        face of `like` with as many corners."""
+        faces = []
+        for i, face in enumerate(a.sequence(value, label), 1):
+            here = f"{label}[{i}]"
+            if count == 0:
+                raise ArgError(f"{here} refers to a list that is empty")
+            idx = [a.integer(x, f"{here}[{j}]", 0, count - 1)
+                   for j, x in enumerate(a.sequence(face, here), 1)]
+            if len(idx) < 3:
+                raise ArgError(f"{here} must have at least 3 indices, got {len(idx)}")
+            faces.append(idx)
+        if like is not None and faces:
+            if len(faces) != len(like):
+                raise ArgError(f"{label} must be empty or have one face per vert_faces face "
+                               f"({len(like)}), got {len(faces)}")
+            for i, (f, g) in enumerate(zip(faces, like), 1):
+                if len(f) != len(g):
+                    raise ArgError(f"{label}[{i}] has {len(f)} corners, but vert_faces[{i}] "
+                                   f"has {len(g)}")
+        return faces
+
+    # -- textures (manual §3.6) ------------------------------------------------
+    def bitmap_texture(self, where, *args):
+        a.count(args, ["file"])
+        filename = a.string(args[0], a.label(1, "file"))
+        path = self.sandbox.resolve(filename)
+        if path not in self.bitmaps:
+            if not path.is_file():
+                raise ArgError(f"argument 1: texture file not found (tried {path})")
+            self.bitmaps[path] = BitmapTexture(filename, read_image(path))
+        return "texture", self.bitmaps[path]
+
+    def checkerboard_texture(self, where, *args):
+        return "texture", self._solid(CHECKERBOARD, 2, args)
+
+    def simplenoise_texture(self, where, *args):
+        return "texture", self._solid(SIMPLENOISE, 2, args)
+
+    def woodgrain_texture(self, where, *args):
+        return "texture", self._solid(WOODGRAIN, 2, args)
+
+    def marble_texture(self, where, *args):
+        return "texture", self._solid(MARBLE, 3, args)
+
+    @staticmethod
+    def _solid(kind: int, n_colours: int, args: tuple) -> SolidTexture:
+        names = [f"colour{k}" for k in range(1, n_colours + 1)] + ["coord_system", "scale"]
+        if kind == MARBLE:
+            names += ["stripes_per_unit", "octaves"]
+        a.count(args, names)
+        colours = tuple(a.vec3(args[k], a.label(k + 1, names[k])) for k in range(n_colours))
+        k = n_colours
+        given = a.string(args[k], a.label(k + 1, "coord_system"))
+        if given.lower() not in ("l", "w"):
+            raise ArgError(f"{a.label(k + 1, 'coord_system')} must be 'l' (local) or 'w' "
+                           f"(world), got {given!r}")
+        space = LOCAL if given.lower() == "l" else WORLD
+        scale = a.positive(args[k + 1], a.label(k + 2, "scale"))
+        stripes, octaves = 0.0, 0
+        if kind == MARBLE:
+            stripes = a.number(args[k + 2], a.label(k + 3, "stripes_per_unit"))
+            octaves = a.integer(args[k + 3], a.label(k + 4, "octaves"), 0, 16)
+        return SolidTexture(kind, colours, space, scale, stripes, octaves)
+
     # -- materials and lights ------------------------------------------------
     def material(self, where, *args):
         a.count(args, ["kd", "ks", "shininess"])
@@ -283,9 +394,39 @@ class GrApi:
             raise ArgError(f"argument 1 (axis) must be 'x', 'y' or 'z', got {axis!r}")
         node.ops.append(transforms.rotation(axis, a.number(args[1], a.label(2, "degrees"))))
 
+    def material_set_texture(self, material, *args):
+        a.count(args, ["texture"])
+        material.texture = a.instance_of(args[0], (BitmapTexture, SolidTexture),
+                                         a.label(1, "texture"), "a texture")
+
+    def material_set_bump(self, material, *args):
+        a.count(args, ["texture"])
+        material.bump = a.instance_of(args[0], (BitmapTexture, SolidTexture),
+                                      a.label(1, "texture"), "a texture")
+
     def node_render(self, node, *args):
         a.count(args, self.RENDER_ARGS[1:])
         return self._render(node, args, first=1)
+
+
+def read_image(path) -> np.ndarray:
+    """An image file as (h, w, 3) uint8, top row first (Pillow reads every common
+    format; a grey or palette image becomes RGB, alpha is dropped, and a 16-bit or
+    floating-point grey one is scaled to 8 bits: Pillow's own conversion would clip
+    it at 255)."""
+    from PIL import Image, UnidentifiedImageError
+    try:
+        with Image.open(path) as image:
+            if image.mode.startswith("I") or image.mode == "F":
+                full = 1.0 if image.mode == "F" else 65535.0
+                grey = np.clip(np.asarray(image, dtype=np.float64) / full, 0.0, 1.0)
+                rgb = np.repeat((255.0 * grey).round().astype(np.uint8)[..., None], 3, axis=2)
+            else:
+                rgb = np.asarray(image.convert("RGB"), dtype=np.uint8)
+    except (UnidentifiedImageError, OSError, ValueError) as e:
+        why = str(e).replace(f" '{path}'", "")  # (Pillow's message repeats the path)
+        raise ArgError(f"argument 1: cannot read the image {path} ({why})") from None
+    return np.ascontiguousarray(rgb)
 
 
 def _primitives(node: Node) -> int:

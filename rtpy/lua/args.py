@@ -52,6 +52,12 @@ def number(value, label: str) -> float:
     return float(value)
 
 
+def boolean(value, label: str) -> bool:
+    if not isinstance(value, bool):
+        raise ArgError(f"{label} must be true or false, got {describe(value)}")
+    return value
+
+
 def positive(value, label: str) -> float:
     x = number(value, label)
     if not x > 0:

@@ -53,7 +53,9 @@ for kind, names in pairs(host.method_names) do
   local methods = {}
   for _, name in ipairs(names) do
     methods[name] = function(self, ...)
-      if type(self) ~= "table" or self._py == nil then
+      -- (a ':' call passes the object itself; one of another kind, e.g. m.set_texture(node),
+      -- would reach another kind's Python object)
+      if type(self) ~= "table" or self._py == nil or getmetatable(self) ~= metatables[kind] then
         error(kind .. ":" .. name .. " must be called with ':' (obj:" .. name .. "(...))", 2)
       end
       local result = checked(host.call_method(kind, name, self._py, ...))

@@ -64,7 +64,8 @@ def _host(lua, api: GrApi, sandbox: Sandbox, echo, where: list, chunks: list):
         try:
             result = getattr(api, f"{kind}_{name}")(obj, *args)
         except (ArgError, PermissionError, GraphError) as e:
-            return False, f"{kind} '{obj.name}':{name}: {e}", None
+            named = f" '{obj.name}'" if hasattr(obj, "name") else ""  # (materials have none)
+            return False, f"{kind}{named}:{name}: {e}", None
         return (True,) + (result or (None, None))
 
     def read_lines(name, mode, where):

@@ -2,7 +2,7 @@
 few, where a band has more than MAX_WAVE_RAYS camera rays).
 
     generate_camera_rays → intersect_closest → (misses) add_background
-                         → surface_frames → cast_shadow_rays
+                         → surface_frames → apply_textures → cast_shadow_rays
                          → shade_direct → spawn_refracted_rays, spawn_reflected_rays
                          → compact → (next bounce: intersect_closest ...)
 
@@ -21,9 +21,10 @@ from ..compile.world import World, build_world
 from ..scene.job import RenderJob
 from ..shading.background import add_background
 from ..shading.lights import cast_shadow_rays
-from ..shading.phong import shade_direct
+from ..shading.phong import NO_TEXTURES, shade_direct
 from ..shading.secondary import spawn_reflected_rays, spawn_refracted_rays
 from ..shading.surface import surface_frames
+from ..shading.textures import apply_textures
 from .camera_rays import generate_camera_rays
 from .accumulate import accumulate
 from .film import PngStream
@@ -108,10 +109,12 @@ class Stages:
     """The optional stages a render runs, decided once from the scene's features:
     shadow rays only with lights, reflection only with a reflective material (or
     refraction, whose total internal reflection reflects), refraction only with a
-    refractive material, and neither at -d 0."""
+    refractive material, and neither at -d 0; textures only with a material that
+    has a texture or a bump map."""
     shadows: bool
     reflection: bool
     refraction: bool
+    textures: bool = False
 
     @staticmethod
     def plan(world: World, options: RenderOptions) -> "Stages":
@@ -119,7 +122,8 @@ class Stages:
         secondary = options.depth > 0
         return Stages(shadows=f.n_lights > 0,
                       reflection=secondary and (f.has_reflection or f.has_refraction),
-                      refraction=secondary and f.has_refraction)
+                      refraction=secondary and f.has_refraction,
+                      textures=f.has_textures)
 
 
 def trace(rays: RayBatch, world: World, stages: Stages, options: RenderOptions,
@@ -136,6 +140,10 @@ def trace(rays: RayBatch, world: World, stages: Stages, options: RenderOptions,
             add_background(radiance, rays.slot, rays.weight, rays.direction, hits.inst)
         with stats.stage("surface_frames"):
             surfaces = surface_frames(rays, hits, world, options.smooth)
+        kd = NO_TEXTURES
+        if stages.textures:  # (before the shadow rays: a bump map tilts n, which they test)
+            with stats.stage("apply_textures"):
+                kd = apply_textures(hits, surfaces, world)
         visible = np.ones((surfaces.size, world.n_lights))
         if stages.shadows:
             with stats.stage("cast_shadow_rays"):
@@ -146,7 +154,7 @@ def trace(rays: RayBatch, world: World, stages: Stages, options: RenderOptions,
             stats.count_tests(box_tests, prim_tests)
         secondary = bounce < options.depth and (stages.reflection or stages.refraction)
         with stats.stage("shade_direct"):
-            colour = shade_direct(surfaces, visible, world, combine=secondary)
+            colour = shade_direct(surfaces, visible, world, combine=secondary, kd=kd)
             accumulate(radiance, rays.slot, surfaces.ray, rays.weight, colour)
         if not secondary:
             break

@@ -15,6 +15,10 @@ class Instance:
     mesh is set only for primitive == MESH, csg only for primitive == CSG (its
     operands' instances, each in world space). inside_out: a CSG operand that an odd
     number of differences subtract, whose faces the solid sees from inside.
+    world_from_local (4, 4): the frame of a solid texture's 'l' coordinates, the
+    geometry node's own (its transforms, without the primitive's size and place that
+    world_from_object adds: a cylinder of radius 2 is 2 units wide there), or for a
+    CSG operand the CSG node's, so that one texture runs through the whole solid.
     """
     name: str
     primitive: int
@@ -24,6 +28,7 @@ class Instance:
     params: tuple
     csg: "CsgTree | None" = None
     inside_out: bool = False
+    world_from_local: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -20,13 +20,17 @@ class Material:
     """Phong material: ambient·kd + Σ (kd·(n·l) + ks·(r·v)^shininess)·I/falloff.
 
     gr.rr_material adds the fractions of light reflected and refracted (each
-    in [0, 1]) and the index of refraction; gr.material leaves them 0, 0, 1."""
+    in [0, 1]) and the index of refraction; gr.material leaves them 0, 0, 1.
+    texture (material:set_texture) replaces kd where it is set; bump
+    (material:set_bump) tilts the shading normal (scene/textures.py)."""
     kd: tuple
     ks: tuple
     shininess: float
     reflective: float = 0.0
     refractive: float = 0.0
     ior: float = 1.0
+    texture: object = None
+    bump: object = None
 
 
 @dataclass(eq=False)
@@ -52,12 +56,16 @@ class MeshData:
 
     vertices (V, 3) float64; triangles (F, 3) int32, each polygon's fan in the order of
     the polygons. normals (N, 3) and normal_index (F, 3) int32 are the
-    OBJ file's vertex normals (empty when it has none), -1 where a corner has none.
+    OBJ file's or gr.fullmesh's vertex normals (empty when it has none). uvs (U, 2)
+    and uv_index (F, 3) int32 are gr.fullmesh's texture coordinates (empty when it
+    has none).
     """
     vertices: np.ndarray
     triangles: np.ndarray
     normals: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     normal_index: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int32))
+    uvs: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    uv_index: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int32))
 
 
 @dataclass(eq=False)

@@ -33,7 +33,7 @@ def _read_plain(text: str) -> MeshData | None:
     indices are plain numbers (the course's OBJ files are all such), anything else
     skipped as `_read_lines` skips it. The numbers are converted by numpy in one call
     per kind instead of line by line (the cow, 5 804 triangles: 12 ms against 43).
-    None for any other file (normals, other face forms, polygons, an index out of
+    None for any other file (normals, texture coordinates, other face forms, polygons, an index out of
     range, a malformed number), which `_read_lines` reads, or reports with its line
     number; a face of another form ends the scan at once."""
     coords, corners = [], []
@@ -47,7 +47,7 @@ def _read_plain(text: str) -> MeshData | None:
             if len(words) != 4 or "/" in line:
                 return None
             corners.append(words[1:])
-        elif words[0] == "vn":  # (left to `_read_lines`, which checks its numbers)
+        elif words[0] in ("vn", "vt"):  # (left to `_read_lines`, which checks their numbers)
             return None
     if not corners:
         return None
@@ -66,8 +66,9 @@ def _read_plain(text: str) -> MeshData | None:
 
 def _read_lines(path: Path, text: str) -> MeshData:
     """Any OBJ file line by line: every face form, negative indices, polygons, vertex
-    normals, and errors that name the line (the file, for a file without faces)."""
-    vertices, normals, faces, face_normals, face_lines = [], [], [], [], []
+    normals and texture coordinates, and errors that name the line (the file, for a
+    file without faces)."""
+    vertices, normals, uvs, faces, face_normals, face_uvs, face_lines = [], [], [], [], [], [], []
     for number, line in enumerate(text.split("\n"), 1):
         words = line.split()
         if not words:
@@ -78,6 +79,8 @@ def _read_lines(path: Path, text: str) -> MeshData:
                 vertices.append(_coords(words, 3))
             elif words[0] == "vn":
                 normals.append(_coords(words, 3))
+            elif words[0] == "vt":  # (u, v); a third coordinate, if any, is unused
+                uvs.append(_coords(words, 2))
             elif words[0] == "f":
                 corners = [w.split("/") for w in words[1:]]
                 if len(corners) < 3:
@@ -86,6 +89,8 @@ def _read_lines(path: Path, text: str) -> MeshData:
                 faces.append([_index(c[0], len(vertices)) for c in corners])
                 face_normals.append([_index(c[2], len(normals)) if len(c) > 2 and c[2]
                                      else -1 for c in corners])
+                face_uvs.append([_index(c[1], len(uvs)) if len(c) > 1 and c[1]
+                                 else -1 for c in corners])
                 face_lines.append(number)
         except ObjError:
             raise
@@ -93,9 +98,10 @@ def _read_lines(path: Path, text: str) -> MeshData:
             raise ObjError(f"{where}: cannot read {line.strip()!r} ({e})") from None
     if not faces:
         raise ObjError(f"{path}: no faces")
-    for face, normal_face, number in zip(faces, face_normals, face_lines):
+    for face, normal_face, uv_face, number in zip(faces, face_normals, face_uvs, face_lines):
         for index, count, what in ((face, len(vertices), "vertex"),
-                                   (normal_face, len(normals), "vertex normal")):
+                                   (normal_face, len(normals), "vertex normal"),
+                                   (uv_face, len(uvs), "texture coordinate")):
             bad = [j for j in index if j >= count]  # negatives were checked per line
             if bad:
                 raise ObjError(f"{path}:{number}: the face refers to {what} {bad[0] + 1}, "
@@ -106,6 +112,9 @@ def _read_lines(path: Path, text: str) -> MeshData:
     if normals and all(i >= 0 for fn in face_normals for i in fn):
         mesh.normals = np.array(normals, dtype=np.float64)
         mesh.normal_index = triangulate(face_normals)
+    if uvs and all(i >= 0 for fu in face_uvs for i in fu):
+        mesh.uvs = np.array(uvs, dtype=np.float64)
+        mesh.uv_index = triangulate(face_uvs)
     return mesh
 
 

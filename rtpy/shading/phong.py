@@ -22,13 +22,17 @@ from ..render.records import SurfaceBatch
 
 
 @kernel
-def _direct_kernel(p, n, wo, material, visible, kd_table, ks_table, shininess_table,
+def _direct_kernel(p, n, wo, material, visible, kd_table, kd_surface, ks_table, shininess_table,
                    refractive, combine, ambient, light_position, light_colour, light_falloff,
                    radiance):
     n_lights = light_position.shape[0]
+    textured = kd_surface.shape[0] > 0
     for s in prange(p.shape[0]):
         m = material[s]
-        kd0, kd1, kd2 = kd_table[m, 0], kd_table[m, 1], kd_table[m, 2]
+        if textured:
+            kd0, kd1, kd2 = kd_surface[s, 0], kd_surface[s, 1], kd_surface[s, 2]
+        else:
+            kd0, kd1, kd2 = kd_table[m, 0], kd_table[m, 1], kd_table[m, 2]
         ks0, ks1, ks2 = ks_table[m, 0], ks_table[m, 1], ks_table[m, 2]
         r0, r1, r2 = ambient[0] * kd0, ambient[1] * kd1, ambient[2] * kd2
         nx, ny, nz = n[s, 0], n[s, 1], n[s, 2]
@@ -57,12 +61,18 @@ def _direct_kernel(p, n, wo, material, visible, kd_table, ks_table, shininess_ta
         radiance[s, 0], radiance[s, 1], radiance[s, 2] = share * r0, share * r1, share * r2
 
 
-def shade_direct(surfaces: SurfaceBatch, visible: np.ndarray, world, combine: bool) -> np.ndarray:
+NO_TEXTURES = np.zeros((0, 3))
+
+
+def shade_direct(surfaces: SurfaceBatch, visible: np.ndarray, world, combine: bool,
+                 kd: np.ndarray = NO_TEXTURES) -> np.ndarray:
     """Ambient plus the lights each surface point sees, radiance (n, 3); visible
-    (n, L) is V per light; `combine` when secondary rays are traced from here."""
+    (n, L) is V per light; `combine` when secondary rays are traced from here; kd
+    (n, 3) each point's diffuse colour where the texture stage ran (else the
+    materials')."""
     radiance = np.empty((surfaces.size, 3))
     _direct_kernel(surfaces.p, surfaces.n, surfaces.wo, surfaces.material, visible,
-                   world.mat_kd, world.mat_ks, world.mat_shininess, world.mat_refractive,
+                   world.mat_kd, kd, world.mat_ks, world.mat_shininess, world.mat_refractive,
                    combine, world.ambient,
                    world.light_position, world.light_colour, world.light_falloff, radiance)
     return radiance

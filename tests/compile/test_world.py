@@ -164,3 +164,186 @@ def test_a_csg_solid_is_one_top_level_instance_with_its_primitives_after(tmp_pat
     # what the kernels see: the program after the instances' entries, and its length
     assert list(world.geometry[1]) == [3, -1, -1, 1, 2, -1] and world.inst_params[0, 0] == 3
     assert not world.features.has_refraction and not world.features.has_reflection
+
+
+# -- textures ----------------------------------------------------------------------------------
+
+RENDER = "gr.render(root, 'out.png', 4, 4, {0, 0, 20}, {0, 0, -1}, {0, 1, 0}, 50, {0, 0, 0}, {})\n"
+
+
+def world_from(tmp_path, body):
+    (tmp_path / "scene.lua").write_text("root = gr.node('root')\n" + body + RENDER)
+    return build_world(load_scene(tmp_path / "scene.lua", echo=lambda *a: None)[0])
+
+
+def _png(path, pixels):
+    from PIL import Image
+    Image.fromarray(np.asarray(pixels, np.uint8)).save(path)
+
+
+def _spheres(*materials):
+    return "".join(f"s{i} = gr.sphere('s{i}')\ns{i}:set_material({m})\nroot:add_child(s{i})\n"
+                   for i, m in enumerate(materials))
+
+
+TEXTURE_MATERIALS = """
+check = gr.checkerboard_texture({1, 0, 0}, {0, 0, 1}, 'w', 2)
+wood = gr.woodgrain_texture({0.6, 0.3, 0.1}, {0.3, 0.2, 0.1}, 'l', 0.5)
+a = gr.material({1, 1, 1}, {0, 0, 0}, 1)
+a:set_texture(check)
+b = gr.material({1, 1, 1}, {0, 0, 0}, 1)
+b:set_texture(check)
+b:set_bump(wood)
+c = gr.material({1, 1, 1}, {0, 0, 0}, 1)
+d = gr.material({1, 1, 1}, {0, 0, 0}, 1)
+d:set_bump(check)
+"""
+
+
+def test_materials_point_at_shared_texture_table_entries_or_minus_one(tmp_path):
+    from rtpy.scene.textures import CHECKERBOARD, LOCAL, WOODGRAIN, WORLD
+    w = world_from(tmp_path, TEXTURE_MATERIALS + _spheres("a", "b", "c", "d", "a"))
+    assert w.inst_material.tolist() == [0, 1, 2, 3, 0]
+    assert w.mat_texture.tolist() == [0, 0, -1, -1]
+    assert w.mat_bump.tolist() == [-1, 1, -1, 0]
+    assert w.mat_texture.dtype == w.mat_bump.dtype == np.int32
+    t = w.textures
+    assert t.kind.tolist() == [CHECKERBOARD, WOODGRAIN]
+    assert t.space.tolist() == [WORLD, LOCAL]
+    np.testing.assert_array_equal(t.colour[0], [[1, 0, 0], [0, 0, 1], [0, 0, 0]])
+    np.testing.assert_array_equal(t.colour[1], [[0.6, 0.3, 0.1], [0.3, 0.2, 0.1], [0, 0, 0]])
+    np.testing.assert_array_equal(t.param, [[2, 0, 0], [0.5, 0, 0]])
+    assert t.size.tolist() == [[0, 0], [0, 0]]
+    assert w.features.has_textures
+
+
+def test_marble_texture_table_entry_has_three_colours_stripes_and_octaves(tmp_path):
+    from rtpy.scene.textures import MARBLE
+    body = ("m = gr.material({1, 1, 1}, {0, 0, 0}, 1)\n"
+            "m:set_texture(gr.marble_texture({1, 1, 1}, {0.5, 0.5, 0.5}, {0, 0, 0.25}, 'l', 3, 7, 5))\n")
+    t = world_from(tmp_path, body + _spheres("m")).textures
+    assert t.kind.tolist() == [MARBLE]
+    np.testing.assert_array_equal(t.colour[0], [[1, 1, 1], [0.5, 0.5, 0.5], [0, 0, 0.25]])
+    np.testing.assert_array_equal(t.param[0], [3, 7, 5])
+
+
+def test_scene_without_textures_has_an_empty_texture_table(tmp_path):
+    w = world_from(tmp_path, "m = gr.material({1, 1, 1}, {0, 0, 0}, 1)\n" + _spheres("m", "m"))
+    assert w.mat_texture.tolist() == [-1] and w.mat_bump.tolist() == [-1]
+    assert len(w.textures.kind) == 0 and not w.features.has_textures
+
+
+def test_a_bump_map_alone_calls_for_the_texture_stage(tmp_path):
+    w = world_from(tmp_path, TEXTURE_MATERIALS + _spheres("c", "d"))
+    assert w.mat_texture.tolist() == [-1, -1] and w.mat_bump.tolist() == [-1, 0]
+    assert w.features.has_textures and len(w.textures.kind) == 1
+
+
+def test_textured_materials_no_geometry_shows_call_for_no_texture_stage(tmp_path):
+    """Textured materials that are never set, set on a node without geometry, or set on
+    a CSG node whose operands show their own materials: no texture stage."""
+    body = TEXTURE_MATERIALS + ("g = gr.node('g')\ng:set_material(a)\nroot:add_child(g)\n"
+                                "p = gr.sphere('p')\np:set_material(c)\nq = gr.cube('q')\n"
+                                "q:set_material(c)\nx = gr.csg('x', 'u', p, q)\nx:set_material(b)\n"
+                                "root:add_child(x)\n" + _spheres("c"))
+    w = world_from(tmp_path, body)
+    assert w.mat_texture.tolist() == [-1] and w.mat_bump.tolist() == [-1]
+    assert not w.features.has_textures and len(w.textures.kind) == 0
+
+
+def test_a_csg_operands_texture_calls_for_the_texture_stage(tmp_path):
+    csg = ("p = gr.sphere('p')\np:set_material(a)\nq = gr.cube('q')\n"
+           "x = gr.csg('x', '{op}', q, p)\nx:set_material(c)\nroot:add_child(x)\n")
+    w = world_from(tmp_path, TEXTURE_MATERIALS + csg.format(op="u"))
+    assert w.inst_material.tolist() == [-1, 0, 1]  # q shows the CSG node's c, p its own a
+    assert w.mat_texture.tolist() == [-1, 0] and w.features.has_textures
+    # in q minus p, p's faces show q's material (c): a's texture shows nowhere
+    w = world_from(tmp_path, TEXTURE_MATERIALS + csg.format(op="d"))
+    assert w.inst_material.tolist() == [-1, 0, 0]
+    assert w.mat_texture.tolist() == [-1] and not w.features.has_textures
+
+
+def test_bitmap_pixels_in_the_texture_table_are_the_png_values_top_row_first(tmp_path):
+    from rtpy.scene.textures import BITMAP, LOCAL
+    top, bottom = [[255, 0, 0], [0, 128, 0], [0, 0, 51]], [[10, 20, 30], [255, 255, 255], [0, 0, 0]]
+    _png(tmp_path / "wide.png", [top, bottom])
+    _png(tmp_path / "tall.png", [[[1, 2, 3]], [[4, 5, 6]]])
+    body = ("wide = gr.bitmap_texture('wide.png')\ntall = gr.bitmap_texture('tall.png')\n"
+            "m = gr.material({1, 1, 1}, {0, 0, 0}, 1)\nm:set_texture(wide)\nm:set_bump(tall)\n"
+            "n = gr.material({1, 1, 1}, {0, 0, 0}, 1)\nn:set_texture(gr.bitmap_texture('wide.png'))\n"
+            + _spheres("m", "n"))
+    w = world_from(tmp_path, body)
+    assert w.mat_texture.tolist() == [0, 0] and w.mat_bump.tolist() == [1, -1]
+    t = w.textures
+    assert t.kind.tolist() == [BITMAP, BITMAP] and t.space.tolist() == [LOCAL, LOCAL]
+    assert t.size.tolist() == [[3, 2], [1, 2]]  # (width, height)
+    o = t.pixel_offset
+    assert t.pixels.dtype == np.uint8 and len(t.pixels) >= o[1] + 2
+    np.testing.assert_array_equal(t.pixels[o[0]:o[0] + 6], np.array(top + bottom))
+    np.testing.assert_array_equal(t.pixels[o[1]:o[1] + 2], [[1, 2, 3], [4, 5, 6]])
+    assert o[1] >= o[0] + 6 or o[1] + 2 <= o[0]  # the two images do not overlap
+
+
+def test_local_texture_frame_is_the_inverse_of_the_geometry_nodes_matrix(tmp_path):
+    body = ("s = gr.nh_sphere('s', {1, 2, 3}, 2)\ns:translate(0, 0, 4)\ns:scale(2, 1, 1)\n"
+            "root:add_child(s)\n")
+    w = world_from(tmp_path, body)
+    node = np.array([[2, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 4], [0, 0, 0, 1.0]])  # T·S either era
+    np.testing.assert_allclose(w.local_from_world[0], np.linalg.inv(node)[:3], atol=1e-12)
+    np.testing.assert_allclose(w.tangent_from_object[0], np.diag([4, 2, 2]), atol=1e-12)
+
+
+# -- texture coordinates of meshes ---------------------------------------------------------
+
+FULLMESH = ("m = gr.fullmesh('fm', {generate}, {{{{0, 0, 0}}, {{2, 0, 0}}, {{2, 1, 0}}, {{0, 1, 0}}, "
+            "{{1, 1, 2}}}}, {{{{0, 0}}, {{1, 0}}, {{1, 1}}, {{0, 1}}, {{0.5, 0.25}}}}, "
+            "{{{{0, 0, 2}}, {{0, 3, 4}}, {{1, 0, 0}}}}, {{{{0, 1, 2, 3}}, {{3, 2, 4}}}}, "
+            "{{{{4, 3, 2, 1}}, {{0, 1, 2}}}}, {{{{0, 1, 0, 1}}, {{2, 2, 1}}}})\n"
+            "root:add_child(m)\n")
+
+
+def test_fullmesh_uvs_reach_corner_uvs_per_triangle_corner(tmp_path):
+    w = world_from(tmp_path, FULLMESH.format(generate="false"))
+    mt = w.meshes
+    assert mt.triangles.tolist() == [[0, 1, 2], [0, 2, 3], [3, 2, 4]]
+    assert mt.corner_uvs.shape == (3, 3, 2) and mt.corner_uvs.dtype == np.float64
+    np.testing.assert_array_equal(mt.corner_uvs, [[[0.5, 0.25], [0, 1], [1, 1]],   # quad, fan
+                                                  [[0.5, 0.25], [1, 1], [1, 0]],
+                                                  [[0, 0], [1, 0], [1, 1]]])
+
+
+def test_fullmesh_normals_reach_corner_normals_normalised(tmp_path):
+    w = world_from(tmp_path, FULLMESH.format(generate="false"))
+    n0, n1, n2 = [0, 0, 1], [0, 0.6, 0.8], [1, 0, 0]
+    np.testing.assert_allclose(w.meshes.corner_normals, [[n0, n1, n0], [n0, n0, n1], [n2, n2, n1]],
+                               atol=1e-15)
+
+
+def test_fullmesh_generate_normals_averages_the_faces_by_area(tmp_path):
+    """Even with normals given: each triangle around a vertex weighs in by its area (the
+    cross product of its edges). Vertex 2 is in both triangles of the quad's fan (area 1
+    each, +z) and in the triangle (3, 2, 4) (area 2, -y); vertex 3 in one of the quad's."""
+    w = world_from(tmp_path, FULLMESH.format(generate="true"))
+    v = np.array([[0, 0, 0], [2, 0, 0], [2, 1, 0], [0, 1, 0], [1, 1, 2]], float)
+    cross = np.cross(v[2] - v[3], v[4] - v[3])
+    np.testing.assert_allclose(cross, [0, -4, 0])
+    unit = lambda x: np.array(x, float) / np.linalg.norm(x)
+    z, n2, n3, n4 = [0, 0, 1], unit([0, -4, 4]), unit([0, -4, 2]), [0, -1, 0]
+    np.testing.assert_allclose(w.meshes.corner_normals, [[z, z, n2], [z, n2, n3],
+                                                         [n3, n2, n4]], atol=1e-12)
+    np.testing.assert_allclose(w.meshes.corner_uvs[2], [[0, 0], [1, 0], [1, 1]])  # uvs kept
+
+
+def test_meshes_without_uvs_get_zero_corner_uvs_after_those_with(tmp_path):
+    (tmp_path / "tri.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0.25 0.5\nvt 1 0.75\n"
+                                      "f 1/2 2/1 3/2\n")
+    (tmp_path / "plain.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    body = ("a = gr.mesh('a', 'plain.obj')\nroot:add_child(a)\n"
+            "b = gr.mesh('b', 'tri.obj')\nroot:add_child(b)\n"
+            "c = gr.mesh('c', {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}}, {{0, 1, 3, 2}})\n"
+            "root:add_child(c)\n")
+    mt = world_from(tmp_path, body).meshes
+    assert mt.tri_offset.tolist() == [0, 1, 2, 4]
+    np.testing.assert_array_equal(mt.corner_uvs, [[[0, 0]] * 3,
+                                                  [[1, 0.75], [0.25, 0.5], [1, 0.75]],
+                                                  [[0, 0]] * 3, [[0, 0]] * 3])

@@ -447,3 +447,361 @@ def test_csg_operands_compose_their_transforms_in_the_scene_era(tmp_path, era, e
             "x = gr.csg('x', 'u', a, b)\nx:translate(0, 5, 0)\nroot:add_child(x)\n")
     (solid,) = instances(tmp_path, body, era=era)
     assert np.allclose(solid.csg.a.world_from_object, tf.translation(0, 5, 0) @ expected)
+
+
+# -- textures (gr.*_texture, material:set_texture / set_bump) --------------------------------
+
+def _png(tmp_path, pixels, name="tex.png", mode=None):
+    """Write `pixels` (h, w, 3) or (h, w) uint8 as a PNG beside the scene; its path."""
+    from PIL import Image
+    path = tmp_path / name
+    path.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(np.asarray(pixels, np.uint8), *([mode] if mode else [])).save(path)
+    return path
+
+
+TEXTURED = "s = gr.sphere('s')\ns:set_material(m)\nroot:add_child(s)\n"
+PLAIN = "m = gr.material({1, 1, 1}, {0, 0, 0}, 1)\n"
+
+
+@pytest.mark.parametrize("call, kind, colours, space, scale, stripes, octaves", [
+    ("gr.checkerboard_texture({1, 0, 0}, {0, 0, 1}, 'l', 2)", "CHECKERBOARD",
+     ((1, 0, 0), (0, 0, 1)), "LOCAL", 2.0, 0.0, 0),
+    ("gr.simplenoise_texture({0.5, 0.5, 0}, {0, 0.25, 1}, 'w', 0.5)", "SIMPLENOISE",
+     ((0.5, 0.5, 0), (0, 0.25, 1)), "WORLD", 0.5, 0.0, 0),
+    ("gr.woodgrain_texture({0.6, 0.3, 0.1}, {0.3, 0.1, 0}, 'L', 3)", "WOODGRAIN",
+     ((0.6, 0.3, 0.1), (0.3, 0.1, 0)), "LOCAL", 3.0, 0.0, 0),
+    ("gr.marble_texture({1, 1, 1}, {0.2, 0.2, 0.2}, {0, 0, 0.5}, 'W', 1.5, 4, 6)", "MARBLE",
+     ((1, 1, 1), (0.2, 0.2, 0.2), (0, 0, 0.5)), "WORLD", 1.5, 4.0, 6),
+])
+def test_solid_texture_constructors_give_textures_set_texture_and_set_bump_take(
+        tmp_path, call, kind, colours, space, scale, stripes, octaves):
+    from rtpy.scene import textures as tx
+    (s,) = instances(tmp_path, PLAIN + f"t = {call}\nm:set_texture(t)\nm:set_bump(t)\n" + TEXTURED)
+    t = s.material.texture
+    assert isinstance(t, tx.SolidTexture) and s.material.bump is t
+    assert (t.kind, t.colours, t.space, t.scale, t.stripes, t.octaves) == (
+        getattr(tx, kind), colours, getattr(tx, space), scale, stripes, octaves)
+    assert s.material.kd == (1, 1, 1)  # (the texture replaces kd when shading, not here)
+
+
+def test_marble_octaves_from_0_to_16_are_allowed(tmp_path):
+    body = PLAIN + ("m:set_texture(gr.marble_texture({1, 1, 1}, {0, 0, 0}, {1, 0, 0}, 'l', 1, 0, 0))\n"
+                    "m:set_bump(gr.marble_texture({1, 1, 1}, {0, 0, 0}, {1, 0, 0}, 'l', 1, -2.5, 16))\n")
+    (s,) = instances(tmp_path, body + TEXTURED)
+    assert (s.material.texture.octaves, s.material.bump.octaves) == (0, 16)
+    assert s.material.bump.stripes == -2.5
+
+
+def test_bitmap_texture_holds_the_image_top_row_first_over_255(tmp_path):
+    from rtpy.scene.textures import BitmapTexture
+    px = [[[255, 0, 0], [0, 255, 0], [0, 0, 255]],
+          [[10, 20, 30], [255, 255, 255], [0, 0, 51]]]
+    _png(tmp_path, px, "img/brick.png")
+    body = PLAIN + "m:set_texture(gr.bitmap_texture('img/brick.png'))\n"
+    (s,) = instances(tmp_path, body + TEXTURED)
+    t = s.material.texture
+    assert isinstance(t, BitmapTexture) and t.name == "img/brick.png"
+    assert t.pixels.shape == (2, 3, 3) and t.pixels.dtype == np.uint8
+    np.testing.assert_array_equal(t.pixels, np.array(px))
+    assert s.material.bump is None
+
+
+def test_bitmap_texture_of_a_grey_or_rgba_image_is_rgb(tmp_path):
+    _png(tmp_path, [[0, 51], [255, 102]], "grey.png")
+    _png(tmp_path, np.array([[[255, 102, 0, 7]]]), "alpha.png", "RGBA")
+    body = PLAIN + ("m:set_texture(gr.bitmap_texture('grey.png'))\n"
+                    "m:set_bump(gr.bitmap_texture('alpha.png'))\n")
+    (s,) = instances(tmp_path, body + TEXTURED)
+    np.testing.assert_array_equal(s.material.texture.pixels[:, :, 0], [[0, 51], [255, 102]])
+    np.testing.assert_array_equal(s.material.texture.pixels[..., 0], s.material.texture.pixels[..., 2])
+    np.testing.assert_array_equal(s.material.bump.pixels, [[[255, 102, 0]]])  # alpha dropped
+
+
+def test_bitmap_texture_of_a_16_bit_grey_image_is_scaled_not_clipped(tmp_path):
+    from PIL import Image
+    Image.fromarray(np.array([[0, 1000, 32768, 65535]], np.uint16)).save(tmp_path / "h16.png")
+    (s,) = instances(tmp_path, PLAIN + "m:set_bump(gr.bitmap_texture('h16.png'))\n" + TEXTURED)
+    np.testing.assert_allclose(s.material.bump.pixels[0, :, 0] / 255,
+                               np.array([0, 1000, 32768, 65535]) / 65535, atol=0.5 / 255)
+
+
+def test_bitmap_file_named_twice_is_one_texture(tmp_path):
+    _png(tmp_path, [[[1, 2, 3]]], "t.png")
+    body = ("a = gr.material({1, 1, 1}, {0, 0, 0}, 1)\nb = gr.material({1, 1, 1}, {0, 0, 0}, 1)\n"
+            "a:set_texture(gr.bitmap_texture('t.png'))\nb:set_texture(gr.bitmap_texture('./t.png'))\n"
+            "s1 = gr.sphere('s1')\ns1:set_material(a)\nroot:add_child(s1)\n"
+            "s2 = gr.sphere('s2')\ns2:set_material(b)\nroot:add_child(s2)\n")
+    s1, s2 = instances(tmp_path, body)
+    assert s1.material is not s2.material
+    assert s1.material.texture is s2.material.texture
+
+
+def test_set_texture_replaces_the_previous_texture(tmp_path):
+    body = PLAIN + ("m:set_texture(gr.checkerboard_texture({1, 0, 0}, {0, 0, 1}, 'l', 1))\n"
+                    "m:set_texture(gr.woodgrain_texture({1, 0, 0}, {0, 0, 1}, 'l', 1))\n")
+    (s,) = instances(tmp_path, body + TEXTURED)
+    from rtpy.scene.textures import WOODGRAIN
+    assert s.material.texture.kind == WOODGRAIN and s.material.bump is None
+
+
+def test_bitmap_file_missing_names_the_path_tried(tmp_path):
+    message = error(tmp_path, "\nt = gr.bitmap_texture('maps/nope.png')\n")
+    assert message == ("2: gr.bitmap_texture: argument 1: texture file not found "
+                       f"(tried {tmp_path.resolve() / 'maps' / 'nope.png'})")
+
+
+@pytest.mark.parametrize("data, detail", [
+    (b"not an image at all\n", "cannot identify image file"),
+    (b"", "cannot identify image file"),
+    (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", ""),  # header cut short (Pillow's words vary)
+])
+def test_bitmap_file_that_is_not_an_image_is_refused(tmp_path, data, detail):
+    (tmp_path / "notes.png").write_bytes(data)
+    message = error(tmp_path, "m = 1\nt = gr.bitmap_texture('notes.png')\n")
+    assert message.startswith("2: gr.bitmap_texture: argument 1: cannot read the image "
+                              f"{tmp_path.resolve() / 'notes.png'} ("), message
+    assert detail in message and message.endswith(")")
+
+
+def test_bitmap_file_whose_pixel_data_is_cut_short_is_refused(tmp_path):
+    path = _png(tmp_path, np.random.default_rng(1).integers(0, 255, (64, 64, 3)), "cut.png")
+    path.write_bytes(path.read_bytes()[:2000])
+    message = error(tmp_path, "t = gr.bitmap_texture('cut.png')\n")
+    assert message.startswith(f"1: gr.bitmap_texture: argument 1: cannot read the image {path.resolve()} ("), message
+
+
+def test_bitmap_file_outside_the_scene_folder_is_refused(tmp_path):
+    _png(tmp_path, [[[1, 2, 3]]], "t.png")
+    message = scene_error(tmp_path / "sub", "t = gr.bitmap_texture('../t.png')\n")
+    assert message.startswith(f"{tmp_path / 'sub' / 'scene.lua'}:1: gr.bitmap_texture: "
+                              "'../t.png' is outside the scene's folder"), message
+
+
+@pytest.mark.parametrize("body, message", [
+    ("t = gr.bitmap_texture(5)\n", "1: gr.bitmap_texture: argument 1 (file) must be a string, got 5"),
+    ("t = gr.bitmap_texture()\n", "1: gr.bitmap_texture: expects 1 argument (file), got 0"),
+    ("t = gr.bitmap_texture('a.png', 'b.png')\n",
+     "1: gr.bitmap_texture: expects 1 argument (file), got 2"),
+    # coord_system
+    ("\nt = gr.checkerboard_texture({1, 0, 0}, {0, 0, 1}, 'q', 1)\n",
+     "2: gr.checkerboard_texture: argument 3 (coord_system) must be 'l' (local) or 'w' (world), got 'q'"),
+    ("t = gr.woodgrain_texture({1, 0, 0}, {0, 0, 1}, 'local', 1)\n",
+     "1: gr.woodgrain_texture: argument 3 (coord_system) must be 'l' (local) or 'w' (world), got 'local'"),
+    ("t = gr.simplenoise_texture({1, 0, 0}, {0, 0, 1}, 1, 1)\n",
+     "1: gr.simplenoise_texture: argument 3 (coord_system) must be a string, got 1"),
+    ("t = gr.marble_texture({1, 0, 0}, {0, 0, 1}, {0, 1, 0}, '', 1, 2, 3)\n",
+     "1: gr.marble_texture: argument 4 (coord_system) must be 'l' (local) or 'w' (world), got ''"),
+    # scale
+    ("t = gr.checkerboard_texture({1, 0, 0}, {0, 0, 1}, 'l', 0)\n",
+     "1: gr.checkerboard_texture: argument 4 (scale) must be positive, got 0"),
+    ("t = gr.simplenoise_texture({1, 0, 0}, {0, 0, 1}, 'w', -2)\n",
+     "1: gr.simplenoise_texture: argument 4 (scale) must be positive, got -2"),
+    ("t = gr.woodgrain_texture({1, 0, 0}, {0, 0, 1}, 'w', 'big')\n",
+     "1: gr.woodgrain_texture: argument 4 (scale) must be a number, got the string 'big'"),
+    ("t = gr.checkerboard_texture({1, 0, 0}, {0, 0, 1}, 'l', 1/0)\n",
+     "1: gr.checkerboard_texture: argument 4 (scale) is infinite"),
+    ("t = gr.marble_texture({1, 0, 0}, {0, 0, 1}, {0, 1, 0}, 'l', -0.5, 2, 3)\n",
+     "1: gr.marble_texture: argument 5 (scale) must be positive, got -0.5"),
+    # octaves and stripes
+    ("t = gr.marble_texture({1, 0, 0}, {0, 0, 1}, {0, 1, 0}, 'l', 1, 2, 1.5)\n",
+     "1: gr.marble_texture: argument 7 (octaves) must be a whole number from 0 to 16, got 1.5"),
+    ("t = gr.marble_texture({1, 0, 0}, {0, 0, 1}, {0, 1, 0}, 'l', 1, 2, 17)\n",
+     "1: gr.marble_texture: argument 7 (octaves) must be a whole number from 0 to 16, got 17"),
+    ("t = gr.marble_texture({1, 0, 0}, {0, 0, 1}, {0, 1, 0}, 'l', 1, 2, -1)\n",
+     "1: gr.marble_texture: argument 7 (octaves) must be a whole number from 0 to 16, got -1"),
+    ("t = gr.marble_texture({1, 0, 0}, {0, 0, 1}, {0, 1, 0}, 'l', 1, 'many', 3)\n",
+     "1: gr.marble_texture: argument 6 (stripes_per_unit) must be a number, got the string 'many'"),
+    # colours
+    ("t = gr.checkerboard_texture({1, 0}, {0, 0, 1}, 'l', 1)\n",
+     "1: gr.checkerboard_texture: argument 1 (colour1) must have exactly 3 numbers, got 2"),
+    ("t = gr.woodgrain_texture({1, 0, 0}, 'brown', 'l', 1)\n",
+     "1: gr.woodgrain_texture: argument 2 (colour2) must be a table of 3 numbers {x, y, z}, "
+     "got the string 'brown'"),
+    ("t = gr.simplenoise_texture({1, 0, 0}, {0, 0, 1, 1}, 'l', 1)\n",
+     "1: gr.simplenoise_texture: argument 2 (colour2) must have exactly 3 numbers, got 4"),
+    ("t = gr.marble_texture({1, 0, 0}, {0, 0, 1}, {0, 'g', 0}, 'l', 1, 2, 3)\n",
+     "1: gr.marble_texture: argument 3 (colour3)[2] must be a number, got the string 'g'"),
+    # argument counts
+    ("t = gr.checkerboard_texture({1, 0, 0}, {0, 0, 1}, 'l')\n",
+     "1: gr.checkerboard_texture: expects 4 arguments (colour1, colour2, coord_system, scale), got 3"),
+    ("t = gr.woodgrain_texture({1, 0, 0}, {0, 0, 1}, 'l', 1, 2)\n",
+     "1: gr.woodgrain_texture: expects 4 arguments (colour1, colour2, coord_system, scale), got 5"),
+    ("t = gr.marble_texture({1, 0, 0}, {0, 0, 1}, 'l', 1)\n",
+     "1: gr.marble_texture: expects 7 arguments (colour1, colour2, colour3, coord_system, scale, "
+     "stripes_per_unit, octaves), got 4"),
+])
+def test_texture_arguments_are_checked(tmp_path, body, message):
+    assert error(tmp_path, body) == message
+
+
+@pytest.mark.parametrize("body, message", [
+    (PLAIN + "m:set_texture(m)\n",
+     "2: material:set_texture: argument 1 (texture) must be a texture, got a Material"),
+    (PLAIN + "m:set_texture(3)\n",
+     "2: material:set_texture: argument 1 (texture) must be a texture, got 3"),
+    (PLAIN + "m:set_texture(nil)\n",
+     "2: material:set_texture: argument 1 (texture) must be a texture, got nil"),
+    (PLAIN + "m:set_bump(gr.sphere('s'))\n",
+     "2: material:set_bump: argument 1 (texture) must be a texture, got a Node"),
+    (PLAIN + "m:set_bump('bump.png')\n",
+     "2: material:set_bump: argument 1 (texture) must be a texture, got the string 'bump.png'"),
+    (PLAIN + "m:set_texture()\n", "2: material:set_texture: expects 1 argument (texture), got 0"),
+    (PLAIN + "t = gr.checkerboard_texture({1, 0, 0}, {0, 0, 1}, 'l', 1)\nm:set_bump(t, t)\n",
+     "3: material:set_bump: expects 1 argument (texture), got 2"),
+    ("t = gr.checkerboard_texture({1, 0, 0}, {0, 0, 1}, 'l', 1)\ns = gr.sphere('s')\ns:set_material(t)\n",
+     "3: node 's':set_material: argument 1 (material) must be a material, got a SolidTexture"),
+    ("t = gr.checkerboard_texture({1, 0, 0}, {0, 0, 1}, 'l', 1)\nt:set_texture(t)\n",
+     "2: texture has no method 'set_texture'"),
+])
+def test_set_texture_and_set_bump_need_a_texture(tmp_path, body, message):
+    assert error(tmp_path, body) == message
+
+
+# -- the materials a render job holds ----------------------------------------------------------
+
+def test_set_texture_after_a_render_changes_only_later_renders(tmp_path):
+    call = "'{}.png', 8, 8, {{0, 0, 5}}, {{0, 0, -1}}, {{0, 1, 0}}, 50, {{0, 0, 0}}, {{}}"
+    text = ("root = gr.node('root')\n" + PLAIN + TEXTURED +
+            f"gr.render(root, {call.format('a')})\n"
+            "c = gr.checkerboard_texture({1, 0, 0}, {0, 0, 1}, 'l', 1)\nm:set_texture(c)\n"
+            f"gr.render(root, {call.format('b')})\n"
+            "m:set_texture(gr.woodgrain_texture({1, 0, 0}, {0, 0, 1}, 'l', 1))\nm:set_bump(c)\n"
+            f"root:render({call.format('c')})\n")
+    jobs, _ = run_scene(tmp_path, text, render=False)
+    a, b, c = (j.instances[0].material for j in jobs)
+    from rtpy.scene.textures import CHECKERBOARD, WOODGRAIN
+    assert (a.texture, a.bump) == (None, None)
+    assert b.texture.kind == CHECKERBOARD and b.bump is None
+    assert c.texture.kind == WOODGRAIN and c.bump is b.texture  # (the texture itself is shared)
+    assert len({id(a), id(b), id(c)}) == 3
+    assert a.kd == b.kd == c.kd == (1, 1, 1)
+
+
+def test_instances_sharing_a_material_share_one_copy_in_a_render(tmp_path):
+    body = ("m = gr.material({0.2, 0.4, 0.6}, {0, 0, 0}, 1)\nn = gr.material({1, 1, 1}, {0, 0, 0}, 1)\n"
+            "s = gr.sphere('s')\ns:set_material(m)\n"
+            "for i = 1, 2 do local p = gr.node('p' .. i)\n  p:add_child(s)\n  root:add_child(p)\nend\n"
+            "c = gr.cube('c')\nc:set_material(m)\nroot:add_child(c)\n"
+            "o = gr.cube('o')\no:set_material(n)\nroot:add_child(o)\n"
+            "a = gr.sphere('a')\na:set_material(m)\nb = gr.sphere('b')\nb:set_material(n)\n"
+            "root:add_child(gr.csg('x', 'u', a, b))\n")
+    s1, s2, c, o, x = instances(tmp_path, body)
+    assert s1.material is s2.material is c.material is x.csg.a.material
+    assert o.material is x.csg.b.material
+    assert o.material is not s1.material
+    assert s1.material.kd == (0.2, 0.4, 0.6) and o.material.kd == (1, 1, 1)
+
+
+def test_each_render_call_copies_the_materials_again(tmp_path):
+    call = "'o.png', 8, 8, {0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 50, {0, 0, 0}, {}"
+    text = "root = gr.node('root')\n" + PLAIN + TEXTURED + f"gr.render(root, {call})\n" * 2
+    (a, b), _ = run_scene(tmp_path, text, render=False)
+    assert a.instances[0].material is not b.instances[0].material
+
+
+def test_texture_frame_is_the_geometry_nodes_own_or_the_csg_nodes(tmp_path):
+    """Instance.world_from_local: the node's transforms without the primitive's size and
+    place (nh_sphere's centre and radius); for CSG operands, the CSG node's frame."""
+    body = ("g = gr.node('g')\ng:translate(5, 0, 0)\nroot:add_child(g)\n"
+            "s = gr.nh_sphere('s', {1, 2, 3}, 2)\ns:scale(1, 1, 3)\ng:add_child(s)\n"
+            "a = gr.sphere('a')\na:translate(0, 1, 0)\nb = gr.cube('b')\n"
+            "x = gr.csg('x', 'i', a, b)\nx:translate(0, 0, -4)\ng:add_child(x)\n")
+    s, x = instances(tmp_path, body, era="2015")
+    np.testing.assert_allclose(s.world_from_local, tf.translation(5, 0, 0) @ tf.scaling(1, 1, 3))
+    np.testing.assert_allclose(s.world_from_object, tf.translation(5, 0, 0) @ tf.scaling(1, 1, 3)
+                               @ tf.translation(1, 2, 3) @ tf.scaling(2, 2, 2))
+    frame = tf.translation(5, 0, -4)
+    for inst in (x, x.csg.a, x.csg.b):
+        np.testing.assert_allclose(inst.world_from_local, frame)
+    np.testing.assert_allclose(x.csg.a.world_from_object, frame @ tf.translation(0, 1, 0))
+
+
+# -- gr.fullmesh -----------------------------------------------------------------------------
+
+QUAD_VERTS = "{{0, 0, 0}, {2, 0, 0}, {2, 1, 0}, {0, 1, 0}, {1, 2, 0}}"
+
+
+def fullmesh(tmp_path, generate="false", uvs="{}", normals="{}", faces="{{0, 1, 2, 3}, {3, 2, 4}}",
+             uv_faces="{}", normal_faces="{}", verts=QUAD_VERTS):
+    body = (f"m = gr.fullmesh('fm', {generate}, {verts}, {uvs}, {normals}, {faces}, {uv_faces}, "
+            f"{normal_faces})\nroot:add_child(m)\n")
+    (m,) = instances(tmp_path, body)
+    assert (m.name, m.primitive) == ("fm", MESH)
+    return m.mesh
+
+
+def test_fullmesh_keeps_uvs_and_normals_per_corner(tmp_path):
+    mesh = fullmesh(tmp_path, uvs="{{0, 0}, {1, 0}, {1, 1}, {0, 1}, {0.5, 0.25}}",
+                    normals="{{0, 0, 1}, {0, 0.6, 0.8}}",
+                    uv_faces="{{4, 3, 2, 1}, {0, 1, 2}}", normal_faces="{{0, 1, 0, 1}, {1, 1, 0}}")
+    assert mesh.triangles.tolist() == [[0, 1, 2], [0, 2, 3], [3, 2, 4]]
+    np.testing.assert_array_equal(mesh.vertices[4], [1, 2, 0])
+    np.testing.assert_array_equal(mesh.uvs, [[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0.25]])
+    assert mesh.uv_index.tolist() == [[4, 3, 2], [4, 2, 1], [0, 1, 2]]
+    np.testing.assert_array_equal(mesh.normals, [[0, 0, 1], [0, 0.6, 0.8]])
+    assert mesh.normal_index.tolist() == [[0, 1, 0], [0, 0, 1], [1, 1, 0]]
+    assert mesh.uv_index.dtype == mesh.normal_index.dtype == np.int32
+
+
+def test_fullmesh_without_uv_or_normal_faces_has_neither(tmp_path):
+    mesh = fullmesh(tmp_path, uvs="{{0, 0}}", normals="{{0, 0, 1}}")
+    assert mesh.uvs.shape == (0, 2) and mesh.uv_index.shape == (0, 3)
+    assert mesh.normals.shape == (0, 3) and mesh.normal_index.shape == (0, 3)
+    assert mesh.triangles.tolist() == [[0, 1, 2], [0, 2, 3], [3, 2, 4]]
+
+
+def test_fullmesh_generate_normals_ignores_the_normals_given(tmp_path):
+    mesh = fullmesh(tmp_path, generate="true", normals="{{1, 0, 0}}",
+                    normal_faces="{{0, 0, 0, 0}, {0, 0, 0}}", uvs="{{0, 0}, {1, 1}}",
+                    uv_faces="{{0, 1, 1, 0}, {1, 1, 0}}")
+    assert mesh.normals.shape == (0, 3) and mesh.normal_index.shape == (0, 3)
+    assert mesh.uv_index.tolist() == [[0, 1, 1], [0, 1, 0], [1, 1, 0]]  # uvs are kept
+
+
+@pytest.mark.parametrize("args, message", [
+    # an index out of range, counted from 0, named by face and corner (from 1)
+    (dict(faces="{{0, 1, 2, 3}, {3, 2, 5}}"),
+     "argument 6 (vert_faces)[2][3] must be a whole number from 0 to 4, got 5"),
+    (dict(faces="{{0, 1, 2, -1}}"),
+     "argument 6 (vert_faces)[1][4] must be a whole number from 0 to 4, got -1"),
+    (dict(uvs="{{0, 0}, {1, 0}}", uv_faces="{{0, 1, 1, 0}, {0, 2, 1}}"),
+     "argument 7 (uv_faces)[2][2] must be a whole number from 0 to 1, got 2"),
+    (dict(normals="{{0, 0, 1}}", normal_faces="{{0, 0, 0, 0}, {0, 0, 1}}"),
+     "argument 8 (normal_faces)[2][3] must be a whole number from 0 to 0, got 1"),
+    (dict(uv_faces="{{0, 1, 2, 3}, {3, 2, 4}}"),
+     "argument 7 (uv_faces)[1] refers to a list that is empty"),
+    # uv_faces / normal_faces that do not match vert_faces
+    (dict(uvs="{{0, 0}, {1, 0}, {1, 1}}", uv_faces="{{0, 1, 2, 0}}"),
+     "argument 7 (uv_faces) must be empty or have one face per vert_faces face (2), got 1"),
+    (dict(uvs="{{0, 0}, {1, 0}, {1, 1}}", uv_faces="{{0, 1, 2}, {0, 1, 2}}"),
+     "argument 7 (uv_faces)[1] has 3 corners, but vert_faces[1] has 4"),
+    (dict(normals="{{0, 0, 1}}", normal_faces="{{0, 0, 0, 0}, {0, 0, 0, 0}}"),
+     "argument 8 (normal_faces)[2] has 4 corners, but vert_faces[2] has 3"),
+    # the other arguments
+    (dict(generate="1"), "argument 2 (generate_normals) must be true or false, got 1"),
+    (dict(generate="'yes'"), "argument 2 (generate_normals) must be true or false, got the string 'yes'"),
+    (dict(generate="nil"), "argument 2 (generate_normals) must be true or false, got nil"),
+    (dict(faces="{}"), "argument 6 (vert_faces) is empty"),
+    (dict(faces="{{0, 1}}"), "argument 6 (vert_faces)[1] must have at least 3 indices, got 2"),
+    (dict(uvs="{{0, 0, 0}}"), "argument 4 (uvs)[1] must have exactly 2 numbers, got 3"),
+    (dict(normals="{{0, 0, 1}, {0, 1}}"), "argument 5 (normals)[2] must have exactly 3 numbers, got 2"),
+    (dict(verts="{{0, 0, 0}, {1, 0, 'z'}}", faces="{{0, 1, 1}}"),
+     "argument 3 (verts)[2][3] must be a number, got the string 'z'"),
+    (dict(uvs="5"), "argument 4 (uvs) must be a table, got 5"),
+])
+def test_fullmesh_arguments_are_checked(tmp_path, args, message):
+    generate = args.pop("generate", "false")
+    parts = dict(verts=QUAD_VERTS, uvs="{}", normals="{}", faces="{{0, 1, 2, 3}, {3, 2, 4}}",
+                 uv_faces="{}", normal_faces="{}")
+    parts.update(args)
+    body = ("root = gr.node('root')\nm = gr.fullmesh('fm', {generate}, {verts}, {uvs}, {normals}, "
+            "{faces}, {uv_faces}, {normal_faces})\n").format(generate=generate, **parts)
+    assert error(tmp_path, body) == "2: gr.fullmesh: " + message
+
+
+def test_fullmesh_wrong_argument_count(tmp_path):
+    assert error(tmp_path, "m = gr.fullmesh('fm', false, {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, {}, {}, "
+                           "{{0, 1, 2}})\n") == (
+        "1: gr.fullmesh: expects 8 arguments (name, generate_normals, verts, uvs, normals, "
+        "vert_faces, uv_faces, normal_faces), got 6")

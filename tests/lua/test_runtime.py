@@ -63,6 +63,15 @@ def test_method_called_with_a_dot_is_explained(tmp_path):
                        "(obj:translate(...))")
 
 
+def test_method_called_with_a_dot_on_another_object_is_explained(tmp_path):
+    """m.set_texture(node, t) passes the node as self: refused, not set on the node."""
+    message = scene_error(tmp_path, "m = gr.material({1, 1, 1}, {0, 0, 0}, 0)\nn = gr.node('n')\n"
+                          "t = gr.checkerboard_texture({1, 1, 1}, {0, 0, 0}, 'l', 1)\n"
+                          "m.set_texture(n, t)\n")
+    assert message == (f"{tmp_path / 'scene.lua'}:4: material:set_texture must be called with ':' "
+                       "(obj:set_texture(...))")
+
+
 def test_unknown_method_is_named(tmp_path):
     message = scene_error(tmp_path, "n = gr.node('n')\nn:spin(3)\n")
     assert message == f"{tmp_path / 'scene.lua'}:2: node has no method 'spin'"

@@ -187,7 +187,7 @@ def _plain_obj(draw):
     lines = [f"v {draw(_NUMBER.filter(lambda w: w not in ('x', '1/2')))} 0 {k}" for k in range(n)]
     lines += [" ".join(["f"] + [str(draw(st.integers(1, n))) for _ in range(3)])
               for _ in range(draw(st.integers(1, 4)))]
-    lines += draw(st.lists(st.sampled_from(["", "# c", "vt 0 1", "g g1", "usemtl m"]), max_size=3))
+    lines += draw(st.lists(st.sampled_from(["", "# c", "g g1", "usemtl m"]), max_size=3))
     if draw(st.booleans()):
         lines.append(draw(_FLAWS).replace("{n+1}", str(n + 1)))
     return draw(st.permutations(lines))
@@ -213,7 +213,7 @@ def test_the_fast_path_reads_what_the_line_by_line_reader_reads_or_leaves_it_to_
     fast = _read_plain(text)
     if fast is not None:
         assert _outcome(lambda: fast) == _outcome(lambda: _read_lines(path, text))
-    if all(line.split()[:1] in ([], ["v"], ["vt"], ["o"], ["s"], ["g"], ["usemtl"], ["#"])
+    if all(line.split()[:1] in ([], ["v"], ["o"], ["s"], ["g"], ["usemtl"], ["#"])
            or line.split()[:1] == ["f"] and len(line.split()) == 4
            and all(w.isdigit() for w in line.split()[1:]) for line in lines):
         plain = _outcome(lambda: _read_lines(path, text))
@@ -236,3 +236,80 @@ def test_lines_end_where_a_text_file_ends_them(tmp_path, data, outcome):
         with pytest.raises(ObjError) as e:
             read_obj(path)
         assert str(e.value) == f"{path}{outcome}"
+
+
+# -- texture coordinates (vt) ------------------------------------------------------------------
+
+UVS = "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvt 0.5 0.25 0.75\n"
+
+
+def test_texture_coordinates_kept_when_every_corner_has_one(tmp_path):
+    text = SQUARE + UVS + "vn 0 0 1\nf 1/5/1 2/4/1 3/3/1 4/2/1\nf 3/1 4/-1 1/-5\n"
+    m = obj(tmp_path, text)
+    assert m.triangles.tolist() == [[0, 1, 2], [0, 2, 3], [2, 3, 0]]
+    np.testing.assert_array_equal(m.uvs, [[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0.25]])  # (no w)
+    assert m.uvs.dtype == np.float64 and m.uv_index.dtype == np.int32
+    assert m.uv_index.tolist() == [[4, 3, 2], [4, 2, 1], [0, 4, 0]]
+    assert m.normals.shape == (0, 3)  # the second face's corners have no normal
+
+
+def test_texture_coordinates_count_back_from_the_last_so_far(tmp_path):
+    text = SQUARE + "vt 0 0\nvt 1 0\nf 1/-2 2/-1 3/-1\nvt 0.5 0.5\nf 1/-1 3/-3 4/-2\n"
+    m = obj(tmp_path, text)
+    assert m.uv_index.tolist() == [[0, 1, 1], [2, 0, 1]]
+
+
+@pytest.mark.parametrize("faces", [
+    "f 1/1 2/2 3/3\nf 1 3 4\n",          # a face without texture indices
+    "f 1/1 2/2 3\n",                     # one corner without
+    "f 1//1 2//1 3//1\n",                # normals but no texture indices
+    "f 1/1/1 2//1 3/3/1\n",              # a//c among a/b/c
+])
+def test_texture_coordinates_dropped_when_a_corner_has_none(tmp_path, faces):
+    m = obj(tmp_path, SQUARE + UVS + "vn 0 0 1\n" + faces)
+    assert m.uvs.shape == (0, 2) and m.uv_index.shape == (0, 3)
+    assert m.triangles[0].tolist() == [0, 1, 2]
+
+
+def test_no_vt_lines_no_texture_coordinates(tmp_path):
+    m = obj(tmp_path, SQUARE + "f 1 2 3 4\n")
+    assert m.uvs.shape == (0, 2) and m.uv_index.shape == (0, 3)
+
+
+@pytest.mark.parametrize("text, line, detail", [
+    (SQUARE + UVS + "f 1/1 2/2 3/3\nf 1/1 3/6 4/4\n", 11,
+     "the face refers to texture coordinate 6, but the file has only 5"),
+    (SQUARE + "f 1/1 2/1 3/1\n", 5, "the face refers to texture coordinate 1, but the file has only 0"),
+    (SQUARE + "vt 0 0\nf 1/1 2/-2 3/1\n", 6,
+     "cannot read 'f 1/1 2/-2 3/1' (index -2 counts back past the first of the 1 entries so far)"),
+    (SQUARE + "vt 0 0\nf 1/0 2/1 3/1\n", 6, "(OBJ indices start at 1; 0 is not an index)"),
+    (SQUARE + "vt 0\nf 1/1 2/1 3/1\n", 5, "cannot read 'vt 0' (expected 2 numbers after 'vt', got 1)"),
+    (SQUARE + "vt 0 one\nf 1//1 2//1 3//1\n", 5, "cannot read 'vt 0 one'"),
+])
+def test_malformed_texture_coordinate_names_file_and_line(tmp_path, text, line, detail):
+    path = tmp_path / "bad.obj"
+    path.write_text(text)
+    with pytest.raises(ObjError) as info:
+        read_obj(path)
+    message = str(info.value)
+    assert message.startswith(f"{path}:{line}: "), message
+    assert detail in message
+
+
+def test_a_plain_file_with_vt_lines_reads_as_line_by_line_without_uvs(tmp_path):
+    """Triangles of plain indices use no texture coordinates, whichever reader takes the file."""
+    text = SQUARE + "vt 0 0\nvt 1 0.5\nf 1 2 3\nf 1 3 4\n"
+    m = obj(tmp_path, text)
+    assert m.triangles.tolist() == [[0, 1, 2], [0, 2, 3]]
+    assert m.uvs.shape == (0, 2) and m.uv_index.shape == (0, 3)
+    line_by_line = _read_lines(tmp_path / "m.obj", text)
+    assert line_by_line.uvs.shape == (0, 2)
+    assert _outcome(lambda: m) == _outcome(lambda: line_by_line)
+
+
+@pytest.mark.parametrize("vt", ["vt 0", "vt 0 one"])
+def test_the_fast_path_leaves_a_malformed_vt_line_to_the_line_by_line_reader(vt):
+    text = SQUARE + vt + "\nf 1 2 3\n"
+    with pytest.raises(ObjError):
+        _read_lines(Path("m.obj"), text)
+    assert _read_plain(text) is None
