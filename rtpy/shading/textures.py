@@ -43,8 +43,8 @@ from ..shapes.sphere import sphere_tangents, sphere_uv
 from ..shapes.torus import torus_tangents, torus_uv
 from .noise import perlin, turbulence
 
-# the step of a solid bump map's central differences, in its scaled coordinates
-# (where the noise's features are about 1 wide)
+# the step of a solid bump map's central differences, over the texture's frequency (its
+# scale; for marble the larger of scale and stripes per unit), where features are ~1 wide
 SOLID_STEP = 1e-4
 
 
@@ -200,7 +200,7 @@ def solid_gradient(tex, kind, colour, param, frame, px, py, pz):
     """World-space ∇B of a solid texture at world point p: central differences along
     its frame's axes (q = frame·p), taken to world space by the chain rule
     ∂B/∂p_j = Σ_a ∂B/∂q_a · frame[a, j]."""
-    h = SOLID_STEP / param[tex, 0]
+    h = SOLID_STEP / max(param[tex, 0], param[tex, 1])  # (marble: its stripes' frequency too)
     qx, qy, qz = _to_frame(frame, px, py, pz)
     gx, gy, gz = 0.0, 0.0, 0.0
     for a in range(3):

@@ -371,3 +371,74 @@ def test_an_unused_texture_runs_no_stage(tmp_path):
         setup="unused = gr.material({1, 1, 1}, {0, 0, 0}, 0)\n"
               "unused:set_texture(gr.checkerboard_texture({1, 1, 1}, {0, 0, 0}, 'w', 1))"))
     assert "apply_textures" not in stats.stages_ran
+
+
+BUMP_LIGHT = np.array([1.0, 3.0, 4.0])
+BUMP_LIGHT_LUA = f"gr.light({{{BUMP_LIGHT[0]}, {BUMP_LIGHT[1]}, {BUMP_LIGHT[2]}}}, {{1, 1, 1}}, {{1, 0, 0}})"
+
+
+def face_pixels():
+    """(x, y, p) of each pixel whose ray meets the inside of the face z = 1 of the
+    unit cube in facing_scene (u = x, v = y there)."""
+    for y in range(SIZE):
+        for x in range(SIZE):
+            d = ray_through(x, y, SIZE, FOV)
+            p = np.array([0.5, 0.5, 3.0]) + (-2.0 / d[2]) * d
+            if 1e-6 < p[0] < 1 - 1e-6 and 1e-6 < p[1] < 1 - 1e-6:
+                yield x, y, p
+
+
+def diffuse(n, p):
+    to_light = (BUMP_LIGHT - p) / np.linalg.norm(BUMP_LIGHT - p)
+    return max(0.0, n @ to_light)
+
+
+def test_a_solid_bump_tilts_the_normal_by_its_tangential_gradient(tmp_path):
+    """A world noise bump on the face z = 1: n' = normalise(n − (∇B − (∇B·n) n)), ∇B
+    by a difference quotient of B = mean colour = 1 − (noise(3p) + 1)/2 taken here;
+    the part of ∇B along the normal (which the noise has) must not tilt it."""
+    scale = 3.0
+    image, _ = render_text(tmp_path, facing_scene(
+        f"m:set_bump(gr.simplenoise_texture({{1, 1, 1}}, {{0, 0, 0}}, 'w', {scale}))",
+        ambient="0, 0, 0", lights=BUMP_LIGHT_LUA))
+    colours = np.array([[1.0, 1.0, 1.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+
+    def height(q):
+        return np.mean(solid_colour(SIMPLENOISE, colours, scale, 0.0, 0, *q))
+
+    n = np.array([0.0, 0.0, 1.0])
+    checked = normal_part = 0
+    for x, y, p in face_pixels():
+        h = 1e-6
+        g = np.array([(height(p + h * e) - height(p - h * e)) / (2 * h) for e in np.eye(3)])
+        normal_part = max(normal_part, abs(g @ n))
+        tilted = n - (g - (g @ n) * n)
+        tilted /= np.linalg.norm(tilted)
+        assert np.allclose(image[y, x], diffuse(tilted, p), atol=1e-6), (x, y, p)
+        checked += 1
+    assert checked > SIZE * SIZE // 3 and normal_part > 0.3  # (the test means something)
+
+
+def test_a_bitmap_bump_differences_are_one_texel_apart_in_v(tmp_path):
+    """A bump image 2 texels wide and 8 high, constant along u, its rows random greys:
+    ∂B/∂v = (B(v + 1/8) − B(v − 1/8)) / (2/8), B the rows' clamped linear blend between
+    texel centres, so n' = normalise(0, −∂B/∂v, 1) on the face (∂p/∂v = (0, 1, 0))."""
+    w, h = 2, 8
+    rows = np.random.default_rng(11).integers(90, 166, h)  # top row first
+    write_png(tmp_path / "rows.png", np.repeat(rows[:, None, None], w, 1).repeat(3, 2))
+    image, _ = render_text(tmp_path, facing_scene(
+        "m:set_bump(gr.bitmap_texture('rows.png'))", ambient="0, 0, 0", lights=BUMP_LIGHT_LUA))
+    bottom_up = rows[::-1] / 255.0
+
+    def height(v):  # (np.interp clamps to the end values, as a box face does)
+        return np.interp(v * h - 0.5, np.arange(h), bottom_up)
+
+    checked = 0
+    for x, y, p in face_pixels():
+        v = p[1]
+        fv = (height(v + 1 / h) - height(v - 1 / h)) / (2 / h)
+        n = np.array([0.0, -fv, 1.0])
+        n /= np.linalg.norm(n)
+        assert np.allclose(image[y, x], diffuse(n, p), atol=1e-9), (x, y, v)
+        checked += 1
+    assert checked > SIZE * SIZE // 3
