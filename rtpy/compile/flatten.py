@@ -14,7 +14,6 @@ Materials are copied at the gr.render call (one copy per material, so instances
 still share it), so that a set_texture after it changes only later renders.
 """
 import copy
-from dataclasses import replace
 
 import numpy as np
 
@@ -36,40 +35,45 @@ class CycleError(GraphError):
 
 def flatten(root: Node, era: str) -> list[Instance]:
     out: list[Instance] = []
-    _walk(root, np.eye(4), None, era, out, 0)
-    copies: dict = {}
-    return [_snapshot(inst, copies) for inst in out]
+    _walk(root, np.eye(4), None, _Context(era), out, 0)
+    return out
 
 
-def _snapshot(node, copies: dict):
-    """The instance (or CSG tree) with each material replaced by its copy in `copies`."""
-    if not isinstance(node, Instance):
-        return replace(node, a=_snapshot(node.a, copies), b=_snapshot(node.b, copies))
-    if node.material not in copies:  # (DEFAULT_MATERIAL is out of the scene's reach)
-        copies[node.material] = (node.material if node.material is DEFAULT_MATERIAL
-                                 else copy.copy(node.material))
-    csg = _snapshot(node.csg, copies) if node.csg is not None else None
-    return replace(node, material=copies[node.material], csg=csg)
+class _Context:
+    """What the whole walk shares: the era, and the copy made of each material met."""
+
+    def __init__(self, era: str):
+        self.era = era
+        self.copies: dict = {}
+
+    def own(self, material: Material | None) -> Material | None:
+        """This render's copy of a node's material (one per material, so instances still
+        share it)."""
+        if material is None:
+            return None
+        if material not in self.copies:
+            self.copies[material] = copy.copy(material)
+        return self.copies[material]
 
 
-def _walk(node: Node, parent: np.ndarray, material, era, out, depth):
+def _walk(node: Node, parent: np.ndarray, material, ctx: _Context, out, depth):
     if depth > MAX_DEPTH:
         raise CycleError(f"node '{node.name}' is its own ancestor (a cycle in add_child)")
-    m = parent @ compose(node.ops, era)
-    material = node.material or material
+    m = parent @ compose(node.ops, ctx.era)
+    material = ctx.own(node.material) or material
     if node.primitive == CSG:
         out.append(Instance(node.name, CSG, m, material or DEFAULT_MATERIAL, None, NO_PARAMS,
-                            csg=_csg_tree(node, m, material, era, False, None, depth, m),
+                            csg=_csg_tree(node, m, material, ctx, False, None, depth, m),
                             world_from_local=m))
     elif node.is_geometry:
         out.append(Instance(node.name, node.primitive, m @ node.primitive_matrix,
                             material or DEFAULT_MATERIAL, node.mesh, node.params,
                             world_from_local=m))
     for child in node.children:
-        _walk(child, m, material, era, out, depth + 1)
+        _walk(child, m, material, ctx, out, depth + 1)
 
 
-def _csg_tree(node: Node, m, material, era, inside_out, owner, depth, frame) -> CsgTree:
+def _csg_tree(node: Node, m, material, ctx, inside_out, owner, depth, frame) -> CsgTree:
     """The tree of CSG node `node`, whose world matrix (its own transforms included)
     is m. inside_out: it is subtracted an odd number of times; owner: the material
     its faces show, when a difference above gave them a's; frame: the whole solid's
@@ -77,32 +81,32 @@ def _csg_tree(node: Node, m, material, era, inside_out, owner, depth, frame) -> 
     a, b = node.operands
     b_owner = owner
     if node.csg_op == "d" and owner is None:
-        b_owner = _first_material(a, material)
+        b_owner = _first_material(a, material, ctx)
     return CsgTree(node.csg_op,
-                   _operand(a, m, material, era, inside_out, owner, depth + 1, frame),
-                   _operand(b, m, material, era, inside_out ^ (node.csg_op == "d"), b_owner,
+                   _operand(a, m, material, ctx, inside_out, owner, depth + 1, frame),
+                   _operand(b, m, material, ctx, inside_out ^ (node.csg_op == "d"), b_owner,
                             depth + 1, frame))
 
 
-def _operand(node: Node, parent, material, era, inside_out, owner, depth, frame):
+def _operand(node: Node, parent, material, ctx, inside_out, owner, depth, frame):
     if depth > MAX_DEPTH:
         raise CycleError(f"node '{node.name}' is its own ancestor or operand (a cycle in "
                          f"add_child or gr.csg)")
     if node.children:
         raise GraphError(f"CSG operand '{node.name}' has children (add_child); an operand "
                          f"is one primitive or CSG node, so put the children elsewhere")
-    m = parent @ compose(node.ops, era)
-    material = node.material or material
+    m = parent @ compose(node.ops, ctx.era)
+    material = ctx.own(node.material) or material
     if node.primitive == CSG:
-        return _csg_tree(node, m, material, era, inside_out, owner, depth, frame)
+        return _csg_tree(node, m, material, ctx, inside_out, owner, depth, frame)
     return Instance(node.name, node.primitive, m @ node.primitive_matrix,
                     owner or material or DEFAULT_MATERIAL, None, node.params,
                     inside_out=inside_out, world_from_local=frame)
 
 
-def _first_material(node: Node, material):
+def _first_material(node: Node, material, ctx):
     """The material of the first primitive of an operand (through a's, recursively)."""
-    material = node.material or material
+    material = ctx.own(node.material) or material
     if node.primitive == CSG:
-        return _first_material(node.operands[0], material)
+        return _first_material(node.operands[0], material, ctx)
     return material or DEFAULT_MATERIAL

@@ -47,4 +47,4 @@ def pack_textures(textures: list) -> TextureTable:
             colour[k, :len(tex.colours)] = tex.colours
             param[k] = tex.scale, tex.stripes, tex.octaves
     return TextureTable(kind, space, colour, param, size, offset,
-                        np.concatenate(pixels).astype(np.uint8))
+                        np.concatenate(pixels))

@@ -82,9 +82,10 @@ class World:
                                     or -1
     textures                        TextureTable (compile/textures.py)
     tangent_from_object (n, 3, 3)   linear part of the instance matrix (tangent vectors
-                                    ∂p/∂u, ∂p/∂v go to world space with it)
+                                    ∂p/∂u, ∂p/∂v go to world space with it; zeros
+                                    without textures, like local_from_world)
     local_from_world (n, 3, 4)      a solid texture's 'l' frame (Instance.world_from_local),
-                                    inverted
+                                    inverted (zeros in a scene without textures)
     """
     inst_type: np.ndarray
     inst_mesh: np.ndarray
@@ -158,8 +159,6 @@ def build_world(job: RenderJob) -> World:
     normal_from_object = np.zeros((n, 3, 3))
     inst_lo, inst_hi = np.zeros((n, 3)), np.zeros((n, 3))
     inst_params = np.zeros((n, 4))
-    tangent_from_object = np.zeros((n, 3, 3))
-    local_from_world = np.zeros((n, 3, 4))
     for i, inst in enumerate(instances):
         inst_type[i] = inst.primitive
         inst_params[i] = inst.params
@@ -175,9 +174,6 @@ def build_world(job: RenderJob) -> World:
         inverse = np.linalg.inv(m)
         object_from_world[i] = inverse[:3, :]
         normal_from_object[i] = (-1.0 if inst.inside_out else 1.0) * inverse[:3, :3].T
-        tangent_from_object[i] = m[:3, :3]
-        frame = inst.world_from_local if inst.world_from_local is not None else m
-        local_from_world[i] = np.linalg.inv(frame)[:3, :]
         if inst.primitive == CSG:
             continue  # bounds from its operands', below
         if inst.primitive == MESH:
@@ -206,6 +202,12 @@ def build_world(job: RenderJob) -> World:
         if tex not in texture_ids:  # (by identity, as materials)
             texture_ids[tex] = len(textures)
             textures.append(tex)
+    tangent_from_object, local_from_world = np.zeros((n, 3, 3)), np.zeros((n, 3, 4))
+    if textures:  # (inverses of every instance's frames: only for the texture stage)
+        tangent_from_object = np.linalg.inv(object_from_world[:, :, :3])
+        frames = [inst.world_from_local if inst.world_from_local is not None else np.eye(4)
+                  for inst in instances]
+        local_from_world = np.linalg.inv(np.array(frames).reshape(-1, 4, 4))[:, :3, :]
     mat_texture = np.array([texture_ids.get(mt.texture, -1) for mt in materials], np.int32)
     mat_bump = np.array([texture_ids.get(mt.bump, -1) for mt in materials], np.int32)
     reflective = np.array([mt.reflective for mt in materials], float)

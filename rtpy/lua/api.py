@@ -255,7 +255,7 @@ class GrApi:
         path = self.sandbox.resolve(filename)
         if path not in self.bitmaps:
             if not path.is_file():
-                raise ArgError(f"argument 1: texture file not found (tried {path})")
+                raise ArgError(f"argument 1 (file): texture file not found (tried {path})")
             self.bitmaps[path] = BitmapTexture(filename, read_image(path))
         return "texture", self.bitmaps[path]
 
@@ -414,18 +414,24 @@ def read_image(path) -> np.ndarray:
     format; a grey or palette image becomes RGB, alpha is dropped, and a 16-bit or
     floating-point grey one is scaled to 8 bits: Pillow's own conversion would clip
     it at 255)."""
-    from PIL import Image, UnidentifiedImageError
+    import warnings
+
+    from PIL import Image, ImageOps, UnidentifiedImageError
     try:
-        with Image.open(path) as image:
+        with warnings.catch_warnings(), Image.open(path) as image:
+            # (Pillow warns of a 'decompression bomb' from 89 M pixels and refuses one
+            # from 179 M, which is reported below)
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            image = ImageOps.exif_transpose(image)  # (a photo's camera orientation)
             if image.mode.startswith("I") or image.mode == "F":
                 full = 1.0 if image.mode == "F" else 65535.0
                 grey = np.clip(np.asarray(image, dtype=np.float64) / full, 0.0, 1.0)
                 rgb = np.repeat((255.0 * grey).round().astype(np.uint8)[..., None], 3, axis=2)
             else:
                 rgb = np.asarray(image.convert("RGB"), dtype=np.uint8)
-    except (UnidentifiedImageError, OSError, ValueError) as e:
+    except (UnidentifiedImageError, OSError, ValueError, Image.DecompressionBombError) as e:
         why = str(e).replace(f" '{path}'", "")  # (Pillow's message repeats the path)
-        raise ArgError(f"argument 1: cannot read the image {path} ({why})") from None
+        raise ArgError(f"argument 1 (file): cannot read the image {path} ({why})") from None
     return np.ascontiguousarray(rgb)
 
 

@@ -57,8 +57,8 @@ class MeshData:
     vertices (V, 3) float64; triangles (F, 3) int32, each polygon's fan in the order of
     the polygons. normals (N, 3) and normal_index (F, 3) int32 are the
     OBJ file's or gr.fullmesh's vertex normals (empty when it has none). uvs (U, 2)
-    and uv_index (F, 3) int32 are gr.fullmesh's texture coordinates (empty when it
-    has none).
+    and uv_index (F, 3) int32 are gr.fullmesh's or the OBJ file's (`vt`) texture
+    coordinates (empty when it has none).
     """
     vertices: np.ndarray
     triangles: np.ndarray

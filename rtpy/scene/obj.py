@@ -4,6 +4,7 @@ Reads `v`, `vn`, `vt` and `f` with the forms `a`, `a/b`, `a/b/c` and `a//c`
 (1-based, negative indices count back from the end). Polygons become a fan of
 triangles. Anything else (o, g, s, usemtl, comments) is skipped.
 """
+import math
 from pathlib import Path
 
 import numpy as np
@@ -79,8 +80,8 @@ def _read_lines(path: Path, text: str) -> MeshData:
                 vertices.append(_coords(words, 3))
             elif words[0] == "vn":
                 normals.append(_coords(words, 3))
-            elif words[0] == "vt":  # (u, v); a third coordinate, if any, is unused
-                uvs.append(_coords(words, 2))
+            elif words[0] == "vt":  # (u, v), v = 0 if only u is given; a third is unused
+                uvs.append(_texture_coordinates(words))
             elif words[0] == "f":
                 corners = [w.split("/") for w in words[1:]]
                 if len(corners) < 3:
@@ -122,6 +123,15 @@ def _coords(words: list[str], n: int) -> list[float]:
     if len(words) < n + 1:
         raise ValueError(f"expected {n} numbers after {words[0]!r}, got {len(words) - 1}")
     return [float(w) for w in words[1:n + 1]]
+
+
+def _texture_coordinates(words: list[str]) -> list[float]:
+    if len(words) < 2:
+        raise ValueError("expected 1 to 3 numbers after 'vt', got none")
+    uv = [float(w) for w in words[1:3]] + [0.0] * (3 - len(words[1:3]) - 1)
+    if not all(math.isfinite(c) for c in uv):
+        raise ValueError("texture coordinates must be finite numbers")
+    return uv
 
 
 def _index(word: str, count: int) -> int:

@@ -6,11 +6,13 @@ the manual's solid textures are built on (§3.6):
 
 computed as seven linear interpolations with weights f(t) = 6t⁵ − 15t⁴ + 10t³ (zero
 first and second derivatives at 0 and 1: the noise is C², so bump maps built on it
-have no creases; the manual prints the middle sign as −, a typo). The gradient g_c is
+have no creases; the manual prints the last sign as −, a typo). The gradient g_c is
 one of 12 cube-edge directions, picked by hashing the corner through Perlin's fixed
 permutation of 0..255, so the noise repeats every 256 units. It is 0 at every
 lattice point and stays within about ±1.04.
 """
+
+import math
 
 import numpy as np
 
@@ -64,7 +66,10 @@ def _cell(f):
 
 @scalar
 def perlin(x, y, z):
-    """Improved noise at (x, y, z)."""
+    """Improved noise at (x, y, z); 0 at a coordinate that is not finite (the lattice
+    cell of inf or NaN does not exist)."""
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+        return 0.0
     fx, fy, fz = np.floor(x), np.floor(y), np.floor(z)
     X, Y, Z = _cell(fx), _cell(fy), _cell(fz)
     x, y, z = x - fx, y - fy, z - fz

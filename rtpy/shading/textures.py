@@ -104,6 +104,8 @@ def _texel_coordinate(u, n, wrap):
     """(first texel, second texel, weight of the second) along one axis of n texels
     for coordinate u: texel centres at (i + ½)/n; a periodic coordinate repeats (the
     last texel blends into the first), any other is clamped to the edge texels."""
+    if not math.isfinite(u):  # (int() of it would index anywhere)
+        u = 0.0
     if wrap:
         u -= np.floor(u)
     x = u * n - 0.5
@@ -164,6 +166,8 @@ def solid_colour(kind, colour, scale, stripes, octaves, x, y, z):
     woodgrain: mix by the fraction of 20·n(s p);
     marble: t = 2|sin(π·stripes·x + scale·n_t(stripes·p))| (n_t the turbulence of
     `octaves` octaves), colour 3 at t = 0 through colour 2 at t = 1 to colour 1 at t = 2."""
+    if not (math.isfinite(scale * x) and math.isfinite(scale * y) and math.isfinite(scale * z)):
+        return colour[0, 0], colour[0, 1], colour[0, 2]  # (no cell or phase out there)
     if kind == CHECKERBOARD:
         k = np.floor(scale * x) + np.floor(scale * y) + np.floor(scale * z)
         return _mix(colour, 0, 1, k - 2.0 * np.floor(0.5 * k))
@@ -176,6 +180,8 @@ def solid_colour(kind, colour, scale, stripes, octaves, x, y, z):
     # MARBLE
     result = scale * turbulence(stripes * x, stripes * y, stripes * z, octaves)
     t = 2.0 * abs(math.sin(stripes * math.pi * x + result))
+    if not math.isfinite(t):  # (sin of an infinite phase)
+        t = 0.0
     if t <= 1.0:
         return _mix(colour, 2, 1, t)
     return _mix(colour, 1, 0, t - 1.0)

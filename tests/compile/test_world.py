@@ -285,8 +285,12 @@ def test_bitmap_pixels_in_the_texture_table_are_the_png_values_top_row_first(tmp
 
 
 def test_local_texture_frame_is_the_inverse_of_the_geometry_nodes_matrix(tmp_path):
+    """(Made only when the scene has a texture: an inverse per instance costs large
+    scenes without any.)"""
     body = ("s = gr.nh_sphere('s', {1, 2, 3}, 2)\ns:translate(0, 0, 4)\ns:scale(2, 1, 1)\n"
-            "root:add_child(s)\n")
+            "m = gr.material({1, 1, 1}, {0, 0, 0}, 1)\n"
+            "m:set_texture(gr.checkerboard_texture({1, 1, 1}, {0, 0, 0}, 'l', 1))\n"
+            "s:set_material(m)\nroot:add_child(s)\n")
     w = world_from(tmp_path, body)
     node = np.array([[2, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 4], [0, 0, 0, 1.0]])  # T·S either era
     np.testing.assert_allclose(w.local_from_world[0], np.linalg.inv(node)[:3], atol=1e-12)

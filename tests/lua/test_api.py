@@ -547,7 +547,7 @@ def test_set_texture_replaces_the_previous_texture(tmp_path):
 
 def test_bitmap_file_missing_names_the_path_tried(tmp_path):
     message = error(tmp_path, "\nt = gr.bitmap_texture('maps/nope.png')\n")
-    assert message == ("2: gr.bitmap_texture: argument 1: texture file not found "
+    assert message == ("2: gr.bitmap_texture: argument 1 (file): texture file not found "
                        f"(tried {tmp_path.resolve() / 'maps' / 'nope.png'})")
 
 
@@ -559,7 +559,7 @@ def test_bitmap_file_missing_names_the_path_tried(tmp_path):
 def test_bitmap_file_that_is_not_an_image_is_refused(tmp_path, data, detail):
     (tmp_path / "notes.png").write_bytes(data)
     message = error(tmp_path, "m = 1\nt = gr.bitmap_texture('notes.png')\n")
-    assert message.startswith("2: gr.bitmap_texture: argument 1: cannot read the image "
+    assert message.startswith("2: gr.bitmap_texture: argument 1 (file): cannot read the image "
                               f"{tmp_path.resolve() / 'notes.png'} ("), message
     assert detail in message and message.endswith(")")
 
@@ -568,7 +568,7 @@ def test_bitmap_file_whose_pixel_data_is_cut_short_is_refused(tmp_path):
     path = _png(tmp_path, np.random.default_rng(1).integers(0, 255, (64, 64, 3)), "cut.png")
     path.write_bytes(path.read_bytes()[:2000])
     message = error(tmp_path, "t = gr.bitmap_texture('cut.png')\n")
-    assert message.startswith(f"1: gr.bitmap_texture: argument 1: cannot read the image {path.resolve()} ("), message
+    assert message.startswith(f"1: gr.bitmap_texture: argument 1 (file): cannot read the image {path.resolve()} ("), message
 
 
 def test_bitmap_file_outside_the_scene_folder_is_refused(tmp_path):

@@ -283,7 +283,9 @@ def test_no_vt_lines_no_texture_coordinates(tmp_path):
     (SQUARE + "vt 0 0\nf 1/1 2/-2 3/1\n", 6,
      "cannot read 'f 1/1 2/-2 3/1' (index -2 counts back past the first of the 1 entries so far)"),
     (SQUARE + "vt 0 0\nf 1/0 2/1 3/1\n", 6, "(OBJ indices start at 1; 0 is not an index)"),
-    (SQUARE + "vt 0\nf 1/1 2/1 3/1\n", 5, "cannot read 'vt 0' (expected 2 numbers after 'vt', got 1)"),
+    (SQUARE + "vt\nf 1/1 2/1 3/1\n", 5, "cannot read 'vt' (expected 1 to 3 numbers after 'vt', got none)"),
+    (SQUARE + "vt nan 0\nf 1/1 2/1 3/1\n", 5, "(texture coordinates must be finite numbers)"),
+    (SQUARE + "vt 0 inf\nf 1/1 2/1 3/1\n", 5, "(texture coordinates must be finite numbers)"),
     (SQUARE + "vt 0 one\nf 1//1 2//1 3//1\n", 5, "cannot read 'vt 0 one'"),
 ])
 def test_malformed_texture_coordinate_names_file_and_line(tmp_path, text, line, detail):
@@ -307,7 +309,13 @@ def test_a_plain_file_with_vt_lines_reads_as_line_by_line_without_uvs(tmp_path):
     assert _outcome(lambda: m) == _outcome(lambda: line_by_line)
 
 
-@pytest.mark.parametrize("vt", ["vt 0", "vt 0 one"])
+def test_a_vt_line_of_one_number_has_v_0(tmp_path):
+    """OBJ allows `vt u` (v defaults to 0)."""
+    m = obj(tmp_path, SQUARE + "vt 0.5\nvt 0.25 1\nf 1/1 2/2 3/1\n")
+    assert m.uvs.tolist() == [[0.5, 0.0], [0.25, 1.0]]
+
+
+@pytest.mark.parametrize("vt", ["vt", "vt 0 one", "vt nan 0"])
 def test_the_fast_path_leaves_a_malformed_vt_line_to_the_line_by_line_reader(vt):
     text = SQUARE + vt + "\nf 1 2 3\n"
     with pytest.raises(ObjError):

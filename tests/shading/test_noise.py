@@ -101,6 +101,12 @@ def test_noise_of_huge_coordinates_is_finite():
         assert math.isfinite(perlin(x, 0.5, -0.25))
 
 
+def test_noise_of_a_coordinate_that_is_not_finite_is_zero():
+    """(Its lattice cell does not exist: int() of it would index the table anywhere.)"""
+    for bad in (math.inf, -math.inf, math.nan):
+        assert perlin(bad, 0.5, 0.5) == 0.0 and perlin(0.5, 0.5, bad) == 0.0
+
+
 def test_turbulence_is_the_sum_of_octaves():
     p = (0.3, 1.7, -2.2)
     expected = sum(perlin(*(2.0 ** i * np.array(p))) / 2.0 ** i for i in range(5))

@@ -95,6 +95,13 @@ def test_marble_runs_from_colour_3_through_2_to_1(p, scale, stripes, octaves):
     assert np.allclose(solid(MARBLE, p, scale, stripes, octaves), expected, atol=1e-12)
 
 
+def test_solid_textures_beyond_float_range_give_colour_1():
+    """A scale or stripes so large that the scaled point or the phase overflows."""
+    for kind in (CHECKERBOARD, SIMPLENOISE, WOODGRAIN, MARBLE):
+        assert np.array_equal(solid(kind, (3.0, 0.5, 0.5), 1e308, 1e305, 4), COLOURS[0]), kind
+    assert np.array_equal(solid(MARBLE, (3.0, 0.5, 0.5), 1.0, 1e308, 4), COLOURS[2])  # (sin(inf): t = 0)
+
+
 def test_marble_is_continuous_where_its_two_ramps_meet():
     """At t = 1 both ramps give colour 2 (the manual's wording read literally would
     jump from colour 3 to colour 1 there)."""
@@ -221,16 +228,38 @@ def test_a_bitmap_shows_upright_on_a_face(tmp_path, geometry, margin):
     assert checked > SIZE * SIZE // 3
 
 
+SLOPE = 256 / 255  # ∂B/∂u of ramp.png: 1/255 a texel over 256 texels
+
+
+def ramp_png(path):
+    """A bump map rising by 1/255 per texel across its 256 columns, the same in every row."""
+    write_png(path, np.tile(np.arange(256), (4, 1))[..., None].repeat(3, axis=2))
+
+
+def camera_ray(eye, view, up, fov, size, x, y):
+    """The ray through pixel (x, y)'s centre of a square image, as gr.render aims it."""
+    w = np.asarray(view, float) / np.linalg.norm(view)
+    right = np.cross(w, up)
+    right /= np.linalg.norm(right)
+    t = math.tan(math.radians(fov) / 2)
+    d = w + (2 * (x + 0.5) / size - 1) * t * right + (1 - 2 * (y + 0.5) / size) * t * np.cross(right, w)
+    return np.asarray(eye, float), d / np.linalg.norm(d)
+
+
+def lit(light, n, p):
+    to_light = (light - p) / np.linalg.norm(light - p)
+    return max(0.0, n @ to_light)
+
+
 def test_a_ramp_bump_map_tilts_the_normal_by_its_slope(tmp_path):
-    """A bump map rising by 1/255 per texel across 256 texels has slope ∂B/∂u = 256/255
-    on the face (∂p/∂u = (1, 0, 0)), so n' = normalise((0, 0, 1) − (256/255, 0, 0)):
-    the diffuse light of each pixel, computed by hand, from a point light."""
-    write_png(tmp_path / "ramp.png", np.tile(np.arange(256), (4, 1))[..., None].repeat(3, axis=2))
+    """The ramp on the face z = 1 (∂p/∂u = (1, 0, 0)): n' = normalise((0, 0, 1) −
+    (256/255, 0, 0)), the diffuse light of each pixel computed by hand from a point light."""
+    ramp_png(tmp_path / "ramp.png")
     light = np.array([-2.0, 1.0, 4.0])
     image, _ = render_text(tmp_path, facing_scene(
         "m:set_bump(gr.bitmap_texture('ramp.png'))", ambient="0, 0, 0",
         lights=f"gr.light({{{light[0]}, {light[1]}, {light[2]}}}, {{1, 1, 1}}, {{1, 0, 0}})"))
-    n = np.array([-256 / 255, 0.0, 1.0])
+    n = np.array([-SLOPE, 0.0, 1.0])
     n /= np.linalg.norm(n)
     checked = 0
     for y in range(SIZE):
@@ -239,10 +268,79 @@ def test_a_ramp_bump_map_tilts_the_normal_by_its_slope(tmp_path):
             p = np.array([0.5, 0.5, 3.0]) + (-2.0 / d[2]) * d
             if not (2 / 256 < p[0] < 1 - 2 / 256 and 0 < p[1] < 1):
                 continue  # (near the u edges the clamped image is flat)
-            to_light = (light - p) / np.linalg.norm(light - p)
-            assert np.allclose(image[y, x], max(0.0, n @ to_light), atol=1e-9), (x, y)
+            assert np.allclose(image[y, x], lit(light, n, p), atol=1e-9), (x, y)
             checked += 1
     assert checked > SIZE * SIZE // 3
+
+
+def test_a_bump_on_skewed_tangents_solves_for_the_surface_gradient(tmp_path):
+    """A gr.fullmesh parallelogram whose uvs make ∂p/∂u = (1, 0, 0), ∂p/∂v = (½, 1, 0):
+    the surface gradient g with g·∂p/∂u = 256/255, g·∂p/∂v = 0 is 256/255·(1, −½, 0)
+    (taking fu·∂p/∂u alone, without the metric, would tilt along x only)."""
+    ramp_png(tmp_path / "ramp.png")
+    light = np.array([-2.0, 1.0, 4.0])
+    mesh = """g = gr.fullmesh('g', false, {{0, 0, 1}, {1, 0, 1}, {1.5, 1, 1}, {0.5, 1, 1}},
+                {{0, 0}, {1, 0}, {1, 1}, {0, 1}}, {}, {{0, 1, 2, 3}}, {{0, 1, 2, 3}}, {})"""
+    image, _ = render_text(tmp_path, facing_scene(
+        "m:set_bump(gr.bitmap_texture('ramp.png'))", geometry=mesh, ambient="0, 0, 0",
+        lights=f"gr.light({{{light[0]}, {light[1]}, {light[2]}}}, {{1, 1, 1}}, {{1, 0, 0}})"))
+    n = np.array([-SLOPE, SLOPE / 2, 1.0])
+    n /= np.linalg.norm(n)
+    checked = 0
+    for y in range(SIZE):
+        for x in range(SIZE):
+            d = ray_through(x, y, SIZE, FOV)
+            p = np.array([0.5, 0.5, 3.0]) + (-2.0 / d[2]) * d
+            u, v = p[0] - 0.5 * p[1], p[1]
+            if not (3 / 256 < u < 1 - 3 / 256 and 1e-6 < v < 1 - 1e-6):
+                continue  # (a mesh's uvs repeat: at u = 0 the ramp's ends meet)
+            assert np.allclose(image[y, x], lit(light, n, p), atol=1e-9), (x, y)
+            checked += 1
+    assert checked > SIZE * SIZE // 4
+
+
+def test_bumps_seen_from_inside_are_dents(tmp_path):
+    """From inside the cube, looking at its face z = 1: the heights still rise outward
+    (+z), so the normal facing the ray, (0, 0, −1), tilts the other way in x than
+    seen from outside: normalise((0, 0, −1) + (256/255, 0, 0))."""
+    ramp_png(tmp_path / "ramp.png")
+    light = np.array([0.3, 0.6, 0.4])
+    eye, view, up, fov, size = (0.5, 0.5, 0.3), (0.0, 0.0, 1.0), (0.0, 1.0, 0.0), 60, 16
+    image, _ = render_text(tmp_path, f"""
+m = gr.material({{1, 1, 1}}, {{0, 0, 0}}, 0)
+m:set_bump(gr.bitmap_texture('ramp.png'))
+root = gr.node('root')
+g = gr.cube('g')
+g:set_material(m)
+root:add_child(g)
+gr.render(root, 'out.png', {size}, {size}, {{0.5, 0.5, 0.3}}, {{0, 0, 1}}, {{0, 1, 0}}, {fov},
+          {{0, 0, 0}}, {{gr.light({{{light[0]}, {light[1]}, {light[2]}}}, {{1, 1, 1}}, {{1, 0, 0}})}})
+""")
+    n = np.array([SLOPE, 0.0, -1.0])
+    n /= np.linalg.norm(n)
+    checked = 0
+    for y in range(size):
+        for x in range(size):
+            o, d = camera_ray(eye, view, up, fov, size, x, y)
+            p = o + (1.0 - o[2]) / d[2] * d
+            if not (2 / 256 < p[0] < 1 - 2 / 256 and 0 < p[1] < 1):
+                continue
+            assert np.allclose(image[y, x], lit(light, n, p), atol=1e-9), (x, y)
+            checked += 1
+    assert checked > size * size // 2
+
+
+def test_periodic_coordinates_are_the_ones_that_go_round():
+    from rtpy.scene.nodes import BOX, CONE, CYLINDER, PLANE, SPHERE, TORUS
+    from rtpy.shapes.cylinder import BOTTOM, SIDE, TOP
+    from rtpy.shading.textures import periodic
+    assert periodic(SPHERE, 0) == (True, False)
+    assert periodic(TORUS, 0) == (True, True) and periodic(MESH, 3) == (True, True)
+    for kind in (CYLINDER, CONE):
+        assert periodic(kind, SIDE) == (True, False)
+        assert periodic(kind, TOP) == periodic(kind, BOTTOM) == (False, True)
+    assert all(periodic(BOX, face) == (False, False) for face in range(6))
+    assert periodic(PLANE, 0) == periodic(PLANE, 1) == (False, False)
 
 
 def test_a_checkerboard_floor_at_y_0_has_no_rounding_noise(tmp_path):
@@ -263,15 +361,10 @@ root:add_child(f)
 gr.render(root, 'out.png', {size}, {size}, {{{eye[0]}, {eye[1]}, {eye[2]}}},
           {{{view[0]}, {view[1]}, {view[2]}}}, {{0, 1, 0}}, {fov}, {{1, 1, 1}}, {{}})
 """)
-    w = view / np.linalg.norm(view)
-    right = np.cross(w, [0, 1, 0])
-    right /= np.linalg.norm(right)
-    up = np.cross(right, w)
-    t = math.tan(math.radians(fov) / 2)
     checked = 0
     for y in range(size):
         for x in range(size):
-            d = w + (2 * (x + 0.5) / size - 1) * t * right + (1 - 2 * (y + 0.5) / size) * t * up
+            _, d = camera_ray(eye, view, (0, 1, 0), fov, size, x, y)
             if d[1] >= 0:
                 continue
             p = eye - eye[1] / d[1] * d
@@ -362,7 +455,7 @@ def test_a_bump_map_changes_the_lit_picture(tmp_path):
         bumped, _ = render_text(tmp_path, LIT_SPHERE.format(setup=setup))
         changed = np.abs(bumped - plain).max(axis=2) > 1e-3
         assert changed.sum() > 20, setup
-        # the sky and the ambient-only colour are not touched: only lit sphere pixels
+        # (the sky is not touched)
         assert np.allclose(bumped[0, 0], plain[0, 0])
 
 
