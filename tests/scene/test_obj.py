@@ -11,6 +11,7 @@ from rtpy.scene.obj import ObjError, _read_lines, _read_plain, read_obj, triangu
 from ..conftest import MODERN, needs_corpus
 
 SQUARE = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+UVS = "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvt 0.5 0.25 0.75\n"
 
 
 def obj(tmp_path, text, name="m.obj"):
@@ -92,6 +93,17 @@ def test_vertex_normals_dropped_when_a_corner_has_none(tmp_path):
     (SQUARE + "f 1 2 9\n", 5, "the face refers to vertex 9, but the file has only 4"),
     (SQUARE + "f -1 -2 -5\n", 5, "cannot read 'f -1 -2 -5' (index -5 counts back past the first of the 4 entries so far)"),
     (SQUARE + "vn 0 0 1\nf 1//1 2//1 3//2\n", 6, "the face refers to vertex normal 2, but the file has only 1"),
+    # texture coordinates
+    (SQUARE + UVS + "f 1/1 2/2 3/3\nf 1/1 3/6 4/4\n", 11,
+     "the face refers to texture coordinate 6, but the file has only 5"),
+    (SQUARE + "f 1/1 2/1 3/1\n", 5, "the face refers to texture coordinate 1, but the file has only 0"),
+    (SQUARE + "vt 0 0\nf 1/1 2/-2 3/1\n", 6,
+     "cannot read 'f 1/1 2/-2 3/1' (index -2 counts back past the first of the 1 entries so far)"),
+    (SQUARE + "vt 0 0\nf 1/0 2/1 3/1\n", 6, "(OBJ indices start at 1; 0 is not an index)"),
+    (SQUARE + "vt\nf 1/1 2/1 3/1\n", 5, "cannot read 'vt' (expected 1 to 3 numbers after 'vt', got none)"),
+    (SQUARE + "vt nan 0\nf 1/1 2/1 3/1\n", 5, "(texture coordinates must be finite numbers)"),
+    (SQUARE + "vt 0 inf\nf 1/1 2/1 3/1\n", 5, "(texture coordinates must be finite numbers)"),
+    (SQUARE + "vt 0 one\nf 1//1 2//1 3//1\n", 5, "cannot read 'vt 0 one'"),
 ])
 def test_malformed_line_names_file_and_line(tmp_path, text, line, detail):
     path = tmp_path / "bad.obj"
@@ -240,7 +252,6 @@ def test_lines_end_where_a_text_file_ends_them(tmp_path, data, outcome):
 
 # -- texture coordinates (vt) ------------------------------------------------------------------
 
-UVS = "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvt 0.5 0.25 0.75\n"
 
 
 def test_texture_coordinates_kept_when_every_corner_has_one(tmp_path):
@@ -274,28 +285,6 @@ def test_texture_coordinates_dropped_when_a_corner_has_none(tmp_path, faces):
 def test_no_vt_lines_no_texture_coordinates(tmp_path):
     m = obj(tmp_path, SQUARE + "f 1 2 3 4\n")
     assert m.uvs.shape == (0, 2) and m.uv_index.shape == (0, 3)
-
-
-@pytest.mark.parametrize("text, line, detail", [
-    (SQUARE + UVS + "f 1/1 2/2 3/3\nf 1/1 3/6 4/4\n", 11,
-     "the face refers to texture coordinate 6, but the file has only 5"),
-    (SQUARE + "f 1/1 2/1 3/1\n", 5, "the face refers to texture coordinate 1, but the file has only 0"),
-    (SQUARE + "vt 0 0\nf 1/1 2/-2 3/1\n", 6,
-     "cannot read 'f 1/1 2/-2 3/1' (index -2 counts back past the first of the 1 entries so far)"),
-    (SQUARE + "vt 0 0\nf 1/0 2/1 3/1\n", 6, "(OBJ indices start at 1; 0 is not an index)"),
-    (SQUARE + "vt\nf 1/1 2/1 3/1\n", 5, "cannot read 'vt' (expected 1 to 3 numbers after 'vt', got none)"),
-    (SQUARE + "vt nan 0\nf 1/1 2/1 3/1\n", 5, "(texture coordinates must be finite numbers)"),
-    (SQUARE + "vt 0 inf\nf 1/1 2/1 3/1\n", 5, "(texture coordinates must be finite numbers)"),
-    (SQUARE + "vt 0 one\nf 1//1 2//1 3//1\n", 5, "cannot read 'vt 0 one'"),
-])
-def test_malformed_texture_coordinate_names_file_and_line(tmp_path, text, line, detail):
-    path = tmp_path / "bad.obj"
-    path.write_text(text)
-    with pytest.raises(ObjError) as info:
-        read_obj(path)
-    message = str(info.value)
-    assert message.startswith(f"{path}:{line}: "), message
-    assert detail in message
 
 
 def test_a_plain_file_with_vt_lines_reads_as_line_by_line_without_uvs(tmp_path):

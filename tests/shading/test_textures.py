@@ -203,6 +203,29 @@ def facing_scene(setup, geometry=CUBE, ambient="1, 1, 1", lights=""):
                          ambient=ambient, lights=lights)
 
 
+def facing_hits():
+    """(x, y, p) of every pixel of facing_scene, p where its ray meets the plane z = 1
+    of the face (u = x, v = y there)."""
+    for y in range(SIZE):
+        for x in range(SIZE):
+            d = ray_through(x, y, SIZE, FOV)
+            yield x, y, np.array([0.5, 0.5, 3.0]) + (-2.0 / d[2]) * d
+
+
+BUMP_LIGHT = np.array([-2.0, 1.0, 4.0])
+
+
+def bump_scene(setup, geometry=CUBE):
+    """facing_scene lit by one white point light at BUMP_LIGHT, no ambient."""
+    light = f"gr.light({{{BUMP_LIGHT[0]}, {BUMP_LIGHT[1]}, {BUMP_LIGHT[2]}}}, {{1, 1, 1}}, {{1, 0, 0}})"
+    return facing_scene(setup, geometry, ambient="0, 0, 0", lights=light)
+
+
+def diffuse(n, p, light=BUMP_LIGHT):
+    to_light = (light - p) / np.linalg.norm(light - p)
+    return max(0.0, n @ to_light)
+
+
 @pytest.mark.parametrize("geometry, margin", [(CUBE, 0.0), (QUAD_MESH, 1 / 16)],
                          ids=["cube face", "fullmesh uvs"])
 def test_a_bitmap_shows_upright_on_a_face(tmp_path, geometry, margin):
@@ -215,16 +238,12 @@ def test_a_bitmap_shows_upright_on_a_face(tmp_path, geometry, margin):
         "m:set_texture(gr.bitmap_texture('quad.png'))", geometry))
     assert "apply_textures" in stats.stages_ran
     checked = 0
-    for y in range(SIZE):
-        for x in range(SIZE):
-            d = ray_through(x, y, SIZE, FOV)
-            p = np.array([0.5, 0.5, 3.0]) + (-2.0 / d[2]) * d
-            u, v = p[0], p[1]
-            inside = margin + 1e-9 < u < 1 - margin - 1e-9 and margin + 1e-9 < v < 1 - margin - 1e-9
-            if not inside or abs(u - 0.5) < 1 / 16 or abs(v - 0.5) < 1 / 16:
-                continue  # (between texel centres of two quadrants the colours blend)
-            assert np.allclose(image[y, x], QUADRANTS[(u > 0.5, v > 0.5)], atol=1e-12), (x, y, u, v)
-            checked += 1
+    for x, y, (u, v, _) in facing_hits():
+        inside = margin + 1e-9 < u < 1 - margin - 1e-9 and margin + 1e-9 < v < 1 - margin - 1e-9
+        if not inside or abs(u - 0.5) < 1 / 16 or abs(v - 0.5) < 1 / 16:
+            continue  # (between texel centres of two quadrants the colours blend)
+        assert np.allclose(image[y, x], QUADRANTS[(u > 0.5, v > 0.5)], atol=1e-12), (x, y, u, v)
+        checked += 1
     assert checked > SIZE * SIZE // 3
 
 
@@ -246,31 +265,26 @@ def camera_ray(eye, view, up, fov, size, x, y):
     return np.asarray(eye, float), d / np.linalg.norm(d)
 
 
-def lit(light, n, p):
-    to_light = (light - p) / np.linalg.norm(light - p)
-    return max(0.0, n @ to_light)
+def check_tilt(image, n, uv_of, margin):
+    """Each pixel whose (u, v) = uv_of(p) lies margin inside the unit square is lit as the
+    normal n would light it."""
+    n = n / np.linalg.norm(n)
+    checked = 0
+    for x, y, p in facing_hits():
+        u, v = uv_of(p)
+        if not (margin < u < 1 - margin and 1e-6 < v < 1 - 1e-6):
+            continue  # (near the u edges the ramp is flat, clamped, or meets its other end)
+        assert np.allclose(image[y, x], diffuse(n, p), atol=1e-9), (x, y)
+        checked += 1
+    assert checked > SIZE * SIZE // 4
 
 
 def test_a_ramp_bump_map_tilts_the_normal_by_its_slope(tmp_path):
     """The ramp on the face z = 1 (∂p/∂u = (1, 0, 0)): n' = normalise((0, 0, 1) −
     (256/255, 0, 0)), the diffuse light of each pixel computed by hand from a point light."""
     ramp_png(tmp_path / "ramp.png")
-    light = np.array([-2.0, 1.0, 4.0])
-    image, _ = render_text(tmp_path, facing_scene(
-        "m:set_bump(gr.bitmap_texture('ramp.png'))", ambient="0, 0, 0",
-        lights=f"gr.light({{{light[0]}, {light[1]}, {light[2]}}}, {{1, 1, 1}}, {{1, 0, 0}})"))
-    n = np.array([-SLOPE, 0.0, 1.0])
-    n /= np.linalg.norm(n)
-    checked = 0
-    for y in range(SIZE):
-        for x in range(SIZE):
-            d = ray_through(x, y, SIZE, FOV)
-            p = np.array([0.5, 0.5, 3.0]) + (-2.0 / d[2]) * d
-            if not (2 / 256 < p[0] < 1 - 2 / 256 and 0 < p[1] < 1):
-                continue  # (near the u edges the clamped image is flat)
-            assert np.allclose(image[y, x], lit(light, n, p), atol=1e-9), (x, y)
-            checked += 1
-    assert checked > SIZE * SIZE // 3
+    image, _ = render_text(tmp_path, bump_scene("m:set_bump(gr.bitmap_texture('ramp.png'))"))
+    check_tilt(image, np.array([-SLOPE, 0.0, 1.0]), lambda p: p[:2], 2 / 256)
 
 
 def test_a_bump_on_skewed_tangents_solves_for_the_surface_gradient(tmp_path):
@@ -278,25 +292,11 @@ def test_a_bump_on_skewed_tangents_solves_for_the_surface_gradient(tmp_path):
     the surface gradient g with g·∂p/∂u = 256/255, g·∂p/∂v = 0 is 256/255·(1, −½, 0)
     (taking fu·∂p/∂u alone, without the metric, would tilt along x only)."""
     ramp_png(tmp_path / "ramp.png")
-    light = np.array([-2.0, 1.0, 4.0])
     mesh = """g = gr.fullmesh('g', false, {{0, 0, 1}, {1, 0, 1}, {1.5, 1, 1}, {0.5, 1, 1}},
                 {{0, 0}, {1, 0}, {1, 1}, {0, 1}}, {}, {{0, 1, 2, 3}}, {{0, 1, 2, 3}}, {})"""
-    image, _ = render_text(tmp_path, facing_scene(
-        "m:set_bump(gr.bitmap_texture('ramp.png'))", geometry=mesh, ambient="0, 0, 0",
-        lights=f"gr.light({{{light[0]}, {light[1]}, {light[2]}}}, {{1, 1, 1}}, {{1, 0, 0}})"))
-    n = np.array([-SLOPE, SLOPE / 2, 1.0])
-    n /= np.linalg.norm(n)
-    checked = 0
-    for y in range(SIZE):
-        for x in range(SIZE):
-            d = ray_through(x, y, SIZE, FOV)
-            p = np.array([0.5, 0.5, 3.0]) + (-2.0 / d[2]) * d
-            u, v = p[0] - 0.5 * p[1], p[1]
-            if not (3 / 256 < u < 1 - 3 / 256 and 1e-6 < v < 1 - 1e-6):
-                continue  # (a mesh's uvs repeat: at u = 0 the ramp's ends meet)
-            assert np.allclose(image[y, x], lit(light, n, p), atol=1e-9), (x, y)
-            checked += 1
-    assert checked > SIZE * SIZE // 4
+    image, _ = render_text(tmp_path, bump_scene("m:set_bump(gr.bitmap_texture('ramp.png'))", mesh))
+    check_tilt(image, np.array([-SLOPE, SLOPE / 2, 1.0]), lambda p: (p[0] - 0.5 * p[1], p[1]),
+               3 / 256)
 
 
 def test_bumps_seen_from_inside_are_dents(tmp_path):
@@ -325,7 +325,7 @@ gr.render(root, 'out.png', {size}, {size}, {{0.5, 0.5, 0.3}}, {{0, 0, 1}}, {{0, 
             p = o + (1.0 - o[2]) / d[2] * d
             if not (2 / 256 < p[0] < 1 - 2 / 256 and 0 < p[1] < 1):
                 continue
-            assert np.allclose(image[y, x], lit(light, n, p), atol=1e-9), (x, y)
+            assert np.allclose(image[y, x], diffuse(n, p, light), atol=1e-9), (x, y)
             checked += 1
     assert checked > size * size // 2
 
@@ -466,24 +466,11 @@ def test_an_unused_texture_runs_no_stage(tmp_path):
     assert "apply_textures" not in stats.stages_ran
 
 
-BUMP_LIGHT = np.array([1.0, 3.0, 4.0])
-BUMP_LIGHT_LUA = f"gr.light({{{BUMP_LIGHT[0]}, {BUMP_LIGHT[1]}, {BUMP_LIGHT[2]}}}, {{1, 1, 1}}, {{1, 0, 0}})"
-
-
 def face_pixels():
-    """(x, y, p) of each pixel whose ray meets the inside of the face z = 1 of the
-    unit cube in facing_scene (u = x, v = y there)."""
-    for y in range(SIZE):
-        for x in range(SIZE):
-            d = ray_through(x, y, SIZE, FOV)
-            p = np.array([0.5, 0.5, 3.0]) + (-2.0 / d[2]) * d
-            if 1e-6 < p[0] < 1 - 1e-6 and 1e-6 < p[1] < 1 - 1e-6:
-                yield x, y, p
-
-
-def diffuse(n, p):
-    to_light = (BUMP_LIGHT - p) / np.linalg.norm(BUMP_LIGHT - p)
-    return max(0.0, n @ to_light)
+    """(x, y, p) of the pixels of facing_scene whose ray meets the cube's face z = 1 inside."""
+    for x, y, p in facing_hits():
+        if 1e-6 < p[0] < 1 - 1e-6 and 1e-6 < p[1] < 1 - 1e-6:
+            yield x, y, p
 
 
 def test_a_solid_bump_tilts_the_normal_by_its_tangential_gradient(tmp_path):
@@ -491,9 +478,8 @@ def test_a_solid_bump_tilts_the_normal_by_its_tangential_gradient(tmp_path):
     by a difference quotient of B = mean colour = 1 − (noise(3p) + 1)/2 taken here;
     the part of ∇B along the normal (which the noise has) must not tilt it."""
     scale = 3.0
-    image, _ = render_text(tmp_path, facing_scene(
-        f"m:set_bump(gr.simplenoise_texture({{1, 1, 1}}, {{0, 0, 0}}, 'w', {scale}))",
-        ambient="0, 0, 0", lights=BUMP_LIGHT_LUA))
+    image, _ = render_text(tmp_path, bump_scene(
+        f"m:set_bump(gr.simplenoise_texture({{1, 1, 1}}, {{0, 0, 0}}, 'w', {scale}))"))
     colours = np.array([[1.0, 1.0, 1.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
 
     def height(q):
@@ -519,8 +505,7 @@ def test_a_bitmap_bump_differences_are_one_texel_apart_in_v(tmp_path):
     w, h = 2, 8
     rows = np.random.default_rng(11).integers(90, 166, h)  # top row first
     write_png(tmp_path / "rows.png", np.repeat(rows[:, None, None], w, 1).repeat(3, 2))
-    image, _ = render_text(tmp_path, facing_scene(
-        "m:set_bump(gr.bitmap_texture('rows.png'))", ambient="0, 0, 0", lights=BUMP_LIGHT_LUA))
+    image, _ = render_text(tmp_path, bump_scene("m:set_bump(gr.bitmap_texture('rows.png'))"))
     bottom_up = rows[::-1] / 255.0
 
     def height(v):  # (np.interp clamps to the end values, as a box face does)
