@@ -1,6 +1,7 @@
 """The texture stage (shading/textures.py): bitmap filtering, the solid textures'
 formulas, bump gradients, and pictures whose pixels are computed by hand."""
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -520,3 +521,22 @@ def test_a_bitmap_bump_differences_are_one_texel_apart_in_v(tmp_path):
         assert np.allclose(image[y, x], diffuse(n, p), atol=1e-9), (x, y, v)
         checked += 1
     assert checked > SIZE * SIZE // 3
+
+
+SCENES = Path(__file__).resolve().parents[2] / "scenes"
+
+
+def test_the_textures_scene_renders_every_texture_without_nan():
+    """scenes/textures.lua, small: every pixel finite, the texture stage ran, and the
+    textures show (the picture differs from the same scene with them taken off)."""
+    from rtpy.lua.runtime import load_scene
+    from rtpy.render.loop import render
+    from rtpy.render.options import RenderOptions
+    job = load_scene(SCENES / "textures.lua", echo=lambda *a: None)[0]
+    image, stats = render(job, RenderOptions(size=(64, 40)))
+    assert np.isfinite(image).all() and "apply_textures" in stats.stages_ran
+    for inst in job.instances:
+        inst.material.texture = inst.material.bump = None
+    plain, plain_stats = render(job, RenderOptions(size=(64, 40)))
+    assert "apply_textures" not in plain_stats.stages_ran
+    assert (np.abs(image - plain).max(axis=2) > 0.02).mean() > 0.3
