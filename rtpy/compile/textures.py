@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..scene.textures import BITMAP, LOCAL, BitmapTexture
+from ..scene.textures import BITMAP, LOCAL, TEXTURE_NAMES, BitmapTexture
 
 
 @dataclass(frozen=True)
@@ -22,6 +22,13 @@ class TextureTable:
     size: np.ndarray
     pixel_offset: np.ndarray
     pixels: np.ndarray
+
+    def describe(self, bumps: int) -> str:
+        """'3 (2 bitmap, 1 marble), 1 of them a bump map' for the statistics."""
+        names = [TEXTURE_NAMES[int(k)] for k in self.kind]
+        kinds = ", ".join(f"{names.count(n)} {n}" for n in dict.fromkeys(names))
+        return f"{len(names)} ({kinds})" + (f", {bumps} as bump map{'s' * (bumps != 1)}"
+                                              if bumps else "")
 
     @property
     def arrays(self) -> tuple:

@@ -57,6 +57,8 @@ def render(job: RenderJob, options: RenderOptions = RenderOptions(), path: Path 
     with stats.stage("compile_world"):
         world = build_world(job)
     stats.csg_solids = world.features.n_csg
+    if world.features.has_textures:
+        stats.textures = world.textures.describe(bumps=len(set(world.mat_bump[world.mat_bump >= 0])))
     stages = Stages.plan(world, options)
     side = samples_per_side(options.antialias)
     image = np.zeros((height, width, 3))

@@ -2,8 +2,8 @@
 
 The manual's list (render time; primary, shadow, reflected, refracted and total
 rays; primitive and box tests and their averages per ray) plus the stages that
-ran and the seconds spent in each, and the CSG solids (whose operands' crossings
-the intersection stages sweep, csg.py) when the scene has any.
+ran and the seconds spent in each, the CSG solids (whose operands' crossings
+the intersection stages sweep, csg.py) and the textures when the scene has any.
 """
 import time
 from contextlib import contextmanager
@@ -22,6 +22,7 @@ class RenderStats:
     stage_seconds: dict = field(default_factory=dict)  # stage name → seconds, in order run
     wave_rays: list = field(default_factory=list)  # rays traced at bounce 0, 1, 2 ... (all bands)
     csg_solids: int = 0  # CSG solids, whose operands' crossings intersection sweeps (csg.py)
+    textures: str = ""  # the scene's textures in words, when it has any (apply_textures)
 
     @property
     def total_rays(self) -> int:
@@ -66,6 +67,8 @@ class RenderStats:
         if self.csg_solids:
             lines.append(f"CSG solids:                  {self.csg_solids:,} (their operands' crossings "
                          f"swept in intersect_closest{' and cast_shadow_rays' * (self.shadow_rays > 0)})")
+        if self.textures:
+            lines.append(f"Textures:                    {self.textures} (apply_textures)")
         if len(self.wave_rays) > 1:
             lines.append("Rays per bounce:             " + " → ".join(f"{n:,}" for n in self.wave_rays))
         lines += ["Stages (seconds):"]

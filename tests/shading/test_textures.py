@@ -527,16 +527,19 @@ SCENES = Path(__file__).resolve().parents[2] / "scenes"
 
 
 def test_the_textures_scene_renders_every_texture_without_nan():
-    """scenes/textures.lua, small: every pixel finite, the texture stage ran, and the
-    textures show (the picture differs from the same scene with them taken off)."""
+    """scenes/textures.lua, small: every pixel finite, the texture stage ran and the
+    statistics say so, and the textures show (the picture differs from the same scene
+    with them taken off)."""
     from rtpy.lua.runtime import load_scene
     from rtpy.render.loop import render
     from rtpy.render.options import RenderOptions
     job = load_scene(SCENES / "textures.lua", echo=lambda *a: None)[0]
     image, stats = render(job, RenderOptions(size=(64, 40)))
     assert np.isfinite(image).all() and "apply_textures" in stats.stages_ran
+    assert ("Textures:                    6 (1 checkerboard, 2 bitmap, 1 marble, 1 woodgrain, "
+            "1 simplenoise), 2 as bump maps (apply_textures)") in stats.report().splitlines()
     for inst in job.instances:
         inst.material.texture = inst.material.bump = None
     plain, plain_stats = render(job, RenderOptions(size=(64, 40)))
-    assert "apply_textures" not in plain_stats.stages_ran
+    assert "apply_textures" not in plain_stats.stages_ran and "Textures" not in plain_stats.report()
     assert (np.abs(image - plain).max(axis=2) > 0.02).mean() > 0.3
