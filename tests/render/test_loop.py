@@ -45,3 +45,20 @@ def test_a_band_split_into_waves_renders_the_same_picture(monkeypatch, tmp_path)
     # four at a time and a wave's edge can regroup them (docs/rendering.md, "The loop")
     for name in ("primary_rays", "shadow_rays", "reflected_rays", "refracted_rays", "wave_rays"):
         assert getattr(stats, name) == getattr(one_stats, name), name
+
+
+@pytest.mark.parametrize("scene", sorted(SCENES.glob("*.lua")), ids=lambda p: p.stem)
+def test_every_scene_renders_finite_with_the_stages_it_calls_for(scene):
+    """Each scene of scenes/ doubles as a test: small, with -d 2, every pixel is finite,
+    and the optional stages that ran are exactly those its features call for."""
+    job = load_scene(scene, echo=lambda *a: None)[0]
+    image, stats = loop.render(job, RenderOptions(size=(20, 14), depth=2))
+    assert np.isfinite(image).all() and image.std() > 0.01
+    world = loop.build_world(job)
+    f = world.features
+    expected = {"cast_shadow_rays": f.n_lights > 0, "apply_textures": f.has_textures,
+                "spawn_refracted_rays": f.has_refraction,
+                "spawn_reflected_rays": f.has_reflection or f.has_refraction}
+    ran = set(stats.stages_ran)
+    assert {name for name, wanted in expected.items() if wanted} == ran & set(expected)
+    assert (stats.csg_solids > 0) == (f.n_csg > 0)
