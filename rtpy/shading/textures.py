@@ -188,6 +188,13 @@ def solid_colour(kind, colour, scale, stripes, octaves, x, y, z):
 
 
 @scalar
+def _to_frame_linear(m, x, y, z):
+    return (m[0, 0] * x + m[0, 1] * y + m[0, 2] * z,
+            m[1, 0] * x + m[1, 1] * y + m[1, 2] * z,
+            m[2, 0] * x + m[2, 1] * y + m[2, 2] * z)
+
+
+@scalar
 def _to_frame(frame, px, py, pz):
     return (frame[0, 0] * px + frame[0, 1] * py + frame[0, 2] * pz + frame[0, 3],
             frame[1, 0] * px + frame[1, 1] * py + frame[1, 2] * pz + frame[1, 3],
@@ -249,21 +256,16 @@ def _texture_kernel(ray, p, n, ng, entering, material, offset_scale,
         needs_uv = (tex >= 0 and kind[tex] == BITMAP) or (bump >= 0 and kind[bump] == BITMAP)
         u = v = 0.0
         wrap_u, wrap_v = periodic(inst_type[i], part)
-        pu = np.zeros(3)
-        pv = np.zeros(3)
+        pux = puy = puz = pvx = pvy = pvz = 0.0  # ∂p/∂u, ∂p/∂v in world space
         if needs_uv:
-            o = ofw[i]
-            x = o[0, 0] * px + o[0, 1] * py + o[0, 2] * pz + o[0, 3]
-            y = o[1, 0] * px + o[1, 1] * py + o[1, 2] * pz + o[1, 3]
-            z = o[2, 0] * px + o[2, 1] * py + o[2, 2] * pz + o[2, 3]
+            x, y, z = _to_frame(ofw[i], px, py, pz)
             k = tri_offset[inst_mesh[i]] + part if inst_type[i] == MESH else 0
             u, v, ux, uy, uz, vx, vy, vz = surface_uv(
                 inst_type[i], part, x, y, z, params[i], b1[r], b2[r], vertices, triangles, k,
                 corner_uvs)
             L = tangent_from_object[i]
-            for c in range(3):
-                pu[c] = L[c, 0] * ux + L[c, 1] * uy + L[c, 2] * uz
-                pv[c] = L[c, 0] * vx + L[c, 1] * vy + L[c, 2] * vz
+            pux, puy, puz = _to_frame_linear(L, ux, uy, uz)
+            pvx, pvy, pvz = _to_frame_linear(L, vx, vy, vz)
         if tex >= 0:
             if kind[tex] == BITMAP:
                 kd_out[s, 0], kd_out[s, 1], kd_out[s, 2] = bitmap_colour(
@@ -285,15 +287,15 @@ def _texture_kernel(ray, p, n, ng, entering, material, offset_scale,
             fv = (bitmap_height(pixels, o, w, h, u, v + ev, wrap_u, wrap_v)
                   - bitmap_height(pixels, o, w, h, u, v - ev, wrap_u, wrap_v)) / (2.0 * ev)
             # ∇_s B = a ∂p/∂u + b ∂p/∂v with the metric [[E, F], [F, G]] (a, b) = (fu, fv)
-            E = pu[0] * pu[0] + pu[1] * pu[1] + pu[2] * pu[2]
-            F = pu[0] * pv[0] + pu[1] * pv[1] + pu[2] * pv[2]
-            G = pv[0] * pv[0] + pv[1] * pv[1] + pv[2] * pv[2]
+            E = pux * pux + puy * puy + puz * puz
+            F = pux * pvx + puy * pvy + puz * pvz
+            G = pvx * pvx + pvy * pvy + pvz * pvz
             det = E * G - F * F
             if not det > 1e-300:  # degenerate mapping (a pole, an apex): no tilt
                 continue
             a = (G * fu - F * fv) / det
             b = (E * fv - F * fu) / det
-            gx, gy, gz = a * pu[0] + b * pv[0], a * pu[1] + b * pv[1], a * pu[2] + b * pv[2]
+            gx, gy, gz = a * pux + b * pvx, a * puy + b * pvy, a * puz + b * pvz
         else:
             frame = identity if space[bump] == WORLD else local_from_world[i]
             gx, gy, gz = solid_gradient(bump, kind, colour, param, frame, qx, qy, qz)
