@@ -7,7 +7,8 @@ For shading, triangles of mesh k are rows tri_offset[k]:tri_offset[k+1] of
 `vertices`. `corner_normals` (T, 3, 3) holds the
 shading normal at each triangle corner for -p: the OBJ file's `vn` (or
 gr.fullmesh's normals) where it has them, else the area-weighted average of the
-faces around the vertex. `corner_uvs` (T, 3, 2) holds each corner's texture
+faces around the vertex (a polygon counts once, with its whole area, not once per
+triangle of its fan). `corner_uvs` (T, 3, 2) holds each corner's texture
 coordinates (gr.fullmesh, OBJ `vt`), zeros for a mesh without them.
 """
 from dataclasses import dataclass
@@ -69,8 +70,16 @@ def corner_normals(mesh: MeshData) -> np.ndarray:
     else:
         face = np.cross(v[tri[:, 1]] - v[tri[:, 0]], v[tri[:, 2]] - v[tri[:, 0]])  # 2·area·n
         per_vertex = np.zeros_like(v)
-        for k in range(3):
-            np.add.at(per_vertex, tri[:, k], face)
+        if len(mesh.polygon) and mesh.polygon[-1] + 1 < len(tri):
+            # (some polygon has more than 3 corners) each polygon's whole area vector,
+            # once at each of its corners
+            area = np.zeros((int(mesh.polygon.max()) + 1, 3))
+            np.add.at(area, mesh.polygon, face)
+            pairs = np.unique(np.stack([np.repeat(mesh.polygon, 3), tri.ravel()], axis=1), axis=0)
+            np.add.at(per_vertex, pairs[:, 1], area[pairs[:, 0]])
+        else:
+            for k in range(3):
+                np.add.at(per_vertex, tri[:, k], face)
         n = per_vertex[tri]
     length = np.linalg.norm(n, axis=-1, keepdims=True)
     return np.where(length > 0, n / np.where(length > 0, length, 1.0), 0.0)

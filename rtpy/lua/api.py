@@ -13,7 +13,7 @@ from ..scene.camera import Camera
 from ..scene.job import RenderJob
 from ..scene.nodes import (BOX, CONE, CSG, CSG_OPS, CYLINDER, MESH, PLANE, SPHERE, TORUS,
                            Material, MeshData, Node, PlaneLight, PointLight)
-from ..scene.obj import ObjError, read_obj, triangulate
+from ..scene.obj import ObjError, polygon_of, read_obj, triangulate
 from ..scene.textures import (CHECKERBOARD, LOCAL, MARBLE, SIMPLENOISE, WOODGRAIN, WORLD,
                               BitmapTexture, SolidTexture)
 from . import args as a
@@ -184,7 +184,8 @@ class GrApi:
             faces.append(idx)
         if not faces:
             raise ArgError(f"{label_f} is empty")
-        return MeshData(np.array(verts, dtype=np.float64).reshape(-1, 3), triangulate(faces))
+        return MeshData(np.array(verts, dtype=np.float64).reshape(-1, 3), triangulate(faces),
+                        polygon=polygon_of(faces))
 
     def fullmesh(self, where, *args):
         """gr.fullmesh(name, generate_normals, verts, uvs, normals, vert_faces, uv_faces,
@@ -205,7 +206,8 @@ class GrApi:
             raise ArgError(f"{a.label(6, 'vert_faces')} is empty")
         uv_faces = self._faces(args[6], a.label(7, "uv_faces"), len(uvs), faces)
         normal_faces = self._faces(args[7], a.label(8, "normal_faces"), len(normals), faces)
-        mesh = MeshData(np.array(verts, np.float64).reshape(-1, 3), triangulate(faces))
+        mesh = MeshData(np.array(verts, np.float64).reshape(-1, 3), triangulate(faces),
+                        polygon=polygon_of(faces))
         if uv_faces:
             mesh.uvs, mesh.uv_index = np.array(uvs, np.float64), triangulate(uv_faces)
         if normal_faces and not generate:

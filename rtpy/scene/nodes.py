@@ -58,7 +58,8 @@ class MeshData:
     the polygons. normals (N, 3) and normal_index (F, 3) int32 are the
     OBJ file's or gr.fullmesh's vertex normals (empty when it has none). uvs (U, 2)
     and uv_index (F, 3) int32 are gr.fullmesh's or the OBJ file's (`vt`) texture
-    coordinates (empty when it has none).
+    coordinates (empty when it has none). polygon (F,) int32: the face each
+    triangle's fan comes from (empty: every triangle is a face of its own).
     """
     vertices: np.ndarray
     triangles: np.ndarray
@@ -66,6 +67,7 @@ class MeshData:
     normal_index: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int32))
     uvs: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     uv_index: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int32))
+    polygon: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
 
 
 @dataclass(eq=False)

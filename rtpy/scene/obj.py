@@ -22,6 +22,11 @@ def triangulate(polygons: list[list[int]]) -> np.ndarray:
     return np.array(tris, dtype=np.int32).reshape(-1, 3)
 
 
+def polygon_of(polygons: list[list[int]]) -> np.ndarray:
+    """The polygon each triangle of `triangulate(polygons)` comes from."""
+    return np.repeat(np.arange(len(polygons)), [len(p) - 2 for p in polygons]).astype(np.int32)
+
+
 def read_obj(path: Path) -> MeshData:
     # (text mode: "\r\n" and "\r" end lines as "\n" does, as in iterating the file)
     text = Path(path).read_text(encoding="utf-8", errors="replace")
@@ -109,7 +114,7 @@ def _read_lines(path: Path, text: str) -> MeshData:
                                f"but the file has only {count}")
     verts = np.array(vertices, dtype=np.float64).reshape(-1, 3)
     tris = triangulate(faces)
-    mesh = MeshData(verts, tris)
+    mesh = MeshData(verts, tris, polygon=polygon_of(faces))
     if normals and all(i >= 0 for fn in face_normals for i in fn):
         mesh.normals = np.array(normals, dtype=np.float64)
         mesh.normal_index = triangulate(face_normals)

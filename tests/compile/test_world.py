@@ -1,5 +1,6 @@
 """Scene graph → World: instancing, bounds, materials, features, the top level."""
 import numpy as np
+import pytest
 
 from rtpy.bvh import WIDTH, _empty_slots
 from rtpy.compile.world import build_world, transform_bounds
@@ -324,15 +325,16 @@ def test_fullmesh_normals_reach_corner_normals_normalised(tmp_path):
 
 
 def test_fullmesh_generate_normals_averages_the_faces_by_area(tmp_path):
-    """Even with normals given: each triangle around a vertex weighs in by its area (the
-    cross product of its edges). Vertex 2 is in both triangles of the quad's fan (area 1
-    each, +z) and in the triangle (3, 2, 4) (area 2, -y); vertex 3 in one of the quad's."""
+    """Even with normals given: each face around a vertex weighs in by its area (the sum
+    of its fan's edge cross products), once: vertices 2 and 3 are corners of the quad
+    (area 2, +z) and of the triangle (3, 2, 4) (area 2, -y), whatever the fan (vertex 3
+    is in only one of the quad's triangles)."""
     w = world_from(tmp_path, FULLMESH.format(generate="true"))
     v = np.array([[0, 0, 0], [2, 0, 0], [2, 1, 0], [0, 1, 0], [1, 1, 2]], float)
     cross = np.cross(v[2] - v[3], v[4] - v[3])
     np.testing.assert_allclose(cross, [0, -4, 0])
     unit = lambda x: np.array(x, float) / np.linalg.norm(x)
-    z, n2, n3, n4 = [0, 0, 1], unit([0, -4, 4]), unit([0, -4, 2]), [0, -1, 0]
+    z, n2, n3, n4 = [0, 0, 1], unit([0, -4, 4]), unit([0, -4, 4]), [0, -1, 0]
     np.testing.assert_allclose(w.meshes.corner_normals, [[z, z, n2], [z, n2, n3],
                                                          [n3, n2, n4]], atol=1e-12)
     np.testing.assert_allclose(w.meshes.corner_uvs[2], [[0, 0], [1, 0], [1, 1]])  # uvs kept
@@ -351,3 +353,30 @@ def test_meshes_without_uvs_get_zero_corner_uvs_after_those_with(tmp_path):
     np.testing.assert_array_equal(mt.corner_uvs, [[[0, 0]] * 3,
                                                   [[1, 0.75], [0.25, 0.5], [1, 0.75]],
                                                   [[0, 0]] * 3, [[0, 0]] * 3])
+
+
+@pytest.mark.parametrize("start", range(5))
+def test_averaged_normals_weigh_each_polygon_once_whatever_corner_its_fan_starts_at(tmp_path, start):
+    """A non-planar pentagon and a triangle sharing an edge (gr.mesh tables): each
+    vertex's normal is the sum of the area vectors (Newell) of the faces it is a corner
+    of, normalised, however the pentagon's list is rotated (which moves its fan)."""
+    v = np.array([[0, 0, 0], [2, 0, 0.3], [3, 1.5, 0], [1, 2.5, -0.2], [-0.5, 1.2, 0.1],
+                  [1.5, -1.5, 1.0]])
+    pentagon = [0, 1, 2, 3, 4]
+    pentagon = pentagon[start:] + pentagon[:start]
+    faces = [pentagon, [1, 0, 5]]
+    lua = ", ".join("{" + ", ".join(map(str, p)) + "}" for p in v)
+    lua_faces = ", ".join("{" + ", ".join(map(str, f)) + "}" for f in faces)
+    w = world_from(tmp_path, f"m = gr.mesh('m', {{{lua}}}, {{{lua_faces}}})\nroot:add_child(m)\n")
+
+    def newell(face):
+        p = v[face]
+        return 0.5 * np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0)
+
+    expected = np.zeros_like(v)
+    for face in faces:
+        expected[face] += newell(face)
+    expected /= np.linalg.norm(expected, axis=1, keepdims=True)
+    mt = w.meshes
+    for t, corners in enumerate(mt.triangles):
+        np.testing.assert_allclose(mt.corner_normals[t], expected[corners], atol=1e-12)
