@@ -73,10 +73,11 @@ def corner_normals(mesh: MeshData) -> np.ndarray:
         if len(mesh.polygon) and mesh.polygon[-1] + 1 < len(tri):
             # (some polygon has more than 3 corners) each polygon's whole area vector,
             # once at each of its corners
-            area = np.zeros((int(mesh.polygon.max()) + 1, 3))
-            np.add.at(area, mesh.polygon, face)
-            pairs = np.unique(np.stack([np.repeat(mesh.polygon, 3), tri.ravel()], axis=1), axis=0)
-            np.add.at(per_vertex, pairs[:, 1], area[pairs[:, 0]])
+            area = np.stack([np.bincount(mesh.polygon, face[:, c]) for c in range(3)], axis=1)
+            key = np.unique(np.repeat(mesh.polygon.astype(np.int64), 3) * len(v) + tri.ravel())
+            polygon, vertex = np.divmod(key, len(v))
+            for c in range(3):
+                per_vertex[:, c] = np.bincount(vertex, area[polygon, c], minlength=len(v))
         else:
             for k in range(3):
                 np.add.at(per_vertex, tri[:, k], face)

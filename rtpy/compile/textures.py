@@ -24,7 +24,7 @@ class TextureTable:
     pixels: np.ndarray
 
     def describe(self, bumps: int) -> str:
-        """'3 (2 bitmap, 1 marble), 1 of them a bump map' for the statistics."""
+        """'3 (2 bitmap, 1 marble), 1 as bump map' for the statistics."""
         names = [TEXTURE_NAMES[int(k)] for k in self.kind]
         kinds = ", ".join(f"{names.count(n)} {n}" for n in dict.fromkeys(names))
         return f"{len(names)} ({kinds})" + (f", {bumps} as bump map{'s' * (bumps != 1)}"

@@ -420,11 +420,13 @@ def read_image(path) -> np.ndarray:
 
     from PIL import Image, ImageOps, UnidentifiedImageError
     try:
-        with warnings.catch_warnings(), Image.open(path) as image:
-            # (Pillow warns of a 'decompression bomb' from 89 M pixels and refuses one
-            # from 179 M, which is reported below)
+        with warnings.catch_warnings():
+            # (Pillow warns of a 'decompression bomb' from 89 M pixels, as it opens the
+            # file, and refuses one from 179 M, which is reported below)
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
-            image = ImageOps.exif_transpose(image)  # (a photo's camera orientation)
+            with Image.open(path) as opened:
+                image = ImageOps.exif_transpose(opened)  # (a photo's camera orientation)
+                image.load()
             if image.mode.startswith("I") or image.mode == "F":
                 full = 1.0 if image.mode == "F" else 65535.0
                 grey = np.clip(np.asarray(image, dtype=np.float64) / full, 0.0, 1.0)

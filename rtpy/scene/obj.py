@@ -131,12 +131,13 @@ def _coords(words: list[str], n: int) -> list[float]:
 
 
 def _texture_coordinates(words: list[str]) -> list[float]:
-    if len(words) < 2:
-        raise ValueError("expected 1 to 3 numbers after 'vt', got none")
-    uv = [float(w) for w in words[1:3]] + [0.0] * (3 - len(words[1:3]) - 1)
-    if not all(math.isfinite(c) for c in uv):
+    """(u, v) of `vt u [v [w]]`: v = 0 if missing, w checked and unused."""
+    if not 2 <= len(words) <= 4:
+        raise ValueError(f"expected 1 to 3 numbers after 'vt', got {len(words) - 1}")
+    uvw = [float(w) for w in words[1:]]
+    if not all(math.isfinite(c) for c in uvw):
         raise ValueError("texture coordinates must be finite numbers")
-    return uv
+    return (uvw + [0.0])[:2]
 
 
 def _index(word: str, count: int) -> int:

@@ -214,9 +214,9 @@ def solid_gradient(tex, kind, colour, param, frame, px, py, pz):
     its frame's axes (q = frame·p), taken to world space by the chain rule
     ∂B/∂p_j = Σ_a ∂B/∂q_a · frame[a, j]."""
     qx, qy, qz = _to_frame(frame, px, py, pz)
-    # (marble: its stripes' frequency too; far out, a step of at least 1e-8 |q| keeps the
-    # difference clear of q's rounding, NUMERICS.md §8)
-    h = max(SOLID_STEP / max(param[tex, 0], param[tex, 1]), 1e-8 * max(abs(qx), abs(qy), abs(qz)))
+    # (marble: its stripes' frequency too; far out, a step of at least 1e-12 |q| keeps the
+    # difference's rounding, u |q| / h, below 1e-4 of it, NUMERICS.md §8)
+    h = max(SOLID_STEP / max(param[tex, 0], param[tex, 1]), 1e-12 * max(abs(qx), abs(qy), abs(qz)))
     gx, gy, gz = 0.0, 0.0, 0.0
     for a in range(3):
         ex, ey, ez = (h if a == 0 else 0.0), (h if a == 1 else 0.0), (h if a == 2 else 0.0)

@@ -355,19 +355,28 @@ def test_meshes_without_uvs_get_zero_corner_uvs_after_those_with(tmp_path):
                                                   [[0, 0]] * 3, [[0, 0]] * 3])
 
 
+@pytest.mark.parametrize("source", ["lua tables", "obj file"])
 @pytest.mark.parametrize("start", range(5))
-def test_averaged_normals_weigh_each_polygon_once_whatever_corner_its_fan_starts_at(tmp_path, start):
-    """A non-planar pentagon and a triangle sharing an edge (gr.mesh tables): each
-    vertex's normal is the sum of the area vectors (Newell) of the faces it is a corner
-    of, normalised, however the pentagon's list is rotated (which moves its fan)."""
+def test_averaged_normals_weigh_each_polygon_once_whatever_corner_its_fan_starts_at(
+        tmp_path, start, source):
+    """A non-planar pentagon and a triangle sharing an edge (gr.mesh tables, or an OBJ
+    file): each vertex's normal is the sum of the area vectors (Newell) of the faces it
+    is a corner of, normalised, however the pentagon's list is rotated (which moves its
+    fan)."""
     v = np.array([[0, 0, 0], [2, 0, 0.3], [3, 1.5, 0], [1, 2.5, -0.2], [-0.5, 1.2, 0.1],
                   [1.5, -1.5, 1.0]])
     pentagon = [0, 1, 2, 3, 4]
     pentagon = pentagon[start:] + pentagon[:start]
     faces = [pentagon, [1, 0, 5]]
-    lua = ", ".join("{" + ", ".join(map(str, p)) + "}" for p in v)
-    lua_faces = ", ".join("{" + ", ".join(map(str, f)) + "}" for f in faces)
-    w = world_from(tmp_path, f"m = gr.mesh('m', {{{lua}}}, {{{lua_faces}}})\nroot:add_child(m)\n")
+    if source == "obj file":
+        (tmp_path / "m.obj").write_text("".join(f"v {p[0]} {p[1]} {p[2]}\n" for p in v)
+                                        + "".join("f " + " ".join(str(i + 1) for i in f) + "\n"
+                                                  for f in faces))
+        w = world_from(tmp_path, "m = gr.mesh('m', 'm.obj')\nroot:add_child(m)\n")
+    else:
+        lua = ", ".join("{" + ", ".join(map(str, p)) + "}" for p in v)
+        lua_faces = ", ".join("{" + ", ".join(map(str, f)) + "}" for f in faces)
+        w = world_from(tmp_path, f"m = gr.mesh('m', {{{lua}}}, {{{lua_faces}}})\nroot:add_child(m)\n")
 
     def newell(face):
         p = v[face]

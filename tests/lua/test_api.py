@@ -805,3 +805,23 @@ def test_fullmesh_wrong_argument_count(tmp_path):
                            "{{0, 1, 2}})\n") == (
         "1: gr.fullmesh: expects 8 arguments (name, generate_normals, verts, uvs, normals, "
         "vert_faces, uv_faces, normal_faces), got 6")
+
+
+def test_a_huge_image_neither_warns_nor_crashes(tmp_path, monkeypatch):
+    """Pillow's 'decompression bomb' limits, made small here: above the warning limit
+    the image reads without the two-line warning; above twice it, gr.bitmap_texture
+    refuses it with one line."""
+    import warnings
+
+    from PIL import Image
+    monkeypatch.setattr(Image, "MAX_IMAGE_PIXELS", 100)
+    _png(tmp_path, np.zeros((10, 15, 3), np.uint8), "big.png")
+    _png(tmp_path, np.zeros((10, 25, 3), np.uint8), "bigger.png")
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        (s,) = instances(tmp_path, PLAIN + "m:set_texture(gr.bitmap_texture('big.png'))\n" + TEXTURED)
+    assert s.material.texture.pixels.shape == (10, 15, 3)
+    assert not [w for w in seen if issubclass(w.category, Image.DecompressionBombWarning)]
+    message = scene_error(tmp_path, PLAIN + "m:set_texture(gr.bitmap_texture('bigger.png'))\n")
+    assert "gr.bitmap_texture: argument 1 (file): cannot read the image" in message
+    assert "exceeds limit" in message and "\n" not in message

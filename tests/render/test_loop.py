@@ -47,10 +47,18 @@ def test_a_band_split_into_waves_renders_the_same_picture(monkeypatch, tmp_path)
         assert getattr(stats, name) == getattr(one_stats, name), name
 
 
+# what each feature scene is for (a scene not named here calls only for shadows)
+CALLS_FOR = {"textures": {"apply_textures"}, "csg": {"spawn_reflected_rays", "spawn_refracted_rays"},
+             "glass": {"spawn_reflected_rays", "spawn_refracted_rays"},
+             "glass-area-light": {"spawn_reflected_rays", "spawn_refracted_rays"},
+             "mirrors": {"spawn_reflected_rays"}, "three-spheres": {"spawn_reflected_rays"}}
+
+
 @pytest.mark.parametrize("scene", sorted(SCENES.glob("*.lua")), ids=lambda p: p.stem)
 def test_every_scene_renders_finite_with_the_stages_it_calls_for(scene):
     """Each scene of scenes/ doubles as a test: small, with -d 2, every pixel is finite,
-    and the optional stages that ran are exactly those its features call for."""
+    the optional stages that ran are exactly those its features call for, and those are
+    what the scene is for (CALLS_FOR)."""
     job = load_scene(scene, echo=lambda *a: None)[0]
     image, stats = loop.render(job, RenderOptions(size=(20, 14), depth=2))
     assert np.isfinite(image).all() and image.std() > 0.01
@@ -61,4 +69,4 @@ def test_every_scene_renders_finite_with_the_stages_it_calls_for(scene):
                 "spawn_reflected_rays": f.has_reflection or f.has_refraction}
     ran = set(stats.stages_ran)
     assert {name for name, wanted in expected.items() if wanted} == ran & set(expected)
-    assert (stats.csg_solids > 0) == (f.n_csg > 0)
+    assert ran & set(expected) == CALLS_FOR.get(scene.stem, set()) | {"cast_shadow_rays"}

@@ -134,6 +134,25 @@ def test_solid_gradient_is_the_chain_rule_through_the_frame(p, scale):
     assert np.allclose(got, expected, rtol=1e-4, atol=1e-4)
 
 
+@pytest.mark.parametrize("scale", [1.0, 30.0])
+@pytest.mark.parametrize("far", [1e6, 1e7, 1e8])
+def test_a_solid_bump_far_out_has_the_gradient_it_has_near_the_origin(far, scale):
+    """The noise repeats every 256 units of its scaled coordinates, so ∇B at a point 256k/scale
+    out equals ∇B near the origin: the difference step must stay at the features' size
+    there (a step floored at a fraction of |q| too large washes the bumps out), and
+    clear of q's rounding."""
+    kind = np.array([SIMPLENOISE], np.int32)
+    colours = np.array([[[1.0, 1.0, 1.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]])
+    param = np.array([[scale, 0.0, 0.0]])
+    frame = np.hstack([np.eye(3), np.zeros((3, 1))])
+    near = np.array([0.3712, 0.8127, 0.5318]) / scale
+    shift = 256.0 * round(far * scale / 256.0) / scale
+    reference = np.array(solid_gradient(0, kind, colours, param, frame, *near))
+    got = np.array(solid_gradient(0, kind, colours, param, frame, *(near + shift)))
+    assert np.linalg.norm(reference) > 0.1 * scale
+    assert np.linalg.norm(got - reference) < 1e-2 * np.linalg.norm(reference), (got, reference)
+
+
 @settings(max_examples=100, deadline=None)
 @given(st.lists(st.floats(-3, 3), min_size=9, max_size=9),
        st.lists(st.floats(-2, 2), min_size=6, max_size=6),
