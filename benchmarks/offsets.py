@@ -12,11 +12,16 @@ smallest t it accepts:
   none        p, t > 0;
   t > 1e-3    p, t > 10^-3 (Ray Tracing in One Weekend's t_min);
   p + 1e-4 n  p moved 10^-4 along n, t > 0 (a fixed ε);
-  rtpy        p moved 10^-9 · max(|p|∞, t) along n, t > 0 (`shading/surface.py`,
-              SPAWN_OFFSET: relative to the hit's magnitude and distance);
+  1e-9 |p|    p moved 10^-9 · max(|p|∞, t) along n, t > 0 (rtpy's rule until its
+              eighteenth session, and still for tori and CSG solids: `shading/surface.py`,
+              SPAWN_OFFSET, relative to the hit's magnitude and distance);
   pbrt-v4     p projected back onto the sphere, moved along n by the bound on its
               rounding error, Σ|n_i| γ5 |p_i|, and then one float further on each
-              axis (PBR 4e §6.8.6), t > 0.
+              axis (PBR 4e §6.8.6), t > 0;
+  rtpy        p projected back onto the sphere and moved along n by 64 u times the larger
+              of Σ|n_i| (|x_i| + |c_i|) (a bound on the rounding of p = c + x, x the
+              re-projected object point) and |p|∞, t > 0 (`shading/surface.py`,
+              SPAWN_ULPS).
 
 Reported for each D, as a share of the spawned rays:
   self-hits:  the reflected ray hits the sphere it leaves (it cannot: the sphere is
@@ -40,7 +45,7 @@ from rtpy.shapes.sphere import sphere_roots
 INF = math.inf
 GAPS = (1e-12, 1e-9, 1e-6, 1e-3)
 DISTANCES = (0.0, 1e3, 1e6, 1e9)
-RULES = ("none", "t > 1e-3", "p + 1e-4 n", "rtpy", "pbrt-v4")
+RULES = ("none", "t > 1e-3", "p + 1e-4 n", "1e-9 |p|", "pbrt-v4", "rtpy")
 GAMMA5 = 5 * 2.0 ** -53 / (1 - 5 * 2.0 ** -53)
 
 
@@ -78,6 +83,12 @@ def spawn(rule, ox, oy, oz, dx, dy, dz, t, cx, cy, cz):
         off = GAMMA5 * (abs(nx) * abs(px) + abs(ny) * abs(py) + abs(nz) * abs(pz))
         px, py, pz = px + off * nx, py + off * ny, pz + off * nz
         px, py, pz = _away(px, nx), _away(py, ny), _away(pz, nz)
+    elif rule == 5:
+        px, py, pz = cx + nx, cy + ny, cz + nz
+        bound = (abs(nx) * (abs(nx) + abs(cx)) + abs(ny) * (abs(ny) + abs(cy))
+                 + abs(nz) * (abs(nz) + abs(cz)))
+        off = 64.0 * 2.0 ** -53 * max(bound, abs(px), abs(py), abs(pz))
+        px, py, pz = px + off * nx, py + off * ny, pz + off * nz
     return px, py, pz, wx, wy, wz, t_min
 
 

@@ -84,6 +84,8 @@ class World:
     tangent_from_object (n, 3, 3)   linear part of the instance matrix (tangent vectors
                                     ∂p/∂u, ∂p/∂v go to world space with it; zeros
                                     without textures, like local_from_world)
+    world_from_object (n, 3, 4)     the instance matrix (hit points re-projected onto the
+                                    surface go back to world space with it)
     local_from_world (n, 3, 4)      a solid texture's 'l' frame (Instance.world_from_local),
                                     inverted (zeros in a scene without textures)
     """
@@ -120,6 +122,7 @@ class World:
     textures: TextureTable
     tangent_from_object: np.ndarray
     local_from_world: np.ndarray
+    world_from_object: np.ndarray
 
     @property
     def geometry(self) -> tuple:
@@ -156,6 +159,7 @@ def build_world(job: RenderJob) -> World:
     inst_mesh = np.full(n, -1, np.int32)
     inst_material = np.zeros(n, np.int32)
     object_from_world = np.zeros((n, 3, 4))
+    world_from_object = np.zeros((n, 3, 4))
     normal_from_object = np.zeros((n, 3, 3))
     inst_lo, inst_hi = np.zeros((n, 3)), np.zeros((n, 3))
     inst_params = np.zeros((n, 4))
@@ -173,6 +177,7 @@ def build_world(job: RenderJob) -> World:
         m = inst.world_from_object if inst.primitive != CSG else np.eye(4)
         inverse = np.linalg.inv(m)
         object_from_world[i] = inverse[:3, :]
+        world_from_object[i] = m[:3, :]
         normal_from_object[i] = (-1.0 if inst.inside_out else 1.0) * inverse[:3, :3].T
         if inst.primitive == CSG:
             continue  # bounds from its operands', below
@@ -237,6 +242,7 @@ def build_world(job: RenderJob) -> World:
         tuple(inst.name for inst in instances),
         inst_params, program, start,
         mat_texture, mat_bump, pack_textures(textures), tangent_from_object, local_from_world,
+        world_from_object,
     )
 
 
