@@ -1,9 +1,11 @@
-"""The surface frame at each kept hit: position, normals, material.
+"""The surface frame at each kept hit: position, normals, material, spawn offset.
 
 Only hits that survive intersection reach here (cheap hit first, frame later).
 Object-space normals go to world space with the inverse transpose of the
 instance matrix; both normals are turned to face the incoming ray, so meshes
-and open surfaces shade two-sided.
+and open surfaces shade two-sided. The position is re-projected onto the surface
+and spawned rays leave it by a bound on its rounding (docs/rendering.md, "Where
+spawned rays start").
 """
 import math
 
