@@ -81,11 +81,9 @@ class World:
                                     the material's texture and bump map in `textures`,
                                     or -1
     textures                        TextureTable (compile/textures.py)
-    tangent_from_object (n, 3, 3)   linear part of the instance matrix (tangent vectors
-                                    ∂p/∂u, ∂p/∂v go to world space with it; zeros
-                                    without textures, like local_from_world)
     world_from_object (n, 3, 4)     the instance matrix (hit points re-projected onto the
-                                    surface go back to world space with it)
+                                    surface go back to world space with it, and with its
+                                    linear part the tangents ∂p/∂u, ∂p/∂v)
     local_from_world (n, 3, 4)      a solid texture's 'l' frame (Instance.world_from_local),
                                     inverted (zeros in a scene without textures)
     """
@@ -120,7 +118,6 @@ class World:
     mat_texture: np.ndarray
     mat_bump: np.ndarray
     textures: TextureTable
-    tangent_from_object: np.ndarray
     local_from_world: np.ndarray
     world_from_object: np.ndarray
 
@@ -207,9 +204,8 @@ def build_world(job: RenderJob) -> World:
         if tex not in texture_ids:  # (by identity, as materials)
             texture_ids[tex] = len(textures)
             textures.append(tex)
-    tangent_from_object, local_from_world = np.zeros((n, 3, 3)), np.zeros((n, 3, 4))
-    if textures:  # (inverses of every instance's frames: only for the texture stage)
-        tangent_from_object = np.linalg.inv(object_from_world[:, :, :3])
+    local_from_world = np.zeros((n, 3, 4))
+    if textures:  # (inverses of every instance's frame: only for the texture stage)
         frames = [inst.world_from_local if inst.world_from_local is not None else np.eye(4)
                   for inst in instances]
         local_from_world = np.linalg.inv(np.array(frames).reshape(-1, 4, 4))[:, :3, :]
@@ -241,7 +237,7 @@ def build_world(job: RenderJob) -> World:
                  has_textures=bool(textures)),
         tuple(inst.name for inst in instances),
         inst_params, program, start,
-        mat_texture, mat_bump, pack_textures(textures), tangent_from_object, local_from_world,
+        mat_texture, mat_bump, pack_textures(textures), local_from_world,
         world_from_object,
     )
 

@@ -231,7 +231,7 @@ def solid_gradient(tex, kind, colour, param, frame, px, py, pz):
 @kernel
 def _texture_kernel(ray, p, n, ng, entering, material, offset_scale,
                     inst, prim, b1, b2,
-                    inst_type, inst_mesh, params, ofw, tangent_from_object, local_from_world,
+                    inst_type, inst_mesh, params, ofw, wfo, local_from_world,
                     vertices, triangles, tri_offset, corner_uvs,
                     mat_kd, mat_texture, mat_bump,
                     kind, space, colour, param, size, pixel_offset, pixels,
@@ -263,7 +263,7 @@ def _texture_kernel(ray, p, n, ng, entering, material, offset_scale,
             u, v, ux, uy, uz, vx, vy, vz = surface_uv(
                 inst_type[i], part, x, y, z, params[i], b1[r], b2[r], vertices, triangles, k,
                 corner_uvs)
-            L = tangent_from_object[i]
+            L = wfo[i]  # (its linear part takes tangents to world space)
             pux, puy, puz = _to_frame_linear(L, ux, uy, uz)
             pvx, pvy, pvz = _to_frame_linear(L, vx, vy, vz)
         if tex >= 0:
@@ -321,7 +321,7 @@ def apply_textures(hits: HitBatch, surfaces: SurfaceBatch, world) -> np.ndarray:
     _texture_kernel(surfaces.ray, surfaces.p, surfaces.n, surfaces.ng, surfaces.entering,
                     surfaces.material, surfaces.scale, hits.inst, hits.prim, hits.b1, hits.b2,
                     world.inst_type, world.inst_mesh, world.inst_params, world.object_from_world,
-                    world.tangent_from_object, world.local_from_world,
+                    world.world_from_object, world.local_from_world,
                     mt.vertices, mt.triangles, mt.tri_offset, mt.corner_uvs,
                     world.mat_kd, world.mat_texture, world.mat_bump,
                     *world.textures.arrays, kd)

@@ -295,7 +295,7 @@ def test_local_texture_frame_is_the_inverse_of_the_geometry_nodes_matrix(tmp_pat
     w = world_from(tmp_path, body)
     node = np.array([[2, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 4], [0, 0, 0, 1.0]])  # T·S either era
     np.testing.assert_allclose(w.local_from_world[0], np.linalg.inv(node)[:3], atol=1e-12)
-    np.testing.assert_allclose(w.tangent_from_object[0], np.diag([4, 2, 2]), atol=1e-12)
+    np.testing.assert_allclose(w.world_from_object[0, :, :3], np.diag([4, 2, 2]), atol=1e-12)
 
 
 # -- texture coordinates of meshes ---------------------------------------------------------
