@@ -14,7 +14,7 @@ from rtpy.scene.camera import Camera
 from rtpy.scene.job import RenderJob
 from rtpy.scene.nodes import BOX, CONE, CSG, CYLINDER, PLANE, SPHERE, TORUS, Node
 from rtpy.scene.transforms import rotation, scaling, translation
-from rtpy.shading.surface import SPAWN_OFFSET, object_normal
+from rtpy.shading.surface import object_normal, spawn_point
 
 from .render.test_intersect import ray_batch
 from .render.test_pixels import render_text
@@ -456,7 +456,8 @@ def test_a_ray_starting_anywhere_sees_the_crossings_ahead_of_it(tree, line, shar
 @given(trees(), lines(), st.integers(0, 2 ** 32 - 1))
 def test_rays_spawned_on_a_solid_do_not_meet_it_again_at_once(tree, line, seed):
     """From every crossing, rays leave as the renderer spawns them (shading/surface.py:
-    SPAWN_OFFSET · max(|p|∞, t) along the normal, to the side they go): reflected
+    `spawn_point`, the hit re-projected onto its primitive and at least CSG_SPAWN of its
+    size off it along the normal, to the side they go): reflected
     ones away from the solid, transmitted ones into it or out of it. None meets the
     solid again within 10× the offset (NUMERICS.md §3: the bound for CSG). Points on
     an edge of the solid, where another primitive's surface passes within 1e-6, and
@@ -484,7 +485,10 @@ def test_rays_spawned_on_a_solid_do_not_meet_it_again_at_once(tree, line, seed):
         n = n / np.linalg.norm(n)
         if n @ d > 0:
             n = -n  # the side the ray came from
-        offset = SPAWN_OFFSET * max(np.abs(p).max(), t * np.linalg.norm(d))
+        p = np.array(spawn_point(world.inst_type[inst], part, world.object_from_world,
+                                 world.world_from_object, world.inst_params, inst, *p,
+                                 0.0, 0.0, mt.vertices, mt.triangles, 0, *n, True))
+        p, offset = p[:3], p[3]
         for sign in (1.0, -1.0):  # back the way it came (reflected), on through (transmitted)
             w = rng.normal(size=3)
             w = w - (w @ n) * n + sign * (0.05 + rng.random()) * n

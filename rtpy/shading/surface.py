@@ -12,8 +12,8 @@ import math
 import numpy as np
 from numba import prange
 
-from ..csg import PART_SLOTS
-from ..jit import kernel, scalar
+from ..csg import CSG_TAU, PART_SLOTS
+from ..jit import inline_scalar, kernel, scalar
 from ..scene.nodes import BOX, CONE, CSG, CYLINDER, MESH, PLANE, SPHERE, TORUS
 from ..shapes.box import box_normal
 from ..shapes.cone import cone_normal
@@ -22,15 +22,15 @@ from ..shapes.plane import plane_normal
 from ..shapes.torus import torus_normal
 from ..render.records import HitBatch, RayBatch, SurfaceBatch
 
-# Spawned rays from a torus or a CSG solid start this far off the surface, relative
-# to the size of the hit's coordinates and distance: the torus's grazing roots are
-# accurate only to about √u, and csg_hit clusters crossings within 1e-12 of each other.
-SPAWN_OFFSET = 1e-9
-# Every other primitive's hit point is re-projected onto its surface in object space and
-# taken back to world space; spawned rays then start this many units of rounding (u =
-# 2^-53) of that point's coordinates off it, a bound on its error (pbrt-v4's, §6.8.6:
-# γ5 for the re-projection, γ3 for the transform, with a wide margin).
+# Every hit point is re-projected onto its primitive's surface in object space and taken
+# back to world space; spawned rays then start this many units of rounding (u = 2^-53)
+# of that point's coordinates off it, a bound on its error (pbrt-v4's, §6.8.6: γ5 for
+# the re-projection, γ3 for the transform, with a wide margin).
 SPAWN_ULPS = 64.0
+# From a CSG solid, at least this far relative to the point's size: beyond the cluster of
+# crossings that `csg_hit` would merge with the one the ray leaves (each within CSG_TAU of
+# the one before), so that the spawned ray's sweep does not find that cluster ahead of it
+CSG_SPAWN = 16 * CSG_TAU
 U = 2.0 ** -53
 
 
@@ -84,11 +84,13 @@ def object_normal(kind, ofw, i, prim, b1, b2, vertices, triangles, tri_offset, m
 
 
 @scalar
-def reproject(kind, part, x, y, z, params, b1, b2, vertices, triangles, k):
+def reproject(kind, part, x, y, z, a, b, b1, b2, vertices, triangles, k):
     """The object point (x, y, z) of a hit moved onto the primitive's surface exactly
     (to rounding): the sphere's point over its length, the box face's or the plane's
     coordinate set, a cylinder or cone wall's point moved radially to ρ(z) or a cap's
-    z set, a mesh triangle's point from its barycentrics."""
+    z set, a torus point to the tube's radius from the nearest point of the centre
+    circle, a mesh triangle's point from its barycentrics. a and b are the instance's
+    shape parameters (World.inst_params[i, :2]: a cylinder's radii, a torus's tube)."""
     if kind == SPHERE:
         r = math.sqrt(x * x + y * y + z * z)
         return x / r, y / r, z / r
@@ -98,8 +100,16 @@ def reproject(kind, part, x, y, z, params, b1, b2, vertices, triangles, k):
                 (value if axis == 2 else z))
     if kind == PLANE:
         return x, 0.0, z
+    if kind == TORUS:  # onto the tube around the nearest point of the centre circle
+        rho = math.hypot(x, y)
+        d = math.hypot(rho - 1.0, z)
+        if rho == 0.0 or d == 0.0:
+            return x, y, z
+        f = (1.0 + a * (rho - 1.0) / d) / rho
+        return x * f, y * f, a * z / d
     if kind == CYLINDER or kind == CONE:
-        a, b = (params[0], params[1]) if kind == CYLINDER else (0.0, 1.0)
+        if kind == CONE:
+            a, b = 0.0, 1.0
         if part == BOTTOM:
             return x, y, 0.0
         if part == TOP:
@@ -110,11 +120,45 @@ def reproject(kind, part, x, y, z, params, b1, b2, vertices, triangles, k):
             return x, y, z
         return x * (rho / r), y * (rho / r), z
     # MESH
-    a, b, c = triangles[k, 0], triangles[k, 1], triangles[k, 2]
+    va, vb, vc = triangles[k, 0], triangles[k, 1], triangles[k, 2]
     b0 = 1.0 - b1 - b2
-    return (b0 * vertices[a, 0] + b1 * vertices[b, 0] + b2 * vertices[c, 0],
-            b0 * vertices[a, 1] + b1 * vertices[b, 1] + b2 * vertices[c, 1],
-            b0 * vertices[a, 2] + b1 * vertices[b, 2] + b2 * vertices[c, 2])
+    return (b0 * vertices[va, 0] + b1 * vertices[vb, 0] + b2 * vertices[vc, 0],
+            b0 * vertices[va, 1] + b1 * vertices[vb, 1] + b2 * vertices[vc, 1],
+            b0 * vertices[va, 2] + b1 * vertices[vb, 2] + b2 * vertices[vc, 2])
+
+
+@inline_scalar  # (it takes arrays: see rtpy/jit.py)
+def spawn_point(kind, part, ofw, wfo, params, i, px, py, pz, b1, b2, vertices, triangles, k,
+                gx, gy, gz, in_csg):
+    """Where rays spawned at the hit p start from: (the hit moved onto its primitive's
+    surface, in world space; how far off it along the unit normal g they start).
+    i is the instance of World.object_from_world (ofw), world_from_object (wfo) and
+    inst_params (params); k a mesh hit's triangle (tri_offset + prim).
+
+    The offset is SPAWN_ULPS u of a bound on the point's rounding along g,
+    Σ_c |g_c| (Σ_j |wfo_cj x_j| + |wfo_c3|) for the object point x, and at least of the
+    point's size (so that a coordinate that came out exact, like a plane's y = 0, still
+    leaves the surface, and a solid texture reads inside); on a CSG solid at least
+    CSG_SPAWN of that size."""
+    o = ofw
+    x = o[i, 0, 0] * px + o[i, 0, 1] * py + o[i, 0, 2] * pz + o[i, 0, 3]
+    y = o[i, 1, 0] * px + o[i, 1, 1] * py + o[i, 1, 2] * pz + o[i, 1, 3]
+    z = o[i, 2, 0] * px + o[i, 2, 1] * py + o[i, 2, 2] * pz + o[i, 2, 3]
+    x, y, z = reproject(kind, part, x, y, z, params[i, 0], params[i, 1], b1, b2, vertices,
+                        triangles, k)
+    w = wfo
+    px = w[i, 0, 0] * x + w[i, 0, 1] * y + w[i, 0, 2] * z + w[i, 0, 3]
+    py = w[i, 1, 0] * x + w[i, 1, 1] * y + w[i, 1, 2] * z + w[i, 1, 3]
+    pz = w[i, 2, 0] * x + w[i, 2, 1] * y + w[i, 2, 2] * z + w[i, 2, 3]
+    ax, ay, az = abs(x), abs(y), abs(z)
+    error = (abs(gx) * (abs(w[i, 0, 0]) * ax + abs(w[i, 0, 1]) * ay + abs(w[i, 0, 2]) * az + abs(w[i, 0, 3]))
+             + abs(gy) * (abs(w[i, 1, 0]) * ax + abs(w[i, 1, 1]) * ay + abs(w[i, 1, 2]) * az + abs(w[i, 1, 3]))
+             + abs(gz) * (abs(w[i, 2, 0]) * ax + abs(w[i, 2, 1]) * ay + abs(w[i, 2, 2]) * az + abs(w[i, 2, 3])))
+    size = max(abs(px), abs(py), abs(pz))
+    offset = SPAWN_ULPS * U * max(error, size)
+    if in_csg:
+        offset = max(offset, CSG_SPAWN * size)
+    return px, py, pz, offset
 
 
 @kernel
@@ -149,27 +193,11 @@ def _frame_kernel(index, origin, direction, t, inst, prim, b1, b2,
         if sx * gx + sy * gy + sz * gz < 0.0:  # shading normal on the same side
             sx, sy, sz = -sx, -sy, -sz
         kind = inst_type[i]
-        if in_csg or kind == TORUS:
-            scale[s] = SPAWN_OFFSET * max(abs(px), abs(py), abs(pz), t[r])
-        else:  # the hit on the surface, and a bound on its rounding error
-            o = ofw[i]
-            x = o[0, 0] * px + o[0, 1] * py + o[0, 2] * pz + o[0, 3]
-            y = o[1, 0] * px + o[1, 1] * py + o[1, 2] * pz + o[1, 3]
-            z = o[2, 0] * px + o[2, 1] * py + o[2, 2] * pz + o[2, 3]
-            k = tri_offset[inst_mesh[i]] + part if kind == MESH else 0
-            x, y, z = reproject(kind, part, x, y, z, params[i], b1[r], b2[r], vertices,
-                                triangles, k)
-            w = wfo[i]
-            px = w[0, 0] * x + w[0, 1] * y + w[0, 2] * z + w[0, 3]
-            py = w[1, 0] * x + w[1, 1] * y + w[1, 2] * z + w[1, 3]
-            pz = w[2, 0] * x + w[2, 1] * y + w[2, 2] * z + w[2, 3]
-            ax, ay, az = abs(x), abs(y), abs(z)
-            error = (abs(gx) * (abs(w[0, 0]) * ax + abs(w[0, 1]) * ay + abs(w[0, 2]) * az + abs(w[0, 3]))
-                     + abs(gy) * (abs(w[1, 0]) * ax + abs(w[1, 1]) * ay + abs(w[1, 2]) * az + abs(w[1, 3]))
-                     + abs(gz) * (abs(w[2, 0]) * ax + abs(w[2, 1]) * ay + abs(w[2, 2]) * az + abs(w[2, 3])))
-            # (at least 64 u of the point's size: a coordinate that came out exact, like a
-            # plane's y = 0, still leaves the surface, and a solid texture reads inside)
-            scale[s] = SPAWN_ULPS * U * max(error, abs(px), abs(py), abs(pz))
+        k = tri_offset[inst_mesh[i]] + part if kind == MESH else 0
+        px, py, pz, offset = spawn_point(kind, part, ofw, wfo, params, i, px, py, pz,
+                                         b1[r], b2[r], vertices, triangles, k, gx, gy, gz,
+                                         in_csg)
+        scale[s] = offset
         p[s, 0], p[s, 1], p[s, 2] = px, py, pz
         ng[s, 0], ng[s, 1], ng[s, 2] = gx, gy, gz
         n[s, 0], n[s, 1], n[s, 2] = sx, sy, sz

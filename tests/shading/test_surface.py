@@ -3,15 +3,19 @@ spawned rays that neither hit the surface they leave nor skip thin geometry besi
 (NUMERICS.md §3)."""
 import math
 
+import mpmath
 import numpy as np
 import pytest
 
 from rtpy.compile.world import build_world
+from rtpy.csg import CSG_TAU
 from rtpy.lua.runtime import load_scene
 from rtpy.render.intersect import intersect_closest
+from rtpy.render.records import RayBatch
 from rtpy.shading.secondary import spawn_reflected_rays, spawn_refracted_rays
 from rtpy.shading.surface import surface_frames
 from tests.render.test_intersect import ray_batch
+from tests.shapes.test_torus import mp_roots
 
 # two shells of one primitive, the inner one g smaller about its middle; glass of index 1,
 # so a ray that enters the outer one goes on straight and must meet the inner one next
@@ -21,6 +25,10 @@ SHELLS = {
     "cylinder": ("gr.cylinder('{name}', 1, 1, 1)", (0.0, 0.0, 0.5)),
     "cone": ("gr.cone('{name}')", (0.0, 0.0, 0.5)),
     "plane": ("gr.plane('{name}')", (0.0, 0.0, 0.0)),
+    "torus": ("gr.torus('{name}', 0.4, 1)", (1.0, 0.0, 0.0)),  # (rays meet its tube's top)
+    # the unit ball less a corner: rays meet its ball, as the CSG solid's face
+    "csg": ("gr.csg('{name}', 'i', gr.sphere('{name}a'), gr.nh_box('{name}b', {{-0.6, -0.6, -2}}, 4))",
+            (0.0, 0.0, 0.0)),
     "mesh": ("gr.mesh('{name}', {{{{-1, -1, 0}}, {{1, -1, 0}}, {{1, 1, 0}}, {{-1, 1, 0}}}}, "
              "{{{{0, 1, 2, 3}}}})", (0.0, 0.0, 0.0)),
 }
@@ -65,10 +73,12 @@ def rays_at(at, n, rng, spread=0.5):
 def test_a_ray_through_a_shell_meets_the_next_one_a_hair_inside(tmp_path, kind, at):
     """Gaps of 1e-12 of the scene's size (its distance from the origin, at least 1): the
     transmitted ray starts between the two shells and its next hit is the inner one.
-    (A spawn offset of 1e-9 of the size would start it beyond the inner shell.)"""
-    gap = 1e-12 * max(1.0, at)
+    (A spawn offset of 1e-9 of the size would start it beyond the inner shell.) A CSG
+    solid's gap is 1e-10: csg_hit takes crossings within CSG_TAU = 1e-12 of the size
+    for one point (regularised booleans), so its spawned rays start beyond them."""
+    gap = (1e-10 if kind == "csg" else 1e-12) * max(1.0, at)
     world = build_world(shells_scene(tmp_path, kind, gap, at))
-    rays = rays_at(at, 400, np.random.default_rng(1), spread=0.3)
+    rays = rays_at(at, 400, np.random.default_rng(1), spread=0.2 if kind == "torus" else 0.3)
     hits, _, _ = intersect_closest(rays, world.geometry, True)
     entered = np.flatnonzero(hits.inst == 0)
     assert entered.size > 100
@@ -132,6 +142,129 @@ def test_reflected_rays_never_hit_the_convex_solid_they_leave(tmp_path_factory, 
     rays = ray_batch(origin, d, np.full(n, np.inf))
     hits, _, _ = intersect_closest(rays, world.geometry, True)
     assume((hits.inst == 0).sum() > 0)
+    frames = surface_frames(rays, hits, world, False)
+    reflected = spawn_reflected_rays(rays, frames, world, np.zeros(frames.size, np.bool_))
+    after, _, _ = intersect_closest(reflected, world.geometry, True)
+    assert (after.inst < 0).all(), after.t[after.inst >= 0]
+
+
+def torus_world(tmp_path, tube, scale, angles, at, refract):
+    """One torus, a mirror or glass of index 1.5, turned, scaled (not always uniformly)
+    and moved to `at`."""
+    reflective, refractive, ior = (0, 1, 1.5) if refract else (1, 0, 1)
+    text = f"""m = gr.rr_material({{0, 0, 0}}, {{1, 1, 1}}, 10, {reflective}, {refractive}, {ior})
+root = gr.node('root')
+s = gr.torus('s', {tube}, 1)
+s:scale({scale[0]}, {scale[1]}, {scale[2]})
+s:rotate('x', {angles[0]})
+s:rotate('y', {angles[1]})
+s:rotate('z', {angles[2]})
+s:translate({at[0]}, {at[1]}, {at[2]})
+s:set_material(m)
+root:add_child(s)
+gr.render(root, 'out.png', 1, 1, {{0, 0, 5}}, {{0, 0, -1}}, {{0, 1, 0}}, 40, {{0, 0, 0}}, {{}})
+"""
+    (tmp_path / "torus.lua").write_text(text)
+    return build_world(load_scene(tmp_path / "torus.lua", echo=lambda *a: None)[0])
+
+
+def object_line(world, o, d):
+    """The line o + t d in the torus's object space, exactly (mpmath, from the doubles)."""
+    m = [[mpmath.mpf(float(x)) for x in row] for row in world.object_from_world[0]]
+    o = [mpmath.mpf(float(x)) for x in o]
+    d = [mpmath.mpf(float(x)) for x in d]
+    return ([sum(m[a][b] * o[b] for b in range(3)) + m[a][3] for a in range(3)],
+            [sum(m[a][b] * d[b] for b in range(3)) for a in range(3)])
+
+
+@settings(max_examples=80, deadline=None)
+@given(tube=st.sampled_from([0.05, 0.3, 0.9]), uniform=st.booleans(),
+       scale=st.tuples(*[st.floats(1e-2, 1e2)] * 3),
+       angles=st.tuples(*[st.floats(0, 360)] * 3),
+       distance=st.sampled_from([0.0, 1e-6, 1e3, 1e6, 1e10]),
+       seed=st.integers(0, 2 ** 31), log_cos=st.floats(-9, 0), refract=st.booleans())
+def test_rays_spawned_on_a_torus_start_on_their_side_and_meet_only_real_crossings(
+        tmp_path_factory, tube, uniform, scale, angles, distance, seed, log_cos, refract):
+    """NUMERICS.md §3 on the torus, which is not convex: hits 1e-6 to 1e10 from the
+    origin at incidence cosines down to 1e-9; their mirror or refracted rays start
+    outside or inside the tube as they should (its exact distance, in mpmath), and a ray
+    that meets the torus again meets it no nearer than the first crossing of the exact
+    line ahead of its origin (mpmath's roots of the quartic): never the surface it
+    left."""
+    rng = np.random.default_rng(seed)
+    if uniform:
+        scale = (scale[0],) * 3
+    at = distance * rng.normal(size=3) / math.sqrt(3)
+    world = torus_world(tmp_path_factory.mktemp("t"), tube, scale, angles, at, refract)
+    r = float(world.inst_params[0, 0])
+    centre = 0.5 * (world.inst_lo[0] + world.inst_hi[0])
+    size = float(np.max(world.inst_hi[0] - world.inst_lo[0]))
+    n = 64
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    side = np.cross(d, rng.normal(size=3))
+    side /= np.linalg.norm(side, axis=1, keepdims=True)
+    reach = size * (0.5 - 0.5 * 10.0 ** log_cos) * rng.uniform(0, 1, (n, 1))
+    origin = centre + reach * side - 3 * size * d
+    rays = RayBatch(origin, d, np.full(n, np.inf), np.zeros(n, np.int64), np.ones((n, 3)),
+                    np.arange(n))
+    hits, _, _ = intersect_closest(rays, world.geometry, True)
+    assume((hits.inst == 0).sum() > 0)
+    frames = surface_frames(rays, hits, world, False)
+    if refract:
+        spawned, _ = spawn_refracted_rays(rays, frames, world)
+    else:
+        spawned = spawn_reflected_rays(rays, frames, world, np.zeros(frames.size, np.bool_))
+    after, _, _ = intersect_closest(spawned, world.geometry, True)
+    frame_of = {int(ray): s for s, ray in enumerate(frames.ray)}
+    for k in range(spawned.size):
+        s = frame_of[int(spawned.path[k] // 3)]  # (a spawned ray's path is 3 path + 1 or 2)
+        q0, q1 = object_line(world, spawned.origin[k], spawned.direction[k])
+        tube_distance = mpmath.sqrt((mpmath.sqrt(q0[0] ** 2 + q0[1] ** 2) - 1) ** 2
+                                    + q0[2] ** 2) - r
+        assert (tube_distance < 0) == (refract == bool(frames.entering[s])), \
+            (float(tube_distance), frames.scale[s])
+        if after.inst[k] >= 0:
+            ahead = [float(t) for t in mp_roots(q0, q1, r) if t > 0]
+            assert ahead, (after.t[k], frames.scale[s])
+            assert after.t[k] >= ahead[0] * (1 - 1e-6) - 10 * frames.scale[s], \
+                (after.t[k], ahead, frames.scale[s])
+
+
+@pytest.mark.parametrize("at", [0.0, 1e3])
+def test_rays_leaving_a_csg_solid_start_beyond_a_face_flush_with_theirs(tmp_path, at):
+    """A mirror box united with a plane laid 0.3 CSG_TAU of the size above its top: within
+    csg_hit's clusters, so one face (NUMERICS.md §6.1), and the camera rays hit the box's
+    top. Spawned 64 u off it, a mirror ray would start below the plane and its sweep would
+    find the cluster ahead (the plane's crossing) at t ≈ 1e-13: CSG_SPAWN starts it
+    beyond. Every mirror ray meets nothing."""
+    size = max(1.0, at)
+    lift = 0.3 * CSG_TAU * size
+    text = f"""m = gr.rr_material({{0, 0, 0}}, {{1, 1, 1}}, 10, 1, 0, 1)
+root = gr.node('root')
+box = gr.cube('box')
+box:translate(-0.5, 0, -0.5)
+lid = gr.plane('lid')
+lid:scale(0.5, 1, 0.5)
+lid:translate(0, {1.0 + lift / size!r}, 0)
+s = gr.csg('s', 'u', box, lid)
+s:scale({size}, {size}, {size})
+s:translate({at}, {at / 3}, {-at / 2})
+s:set_material(m)
+root:add_child(s)
+gr.render(root, 'out.png', 1, 1, {{0, 0, 5}}, {{0, 0, -1}}, {{0, 1, 0}}, 40, {{0, 0, 0}}, {{}})
+"""
+    (tmp_path / "flush.lua").write_text(text)
+    world = build_world(load_scene(tmp_path / "flush.lua", echo=lambda *a: None)[0])
+    rng = np.random.default_rng(3)
+    n = 200
+    top = np.array([at, at / 3 + size, -at / 2])
+    aim = top + size * np.c_[rng.uniform(-0.4, 0.4, n), np.zeros(n), rng.uniform(-0.4, 0.4, n)]
+    d = np.c_[rng.uniform(-0.5, 0.5, n), -np.ones(n), rng.uniform(-0.5, 0.5, n)]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    rays = ray_batch(aim - 3 * size * d, d, np.full(n, np.inf))
+    hits, _, _ = intersect_closest(rays, world.geometry, True)
+    assert (hits.inst == 0).all()
     frames = surface_frames(rays, hits, world, False)
     reflected = spawn_reflected_rays(rays, frames, world, np.zeros(frames.size, np.bool_))
     after, _, _ = intersect_closest(reflected, world.geometry, True)

@@ -8,7 +8,8 @@ from hypothesis import assume, given, settings, strategies as st
 
 from rtpy.shapes.cone import (SIDE, TOP, cone_hits, cone_normal, cone_tangents, cone_uv,
                               intersect_cone)
-from rtpy.shading.surface import SPAWN_OFFSET
+from rtpy.scene.nodes import CONE
+from tests.spawning import spawned
 
 mpmath.mp.dps = 50
 U = 2.0 ** -53
@@ -169,7 +170,7 @@ def test_spawned_rays_never_rehit_their_surface():
             continue
         p = o + t * d
         nrm = unit_normal(part, p)
-        off = SPAWN_OFFSET * max(np.abs(p).max(), t)
+        p, off = spawned(CONE, p, nrm, part=part)
         out = incoming(-nrm, 10.0 ** rng.uniform(-9, 0), rng.uniform(0, 2 * math.pi))
         self_hits += math.isfinite(intersect_cone(*(p + off * nrm), *out, math.inf)[0])
         into = incoming(nrm, 10.0 ** rng.uniform(-6, 0), rng.uniform(0, 2 * math.pi))

@@ -11,7 +11,8 @@ from hypothesis import assume, example, given, settings, strategies as st
 
 from rtpy.shapes.cylinder import (BOTTOM, SIDE, TOP, cylinder_hits, cylinder_normal,
                                   cylinder_tangents, cylinder_uv, intersect_cylinder)
-from rtpy.shading.surface import SPAWN_OFFSET
+from rtpy.scene.nodes import CYLINDER
+from tests.spawning import spawned
 
 mpmath.mp.dps = 50
 U = 2.0 ** -53
@@ -215,7 +216,8 @@ def test_origin_on_the_axis_of_a_ray_in_a_cap_plane():
 
 def test_spawned_rays_never_rehit_their_surface():
     """1e4 hits from random rays; from each, a ray leaves with the renderer's offset
-    (p + 1e-9·max(|p|∞, t)·n on the outgoing side): outward it meets nothing (a
+    (`spawn_point`: the hit re-projected, then 64 u of its size along n, on the
+    outgoing side): outward it meets nothing (a
     convex solid), inward its first hit is not the point it left."""
     rng = np.random.default_rng(4)
     self_hits = cases = 0
@@ -228,7 +230,7 @@ def test_spawned_rays_never_rehit_their_surface():
                 continue
             p = o + t * d
             nrm = unit_normal(part, p, a, b)
-            off = SPAWN_OFFSET * max(np.abs(p).max(), t)
+            p, off = spawned(CYLINDER, p, nrm, (a, b), part)
             cos_theta = 10.0 ** rng.uniform(-9, 0)
             out = incoming(-nrm, cos_theta, rng.uniform(0, 2 * math.pi))  # d·n = +cos
             t2, _ = intersect_cylinder(*(p + off * nrm), *out, a, b, math.inf)

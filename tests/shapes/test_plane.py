@@ -7,7 +7,8 @@ from hypothesis import given, settings, strategies as st
 
 from rtpy.shapes.plane import (BOTTOM_FACE, TOP_FACE, intersect_plane, plane_hits, plane_normal,
                                plane_tangents, plane_uv)
-from rtpy.shading.surface import SPAWN_OFFSET
+from rtpy.scene.nodes import PLANE
+from tests.spawning import spawned
 
 U = 2.0 ** -53
 SETTINGS = settings(max_examples=300, deadline=None)
@@ -66,8 +67,8 @@ def test_spawned_rays_never_rehit_the_plane():
             phi = rng.uniform(0, 2 * math.pi)
             s = math.sqrt(1 - c * c)
             out = np.array([s * math.cos(phi), 0.0, s * math.sin(phi)]) + side * c * nrm
-            off = SPAWN_OFFSET * max(np.abs(hit).max(), t)
-            self_hits += math.isfinite(intersect_plane(*(hit + side * off * nrm), *out, math.inf)[0])
+            q, off = spawned(PLANE, hit, nrm, part=face)
+            self_hits += math.isfinite(intersect_plane(*(q + side * off * nrm), *out, math.inf)[0])
     assert self_hits == 0
 
 

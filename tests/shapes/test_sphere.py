@@ -8,7 +8,8 @@ from hypothesis import example, given, settings, strategies as st
 
 from rtpy.shapes.sphere import (intersect_sphere, sphere_hits, sphere_normal, sphere_tangents,
                                 sphere_uv)
-from rtpy.shading.surface import SPAWN_OFFSET
+from rtpy.scene.nodes import SPHERE
+from tests.spawning import spawned
 
 mpmath.mp.dps = 50
 U = 2.0 ** -53
@@ -71,7 +72,7 @@ def test_spawned_rays_never_rehit():
         p = o + t * d
         nrm = np.array(sphere_normal(*p))
         nrm /= np.linalg.norm(nrm)
-        off = SPAWN_OFFSET * max(np.abs(p).max(), t)
+        p, off = spawned(SPHERE, p, nrm)
         out = incoming(-nrm, 10.0 ** rng.uniform(-9, 0), rng.uniform(0, 2 * math.pi))
         self_hits += math.isfinite(intersect_sphere(*(p + off * nrm), *out, math.inf))
         into = incoming(nrm, 10.0 ** rng.uniform(-6, 0), rng.uniform(0, 2 * math.pi))

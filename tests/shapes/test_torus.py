@@ -9,7 +9,8 @@ from hypothesis import assume, example, given, settings, strategies as st
 
 from rtpy.shapes.torus import (intersect_torus, torus_hits, torus_normal, torus_tangents,
                                torus_uv)
-from rtpy.shading.surface import SPAWN_OFFSET
+from rtpy.scene.nodes import TORUS
+from tests.spawning import spawned
 
 mpmath.mp.dps = 50
 U = 2.0 ** -53
@@ -145,7 +146,7 @@ def test_spawned_rays_never_rehit_their_surface():
             continue
         p = o + t * d
         nrm = unit_normal(p)
-        off = SPAWN_OFFSET * max(np.abs(p).max(), t)
+        p, off = spawned(TORUS, p, nrm, (r, 0.0))
         out = incoming(-nrm, 10.0 ** rng.uniform(-9, 0), rng.uniform(0, 2 * math.pi))
         self_hits += intersect_torus(*(p + off * nrm), *out, r, math.inf)[0] < 10 * off
         into = incoming(nrm, 10.0 ** rng.uniform(-6, 0), rng.uniform(0, 2 * math.pi))

@@ -1,0 +1,18 @@
+"""Where the renderer starts a spawned ray (shading/surface.py: `spawn_point`), for the
+shape tests' primitives in their own object space (no instance transform)."""
+import numpy as np
+
+from rtpy.shading.surface import spawn_point
+
+IDENTITY = np.eye(4)[None, :3].copy()  # one instance's 3×4 matrix
+NO_VERTICES = np.zeros((1, 3))
+NO_TRIANGLES = np.zeros((1, 3), np.int32)
+
+
+def spawned(kind, p, n, params=(0.0, 0.0), part=0):
+    """(p re-projected onto the surface, the offset along the unit normal n) as
+    `surface_frames` computes them for an untransformed primitive of `kind`."""
+    x, y, z, offset = spawn_point(kind, part, IDENTITY, IDENTITY,
+                                  np.array([params], np.float64), 0, *map(float, p), 0.0, 0.0,
+                                  NO_VERTICES, NO_TRIANGLES, 0, *map(float, n), False)
+    return np.array([x, y, z]), offset
