@@ -7,7 +7,9 @@ fraction of the material and ks its specular colour, the manual combines
 
 so the reflected ray carries w·(1 − τ)·ρ·ks and the refracted ray w·τ·ks.
 
-Reflection:  r = d + 2 cos θi n,  cos θi = −d·n  (n faces the incoming ray).
+Reflection:  r = d + 2 cos θi n,  cos θi = −d·n  (n faces the incoming ray; where a
+bumped or interpolated n leans so far that r would dip below the surface, the n of
+`surface.keep_reflection_above`).
 Refraction:  η = 1/ior entering, ior leaving (entering is decided by the
 geometric normal, NUMERICS.md §7); k = 1 − η²(1 − cos²θi), computed as
 (1 − η)(1 + η) + η²cos²θi;
@@ -22,6 +24,7 @@ from numba import prange
 
 from ..jit import kernel, scalar
 from ..render.records import RayBatch, SurfaceBatch
+from .surface import keep_reflection_above
 
 MIN_WEIGHT = 1.0 / 1024.0
 
@@ -79,8 +82,12 @@ def _reflect_kernel(ray, direction, weight, n, ng, p, scale, material, tir,
             continue
         r = ray[s]
         dx, dy, dz = direction[r, 0], direction[r, 1], direction[r, 2]
-        cos_i = -(dx * n[s, 0] + dy * n[s, 1] + dz * n[s, 2])
-        rx, ry, rz = dx + 2.0 * cos_i * n[s, 0], dy + 2.0 * cos_i * n[s, 1], dz + 2.0 * cos_i * n[s, 2]
+        # (a bumped or interpolated normal leaning from the viewer would send it into
+        # the surface: the mirror direction is kept above it)
+        nx, ny, nz = keep_reflection_above(n[s, 0], n[s, 1], n[s, 2], ng[s, 0], ng[s, 1],
+                                           ng[s, 2], -dx, -dy, -dz)
+        cos_i = -(dx * nx + dy * ny + dz * nz)
+        rx, ry, rz = dx + 2.0 * cos_i * nx, dy + 2.0 * cos_i * ny, dz + 2.0 * cos_i * nz
         norm = np.sqrt(rx * rx + ry * ry + rz * rz)
         for c in range(3):
             weight_out[s, c] = weight[r, c] * share * ks[m, c]

@@ -43,6 +43,47 @@ def _normalise(x, y, z):
 
 
 @scalar
+def keep_reflection_above(nx, ny, nz, gx, gy, gz, wx, wy, wz):
+    """The shading normal n, tilted where the mirror direction of wo about it would
+    rise less than t = min(0.9 wo·g, 0.01) above the surface (g the unit geometric
+    normal, n and g facing the unit wo). A bumped or interpolated normal can lean so
+    far that this mirror ray runs into the surface it leaves, which shows as a dark rim
+    at silhouettes. The normal returned is then the one whose mirror direction keeps
+    the azimuth of the first but rises exactly t: the half vector of wo and that
+    direction (Blender Cycles' `ensure_valid_reflection` finds the same normal by a
+    quadratic); g itself where rounding leaves that normal's mirror ray below t/2.
+    docs/rendering.md, "Shading normals and mirror rays"."""
+    c = nx * wx + ny * wy + nz * wz
+    rx, ry, rz = 2.0 * c * nx - wx, 2.0 * c * ny - wy, 2.0 * c * nz - wz
+    height = rx * gx + ry * gy + rz * gz
+    t = min(0.9 * (wx * gx + wy * gy + wz * gz), 0.01)
+    if height >= t:
+        return nx, ny, nz
+    ax, ay, az = rx - height * gx, ry - height * gy, rz - height * gz  # its azimuth
+    length = math.sqrt(ax * ax + ay * ay + az * az)
+    if length == 0.0:  # straight into the surface: lean the way n leans
+        along = nx * gx + ny * gy + nz * gz
+        ax, ay, az = nx - along * gx, ny - along * gy, nz - along * gz
+        length = math.sqrt(ax * ax + ay * ay + az * az)
+        if length == 0.0:
+            return gx, gy, gz
+    side = math.sqrt(max(0.0, 1.0 - t * t)) / length
+    mx = wx + t * gx + side * ax
+    my = wy + t * gy + side * ay
+    mz = wz + t * gz + side * az
+    m = math.sqrt(mx * mx + my * my + mz * mz)
+    if m == 0.0:
+        return gx, gy, gz
+    mx, my, mz = mx / m, my / m, mz / m
+    # wo and the new direction nearly opposite (a grazing wo): their sum lost digits to
+    # cancellation, about u / wo·g; should the mirror ray dip below t/2, g will do
+    c = mx * wx + my * wy + mz * wz
+    if (2.0 * c * mx - wx) * gx + (2.0 * c * my - wy) * gy + (2.0 * c * mz - wz) * gz < 0.5 * t:
+        return gx, gy, gz
+    return mx, my, mz
+
+
+@scalar
 def object_normal(kind, ofw, i, prim, b1, b2, vertices, triangles, tri_offset, mesh,
                   corner_normals, smooth, px, py, pz, params):
     """(geometric, shading) normals in object space at world point p. prim is the

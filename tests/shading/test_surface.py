@@ -13,7 +13,8 @@ from rtpy.lua.runtime import load_scene
 from rtpy.render.intersect import intersect_closest
 from rtpy.render.records import RayBatch
 from rtpy.shading.secondary import spawn_reflected_rays, spawn_refracted_rays
-from rtpy.shading.surface import surface_frames
+from rtpy.shading.surface import keep_reflection_above, surface_frames
+from rtpy.shading.textures import apply_textures
 from tests.render.test_intersect import ray_batch
 from tests.shapes.test_torus import mp_roots
 
@@ -91,7 +92,7 @@ def test_a_ray_through_a_shell_meets_the_next_one_a_hair_inside(tmp_path, kind, 
     # origin was not pushed past it into the inner solid)
 
 
-from hypothesis import assume, given, settings  # noqa: E402
+from hypothesis import assume, example, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 CONVEX = {"sphere": "gr.sphere('s')", "box": "gr.cube('s')",
@@ -269,3 +270,108 @@ gr.render(root, 'out.png', 1, 1, {{0, 0, 5}}, {{0, 0, -1}}, {{0, 1, 0}}, 40, {{0
     reflected = spawn_reflected_rays(rays, frames, world, np.zeros(frames.size, np.bool_))
     after, _, _ = intersect_closest(reflected, world.geometry, True)
     assert (after.inst < 0).all(), after.t[after.inst >= 0]
+
+
+# ------------------------------------------------------------------ shading normals
+
+def unit(v):
+    return v / np.linalg.norm(v)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.tuples(*[st.floats(-1, 1)] * 9), st.floats(-12, 0))
+# (n nearly in the plane of w and g, w 1e-12 above the surface: rounding leaves the half
+# vector's mirror ray 1.1 t below the surface, and g is used)
+@example((0.0, 0.0, 0.0, -1.0, 0.0, 0.0, -6.642167412290916e-09, 0.2857819514967053,
+          0.6375477199333439), -11.993423342426127)
+def test_a_leaning_normal_is_tilted_until_its_mirror_ray_clears_the_surface(xs, log_up):
+    """keep_reflection_above: g the geometric normal, w toward the viewer at any height
+    above the surface down to 1e-12, n a shading normal on g's side. Its result is unit;
+    where the mirror direction of w about n already rises t = min(0.9 w·g, 0.01), it is n
+    itself, bit for bit; elsewhere the new mirror direction rises at least t/2, and
+    where w rises 1e-6 or more (the half vector of w and a mirror direction of the
+    opposite azimuth loses about u / w·g to cancellation) exactly t, keeping the old
+    one's azimuth about g."""
+    g = unit(np.array(xs[:3]) + [0.0, 0.0, 1e-3])
+    tangent = unit(np.cross(g, unit(np.array(xs[3:6]) + [1e-3, 0.0, 0.0])))
+    up = 10.0 ** log_up
+    w = unit(up * g + math.sqrt(1 - up * up) * tangent)
+    n = np.array(xs[6:9])
+    n = n - min(0.0, n @ g - 1e-3) * g  # on g's side
+    assume(np.linalg.norm(n) > 1e-3)
+    n = unit(n)
+    m = np.array(keep_reflection_above(*n, *g, *w))
+    t = min(0.9 * (w @ g), 0.01)
+    r = 2 * (n @ w) * n - w
+    r2 = 2 * (m @ w) * m - w
+    assert abs(np.linalg.norm(m) - 1) < 1e-12
+    if r @ g >= t:
+        assert (m == n).all()
+        return
+    assert r2 @ g >= 0.5 * t
+    if w @ g < 1e-6:
+        return
+    assert abs(r2 @ g - t) < 1e-9
+    flat, flat2 = r - (r @ g) * g, r2 - (r2 @ g) * g
+    if np.linalg.norm(flat) > 1e-6:
+        assert np.linalg.norm(np.cross(flat, flat2)) < 1e-6 * np.linalg.norm(flat2) and flat @ flat2 > 0
+    assert m @ g > 0 and m @ w >= 0
+
+
+def mirror_rays_of(world, rays, textured):
+    """The mirror rays of the hits, with the frames they leave."""
+    hits, _, _ = intersect_closest(rays, world.geometry, True)
+    frames = surface_frames(rays, hits, world, not textured)
+    if textured:
+        apply_textures(hits, frames, world)
+    return frames, spawn_reflected_rays(rays, frames, world, np.zeros(frames.size, np.bool_))
+
+
+def grazing_rays(centre, radius, n, rng):
+    """Rays at a ball, most aimed near its silhouette."""
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    side = np.cross(d, rng.normal(size=3))
+    side /= np.linalg.norm(side, axis=1, keepdims=True)
+    reach = radius * (1 - 10.0 ** rng.uniform(-6, 0, (n, 1)))
+    origin = centre + reach * side - 4 * radius * d
+    return ray_batch(origin, d, np.full(n, np.inf))
+
+
+@pytest.mark.parametrize("surface", ["bumped ball", "smooth mesh"])
+def test_mirror_rays_of_leaning_normals_leave_above_the_surface(tmp_path, surface):
+    """A mirror ball with a strong noise bump map, and a mirror icosahedron shaded with
+    interpolated normals (-p): near their silhouettes these normals lean away from the
+    viewer, and the mirror ray about them ran into the surface (a dark rim). Every
+    mirror ray now rises at least half of min(0.9 wo·ng, 0.01) above the surface it
+    leaves."""
+    if surface == "bumped ball":
+        text = ("m = gr.rr_material({0, 0, 0}, {1, 1, 1}, 10, 1, 0, 1)\n"
+                "m:set_bump(gr.simplenoise_texture({0.06, 0.06, 0.06}, {0, 0, 0}, 'l', 6))\n"
+                "s = gr.nh_sphere('s', {0, 0, 0}, 1)\n")
+    else:
+        text = ("m = gr.rr_material({0, 0, 0}, {1, 1, 1}, 10, 1, 0, 1)\n"
+                "s = gr.mesh('s', 'ico.obj')\n")
+        t = (1 + 5 ** 0.5) / 2
+        v = [(-1, t, 0), (1, t, 0), (-1, -t, 0), (1, -t, 0), (0, -1, t), (0, 1, t),
+             (0, -1, -t), (0, 1, -t), (t, 0, -1), (t, 0, 1), (-t, 0, -1), (-t, 0, 1)]
+        f = [(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4),
+             (11, 10, 2), (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8),
+             (3, 8, 9), (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1)]
+        (tmp_path / "ico.obj").write_text(
+            "".join(f"v {x / 1.902} {y / 1.902} {z / 1.902}\n" for x, y, z in v)
+            + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in f))
+    text += ("s:set_material(m)\nroot = gr.node('root')\nroot:add_child(s)\n"
+             "gr.render(root, 'out.png', 1, 1, {0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 40, {0, 0, 0}, {})\n")
+    (tmp_path / "scene.lua").write_text(text)
+    world = build_world(load_scene(tmp_path / "scene.lua", echo=lambda *a: None)[0])
+    # (the icosahedron's faces are 0.79 from its centre, its corners 1)
+    reach = 1.0 if surface == "bumped ball" else 0.85
+    rays = grazing_rays(np.zeros(3), reach, 4000, np.random.default_rng(5))
+    frames, mirror = mirror_rays_of(world, rays, surface == "bumped ball")
+    assert frames.size > 1000 and mirror.size == frames.size
+    rise = np.einsum("ij,ij->i", mirror.direction, frames.ng)
+    t = np.minimum(0.9 * np.einsum("ij,ij->i", frames.wo, frames.ng), 0.01)
+    assert (rise >= 0.5 * t).all(), (rise - t).min()
+    leaning = np.einsum("ij,ij->i", frames.n, frames.ng) < 1 - 1e-9
+    assert leaning.sum() > 100  # (the normals lean: the test means something)
