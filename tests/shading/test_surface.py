@@ -99,10 +99,12 @@ CONVEX = {"sphere": "gr.sphere('s')", "box": "gr.cube('s')",
           "cylinder": "gr.cylinder('s', 1, 0.6, 2)", "cone": "gr.cone('s')"}
 
 
-def one_solid(tmp_path, kind, scale, angles, at):
-    text = f"""m = gr.rr_material({{0, 0, 0}}, {{1, 1, 1}}, 10, 1, 0, 1)
+def one_solid(tmp_path, make, scale, angles, at, material="1, 0, 1"):
+    """One solid (the Lua that makes it), turned, scaled, moved to `at`: a mirror, or the
+    material's reflective, refractive and ior as given."""
+    text = f"""m = gr.rr_material({{0, 0, 0}}, {{1, 1, 1}}, 10, {material})
 root = gr.node('root')
-s = {CONVEX[kind]}
+s = {make}
 s:scale({scale[0]}, {scale[1]}, {scale[2]})
 s:rotate('x', {angles[0]})
 s:rotate('y', {angles[1]})
@@ -114,6 +116,22 @@ gr.render(root, 'out.png', 1, 1, {{0, 0, 5}}, {{0, 0, -1}}, {{0, 1, 0}}, 40, {{0
 """
     (tmp_path / "solid.lua").write_text(text)
     return build_world(load_scene(tmp_path / "solid.lua", echo=lambda *a: None)[0])
+
+
+def aimed_rays(world, rng, log_cos, n=64):
+    """n rays at instance 0 from 3 sizes away, aimed at random points around its centre,
+    some near its silhouette (grazing hits: 1 - 10^log_cos of the half size out at
+    most); ray k's path id is k."""
+    centre = 0.5 * (world.inst_lo[0] + world.inst_hi[0])
+    size = float(np.max(world.inst_hi[0] - world.inst_lo[0]))
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    side = np.cross(d, rng.normal(size=3))
+    side /= np.linalg.norm(side, axis=1, keepdims=True)
+    reach = size * (0.5 - 0.5 * 10.0 ** log_cos) * rng.uniform(0, 1, (n, 1))
+    origin = centre + reach * side - 3 * size * d
+    return RayBatch(origin, d, np.full(n, np.inf), np.zeros(n, np.int64), np.ones((n, 3)),
+                    np.arange(n))
 
 
 @settings(max_examples=60, deadline=None)
@@ -129,44 +147,14 @@ def test_reflected_rays_never_hit_the_convex_solid_they_leave(tmp_path_factory, 
     every hit leaves the convex solid and meets nothing."""
     rng = np.random.default_rng(seed)
     at = distance * rng.normal(size=3) / math.sqrt(3)
-    world = one_solid(tmp_path_factory.mktemp("s"), kind, scale, angles, at)
-    centre = 0.5 * (world.inst_lo[0] + world.inst_hi[0])
-    size = float(np.max(world.inst_hi[0] - world.inst_lo[0]))
-    n = 64
-    d = rng.normal(size=(n, 3))
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    # aim at points around the centre, some near the silhouette: grazing hits
-    side = np.cross(d, rng.normal(size=3))
-    side /= np.linalg.norm(side, axis=1, keepdims=True)
-    reach = size * (0.5 - 0.5 * 10.0 ** log_cos) * rng.uniform(0, 1, (n, 1))
-    origin = centre + reach * side - 3 * size * d
-    rays = ray_batch(origin, d, np.full(n, np.inf))
+    world = one_solid(tmp_path_factory.mktemp("s"), CONVEX[kind], scale, angles, at)
+    rays = aimed_rays(world, rng, log_cos)
     hits, _, _ = intersect_closest(rays, world.geometry, True)
     assume((hits.inst == 0).sum() > 0)
     frames = surface_frames(rays, hits, world, False)
     reflected = spawn_reflected_rays(rays, frames, world, np.zeros(frames.size, np.bool_))
     after, _, _ = intersect_closest(reflected, world.geometry, True)
     assert (after.inst < 0).all(), after.t[after.inst >= 0]
-
-
-def torus_world(tmp_path, tube, scale, angles, at, refract):
-    """One torus, a mirror or glass of index 1.5, turned, scaled (not always uniformly)
-    and moved to `at`."""
-    reflective, refractive, ior = (0, 1, 1.5) if refract else (1, 0, 1)
-    text = f"""m = gr.rr_material({{0, 0, 0}}, {{1, 1, 1}}, 10, {reflective}, {refractive}, {ior})
-root = gr.node('root')
-s = gr.torus('s', {tube}, 1)
-s:scale({scale[0]}, {scale[1]}, {scale[2]})
-s:rotate('x', {angles[0]})
-s:rotate('y', {angles[1]})
-s:rotate('z', {angles[2]})
-s:translate({at[0]}, {at[1]}, {at[2]})
-s:set_material(m)
-root:add_child(s)
-gr.render(root, 'out.png', 1, 1, {{0, 0, 5}}, {{0, 0, -1}}, {{0, 1, 0}}, 40, {{0, 0, 0}}, {{}})
-"""
-    (tmp_path / "torus.lua").write_text(text)
-    return build_world(load_scene(tmp_path / "torus.lua", echo=lambda *a: None)[0])
 
 
 def object_line(world, o, d):
@@ -196,19 +184,10 @@ def test_rays_spawned_on_a_torus_start_on_their_side_and_meet_only_real_crossing
     if uniform:
         scale = (scale[0],) * 3
     at = distance * rng.normal(size=3) / math.sqrt(3)
-    world = torus_world(tmp_path_factory.mktemp("t"), tube, scale, angles, at, refract)
+    world = one_solid(tmp_path_factory.mktemp("t"), f"gr.torus('s', {tube}, 1)", scale, angles,
+                      at, "0, 1, 1.5" if refract else "1, 0, 1")
     r = float(world.inst_params[0, 0])
-    centre = 0.5 * (world.inst_lo[0] + world.inst_hi[0])
-    size = float(np.max(world.inst_hi[0] - world.inst_lo[0]))
-    n = 64
-    d = rng.normal(size=(n, 3))
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    side = np.cross(d, rng.normal(size=3))
-    side /= np.linalg.norm(side, axis=1, keepdims=True)
-    reach = size * (0.5 - 0.5 * 10.0 ** log_cos) * rng.uniform(0, 1, (n, 1))
-    origin = centre + reach * side - 3 * size * d
-    rays = RayBatch(origin, d, np.full(n, np.inf), np.zeros(n, np.int64), np.ones((n, 3)),
-                    np.arange(n))
+    rays = aimed_rays(world, rng, log_cos)
     hits, _, _ = intersect_closest(rays, world.geometry, True)
     assume((hits.inst == 0).sum() > 0)
     frames = surface_frames(rays, hits, world, False)
@@ -340,7 +319,7 @@ def grazing_rays(centre, radius, n, rng):
 
 @pytest.mark.parametrize("surface", ["bumped ball", "smooth mesh"])
 def test_mirror_rays_of_leaning_normals_leave_above_the_surface(tmp_path, surface):
-    """A mirror ball with a strong noise bump map, and a mirror icosahedron shaded with
+    """A mirror ball with a strong noise bump map, and a mirror octahedron shaded with
     interpolated normals (-p): near their silhouettes these normals lean away from the
     viewer, and the mirror ray about them ran into the surface (a dark rim). Every
     mirror ray now rises at least half of min(0.9 wo·ng, 0.01) above the surface it
@@ -351,22 +330,18 @@ def test_mirror_rays_of_leaning_normals_leave_above_the_surface(tmp_path, surfac
                 "s = gr.nh_sphere('s', {0, 0, 0}, 1)\n")
     else:
         text = ("m = gr.rr_material({0, 0, 0}, {1, 1, 1}, 10, 1, 0, 1)\n"
-                "s = gr.mesh('s', 'ico.obj')\n")
-        t = (1 + 5 ** 0.5) / 2
-        v = [(-1, t, 0), (1, t, 0), (-1, -t, 0), (1, -t, 0), (0, -1, t), (0, 1, t),
-             (0, -1, -t), (0, 1, -t), (t, 0, -1), (t, 0, 1), (-t, 0, -1), (-t, 0, 1)]
-        f = [(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4),
-             (11, 10, 2), (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8),
-             (3, 8, 9), (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1)]
-        (tmp_path / "ico.obj").write_text(
-            "".join(f"v {x / 1.902} {y / 1.902} {z / 1.902}\n" for x, y, z in v)
-            + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in f))
+                "s = gr.mesh('s', 'octahedron.obj')\n")
+        corners = "".join(f"v {' '.join(str(float(c)) for c in v)}\n" for v in np.vstack([np.eye(3), -np.eye(3)]))
+        faces = "".join(  # each octant's face, counter-clockwise seen from outside
+            f"f {x} {y} {z}\n" if ((x > 3) + (y > 3) + (z > 3)) % 2 == 0 else f"f {x} {z} {y}\n"
+            for x in (1, 4) for y in (2, 5) for z in (3, 6))
+        (tmp_path / "octahedron.obj").write_text(corners + faces)
     text += ("s:set_material(m)\nroot = gr.node('root')\nroot:add_child(s)\n"
              "gr.render(root, 'out.png', 1, 1, {0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 40, {0, 0, 0}, {})\n")
     (tmp_path / "scene.lua").write_text(text)
     world = build_world(load_scene(tmp_path / "scene.lua", echo=lambda *a: None)[0])
-    # (the icosahedron's faces are 0.79 from its centre, its corners 1)
-    reach = 1.0 if surface == "bumped ball" else 0.85
+    # (the octahedron's faces are 0.58 from its centre, its corners 1)
+    reach = 1.0 if surface == "bumped ball" else 0.6
     rays = grazing_rays(np.zeros(3), reach, 4000, np.random.default_rng(5))
     frames, mirror = mirror_rays_of(world, rays, surface == "bumped ball")
     assert frames.size > 1000 and mirror.size == frames.size
