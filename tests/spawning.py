@@ -14,5 +14,5 @@ def spawned(kind, p, n, params=(0.0, 0.0), part=0):
     `surface_frames` computes them for an untransformed primitive of `kind`."""
     x, y, z, offset = spawn_point(kind, part, IDENTITY, IDENTITY,
                                   np.array([params], np.float64), 0, *map(float, p), 0.0, 0.0,
-                                  NO_VERTICES, NO_TRIANGLES, 0, *map(float, n), False)
+                                  NO_VERTICES, NO_TRIANGLES, 0, *map(float, n), False, 0.0)
     return np.array([x, y, z]), offset

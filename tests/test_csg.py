@@ -487,7 +487,8 @@ def test_rays_spawned_on_a_solid_do_not_meet_it_again_at_once(tree, line, seed):
             n = -n  # the side the ray came from
         p = np.array(spawn_point(world.inst_type[inst], part, world.object_from_world,
                                  world.world_from_object, world.inst_params, inst, *p,
-                                 0.0, 0.0, mt.vertices, mt.triangles, 0, *n, True))
+                                 0.0, 0.0, mt.vertices, mt.triangles, 0, *n, True,
+                                 np.abs(o).max() + abs(t) * np.abs(d).max()))
         p, offset = p[:3], p[3]
         for sign in (1.0, -1.0):  # back the way it came (reflected), on through (transmitted)
             w = rng.normal(size=3)

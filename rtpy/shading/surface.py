@@ -27,9 +27,10 @@ from ..render.records import HitBatch, RayBatch, SurfaceBatch
 # of that point's coordinates off it, a bound on its error (pbrt-v4's, §6.8.6: γ5 for
 # the re-projection, γ3 for the transform, with a wide margin).
 SPAWN_ULPS = 64.0
-# From a CSG solid, at least this far relative to the point's size: beyond the cluster of
-# crossings that `csg_hit` would merge with the one the ray leaves (each within CSG_TAU of
-# the one before), so that the spawned ray's sweep does not find that cluster ahead of it
+# From a CSG solid, at least this far relative to the point's size or the incoming ray's
+# reach: beyond the cluster of crossings that the incoming ray's `csg_hit` merged with
+# the one it reports (each within CSG_TAU of that size of the one before), so that the
+# spawned ray's sweep, which measures by its own smaller size, does not find them ahead
 CSG_SPAWN = 16 * CSG_TAU
 U = 2.0 ** -53
 
@@ -50,8 +51,10 @@ def keep_reflection_above(nx, ny, nz, gx, gy, gz, wx, wy, wz):
     far that this mirror ray runs into the surface it leaves, which shows as a dark rim
     at silhouettes. The normal returned is then the one whose mirror direction keeps
     the azimuth of the first but rises exactly t: the half vector of wo and that
-    direction (Blender Cycles' `ensure_valid_reflection` finds the same normal by a
-    quadratic); g itself where rounding leaves that normal's mirror ray below t/2.
+    direction (the older Cycles and EEVEE rule, "lift the mirror direction, take the
+    bisector", with the lift exact; today's Cycles `ensure_valid_reflection` keeps the
+    normal in the plane of n and g instead, by a quadratic, which turns the azimuth);
+    g itself where rounding leaves that normal's mirror ray below t/2.
     docs/rendering.md, "Shading normals and mirror rays"."""
     c = nx * wx + ny * wy + nz * wz
     rx, ry, rz = 2.0 * c * nx - wx, 2.0 * c * ny - wy, 2.0 * c * nz - wz
@@ -146,7 +149,11 @@ def reproject(kind, part, x, y, z, a, b, b1, b2, vertices, triangles, k):
         d = math.hypot(rho - 1.0, z)
         if rho == 0.0 or d == 0.0:
             return x, y, z
-        f = (1.0 + a * (rho - 1.0) / d) / rho
+        if rho >= 1.0:  # the new distance from the axis, 1 + a (ρ − 1)/d
+            f = (1.0 + a * (rho - 1.0) / d) / rho
+        else:  # ... = (d − a(1 − ρ))/d without its cancellation near the hole of a fat tube
+            e = 1.0 - rho
+            f = (e * e * (1.0 - a) * (1.0 + a) + z * z) / (d * (d + a * e)) / rho
         return x * f, y * f, a * z / d
     if kind == CYLINDER or kind == CONE:
         if kind == CONE:
@@ -170,17 +177,20 @@ def reproject(kind, part, x, y, z, a, b, b1, b2, vertices, triangles, k):
 
 @inline_scalar  # (it takes arrays: see rtpy/jit.py)
 def spawn_point(kind, part, ofw, wfo, params, i, px, py, pz, b1, b2, vertices, triangles, k,
-                gx, gy, gz, in_csg):
+                gx, gy, gz, in_csg, reach):
     """Where rays spawned at the hit p start from: (the hit moved onto its primitive's
     surface, in world space; how far off it along the unit normal g they start).
     i is the instance of World.object_from_world (ofw), world_from_object (wfo) and
-    inst_params (params); k a mesh hit's triangle (tri_offset + prim).
+    inst_params (params); k a mesh hit's triangle (tri_offset + prim); reach the
+    incoming ray's |o|∞ + t |d|∞, the size its CSG clusters were measured by.
 
     The offset is SPAWN_ULPS u of a bound on the point's rounding along g,
     Σ_c |g_c| (Σ_j |wfo_cj x_j| + |wfo_c3|) for the object point x, and at least of the
     point's size (so that a coordinate that came out exact, like a plane's y = 0, still
     leaves the surface, and a solid texture reads inside); on a CSG solid at least
-    CSG_SPAWN of that size."""
+    CSG_SPAWN of that size or of the reach, whichever is larger: the incoming ray took
+    faces within CSG_TAU · reach of each other for one, and the spawned ray must start
+    beyond all of them."""
     o = ofw
     x = o[i, 0, 0] * px + o[i, 0, 1] * py + o[i, 0, 2] * pz + o[i, 0, 3]
     y = o[i, 1, 0] * px + o[i, 1, 1] * py + o[i, 1, 2] * pz + o[i, 1, 3]
@@ -192,13 +202,15 @@ def spawn_point(kind, part, ofw, wfo, params, i, px, py, pz, b1, b2, vertices, t
     py = w[i, 1, 0] * x + w[i, 1, 1] * y + w[i, 1, 2] * z + w[i, 1, 3]
     pz = w[i, 2, 0] * x + w[i, 2, 1] * y + w[i, 2, 2] * z + w[i, 2, 3]
     ax, ay, az = abs(x), abs(y), abs(z)
+    if kind == TORUS:  # its roots are good to about u of its size (1) wherever the point
+        ax, ay, az = max(ax, 1.0), max(ay, 1.0), max(az, 1.0)  # lies, the hole's wall too
     error = (abs(gx) * (abs(w[i, 0, 0]) * ax + abs(w[i, 0, 1]) * ay + abs(w[i, 0, 2]) * az + abs(w[i, 0, 3]))
              + abs(gy) * (abs(w[i, 1, 0]) * ax + abs(w[i, 1, 1]) * ay + abs(w[i, 1, 2]) * az + abs(w[i, 1, 3]))
              + abs(gz) * (abs(w[i, 2, 0]) * ax + abs(w[i, 2, 1]) * ay + abs(w[i, 2, 2]) * az + abs(w[i, 2, 3])))
     size = max(abs(px), abs(py), abs(pz))
     offset = SPAWN_ULPS * U * max(error, size)
     if in_csg:
-        offset = max(offset, CSG_SPAWN * size)
+        offset = max(offset, CSG_SPAWN * max(size, reach))
     return px, py, pz, offset
 
 
@@ -235,9 +247,11 @@ def _frame_kernel(index, origin, direction, t, inst, prim, b1, b2,
             sx, sy, sz = -sx, -sy, -sz
         kind = inst_type[i]
         k = tri_offset[inst_mesh[i]] + part if kind == MESH else 0
+        reach = (max(abs(origin[r, 0]), abs(origin[r, 1]), abs(origin[r, 2]))
+                 + t[r] * max(abs(dx), abs(dy), abs(dz)))
         px, py, pz, offset = spawn_point(kind, part, ofw, wfo, params, i, px, py, pz,
                                          b1[r], b2[r], vertices, triangles, k, gx, gy, gz,
-                                         in_csg)
+                                         in_csg, reach)
         scale[s] = offset
         p[s, 0], p[s, 1], p[s, 2] = px, py, pz
         ng[s, 0], ng[s, 1], ng[s, 2] = gx, gy, gz

@@ -13,7 +13,8 @@ from rtpy.lua.runtime import load_scene
 from rtpy.render.intersect import intersect_closest
 from rtpy.render.records import RayBatch
 from rtpy.shading.secondary import spawn_reflected_rays, spawn_refracted_rays
-from rtpy.shading.surface import keep_reflection_above, surface_frames
+from rtpy.scene.nodes import TORUS
+from rtpy.shading.surface import keep_reflection_above, reproject, surface_frames
 from rtpy.shading.textures import apply_textures
 from tests.render.test_intersect import ray_batch
 from tests.shapes.test_torus import mp_roots
@@ -28,7 +29,7 @@ SHELLS = {
     "plane": ("gr.plane('{name}')", (0.0, 0.0, 0.0)),
     "torus": ("gr.torus('{name}', 0.4, 1)", (1.0, 0.0, 0.0)),  # (rays meet its tube's top)
     # the unit ball less a corner: rays meet its ball, as the CSG solid's face
-    "csg": ("gr.csg('{name}', 'i', gr.sphere('{name}a'), gr.nh_box('{name}b', {{-0.6, -0.6, -2}}, 4))",
+    "csg": ("gr.csg('{name}', 'i', gr.sphere('{name}a'), gr.nh_box('{name}b', {{-0.9, -0.9, -2}}, 4))",
             (0.0, 0.0, 0.0)),
     "mesh": ("gr.mesh('{name}', {{{{-1, -1, 0}}, {{1, -1, 0}}, {{1, 1, 0}}, {{-1, 1, 0}}}}, "
              "{{{{0, 1, 2, 3}}}})", (0.0, 0.0, 0.0)),
@@ -75,9 +76,10 @@ def test_a_ray_through_a_shell_meets_the_next_one_a_hair_inside(tmp_path, kind, 
     """Gaps of 1e-12 of the scene's size (its distance from the origin, at least 1): the
     transmitted ray starts between the two shells and its next hit is the inner one.
     (A spawn offset of 1e-9 of the size would start it beyond the inner shell.) A CSG
-    solid's gap is 1e-10: csg_hit takes crossings within CSG_TAU = 1e-12 of the size
-    for one point (regularised booleans), so its spawned rays start beyond them."""
-    gap = (1e-10 if kind == "csg" else 1e-12) * max(1.0, at)
+    solid's gap is 1e-9: csg_hit takes crossings within CSG_TAU = 1e-12 of the ray's
+    reach (here about 20 and more) for one point (regularised booleans), so its spawned
+    rays start beyond them."""
+    gap = (1e-9 if kind == "csg" else 1e-12) * max(1.0, at)
     world = build_world(shells_scene(tmp_path, kind, gap, at))
     rays = rays_at(at, 400, np.random.default_rng(1), spread=0.2 if kind == "torus" else 0.3)
     hits, _, _ = intersect_closest(rays, world.geometry, True)
@@ -88,8 +90,8 @@ def test_a_ray_through_a_shell_meets_the_next_one_a_hair_inside(tmp_path, kind, 
     assert refracted.size == entered.size
     after, _, _ = intersect_closest(refracted, world.geometry, True)
     assert (after.inst == 1).all(), np.unique(after.inst, return_counts=True)
-    assert (after.t < 1e-3).all(), after.t.max()  # its near side (not its far side: the
-    # origin was not pushed past it into the inner solid)
+    assert (after.t < 0.1).all(), after.t.max()  # its near side (not its far side, 1
+    # or more away: the origin was not pushed past it into the inner solid)
 
 
 from hypothesis import assume, example, given, settings  # noqa: E402
@@ -177,19 +179,26 @@ def test_rays_spawned_on_a_torus_start_on_their_side_and_meet_only_real_crossing
     """NUMERICS.md §3 on the torus, which is not convex: hits 1e-6 to 1e10 from the
     origin at incidence cosines down to 1e-9; their mirror or refracted rays start
     outside or inside the tube as they should (its exact distance, in mpmath), and a ray
-    that meets the torus again meets it no nearer than the first crossing of the exact
-    line ahead of its origin (mpmath's roots of the quartic): never the surface it
-    left."""
+    that meets the torus again meets it where the exact line crosses it ahead of its
+    origin (mpmath's roots of the quartic): never the surface it left."""
     rng = np.random.default_rng(seed)
     if uniform:
         scale = (scale[0],) * 3
     at = distance * rng.normal(size=3) / math.sqrt(3)
     world = one_solid(tmp_path_factory.mktemp("t"), f"gr.torus('s', {tube}, 1)", scale, angles,
                       at, "0, 1, 1.5" if refract else "1, 0, 1")
-    r = float(world.inst_params[0, 0])
     rays = aimed_rays(world, rng, log_cos)
     hits, _, _ = intersect_closest(rays, world.geometry, True)
     assume((hits.inst == 0).sum() > 0)
+    check_spawned_from_torus(world, rays, hits, refract)
+
+
+def check_spawned_from_torus(world, rays, hits, refract):
+    """The mirror or refracted rays of the hits on torus instance 0 start on the side of
+    the tube they go to, by its exact distance, and meet the torus only where the exact
+    line does: no nearer than half the first root ahead of them of its quartic (grazing
+    roots are good to about √u, not to the digit)."""
+    r = float(world.inst_params[0, 0])
     frames = surface_frames(rays, hits, world, False)
     if refract:
         spawned, _ = spawn_refracted_rays(rays, frames, world)
@@ -207,19 +216,46 @@ def test_rays_spawned_on_a_torus_start_on_their_side_and_meet_only_real_crossing
         if after.inst[k] >= 0:
             ahead = [float(t) for t in mp_roots(q0, q1, r) if t > 0]
             assert ahead, (after.t[k], frames.scale[s])
-            assert after.t[k] >= ahead[0] * (1 - 1e-6) - 10 * frames.scale[s], \
+            assert after.t[k] >= 0.5 * ahead[0] - 10 * frames.scale[s], \
                 (after.t[k], ahead, frames.scale[s])
 
 
-@pytest.mark.parametrize("at", [0.0, 1e3])
-def test_rays_leaving_a_csg_solid_start_beyond_a_face_flush_with_theirs(tmp_path, at):
-    """A mirror box united with a plane laid 0.3 CSG_TAU of the size above its top: within
-    csg_hit's clusters, so one face (NUMERICS.md §6.1), and the camera rays hit the box's
-    top. Spawned 64 u off it, a mirror ray would start below the plane and its sweep would
-    find the cluster ahead (the plane's crossing) at t ≈ 1e-13: CSG_SPAWN starts it
-    beyond. Every mirror ray meets nothing."""
+@pytest.mark.parametrize("tube", [0.999, 0.9999])
+@pytest.mark.parametrize("refract", [False, True])
+def test_rays_spawned_beside_a_fat_torus_hole_start_on_their_side(tmp_path, tube, refract):
+    """Near the hole of a tube almost as fat as the major radius, the re-projected
+    point's distance from the axis, 1 − r(1 − ρ)/d, is a small difference of numbers
+    near 1; computed so it lost digits and put spawned origins on the wrong side of the
+    tube (about 1% of points on the wall of the hole). Rays down the hole, from its
+    axis, at its wall."""
+    world = one_solid(tmp_path, f"gr.torus('s', {tube}, 1)", (1, 1, 1), (0, 0, 0), (0, 0, 0),
+                      "0, 1, 1.5" if refract else "1, 0, 1")
+    rng = np.random.default_rng(8)
+    n = 300
+    hole = 1.0 - tube
+    phi = rng.uniform(0, 2 * math.pi, n)
+    start = rng.uniform(0, 0.5 * hole, (n, 1)) * np.c_[np.cos(phi), np.sin(phi), np.zeros(n)]
+    lean = rng.uniform(0.1, 0.3, (n, 1)) * hole
+    d = np.c_[lean * np.cos(phi)[:, None], lean * np.sin(phi)[:, None], -np.ones((n, 1))]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    rays = RayBatch(start + [0.0, 0.0, 4.0], d, np.full(n, np.inf), np.zeros(n, np.int64),
+                    np.ones((n, 3)), np.arange(n))
+    hits, _, _ = intersect_closest(rays, world.geometry, True)
+    assert (hits.inst == 0).sum() > 100  # (the others go through the hole)
+    check_spawned_from_torus(world, rays, hits, refract)
+
+
+@pytest.mark.parametrize("at, away", [(0.0, 3.0), (1e3, 3.0), (0.0, 1e4)])
+def test_rays_leaving_a_csg_solid_start_beyond_a_face_flush_with_theirs(tmp_path, at, away):
+    """A mirror box united with a plane laid 0.3 CSG_TAU of the rays' reach above its top
+    (the rays come from `away` sizes off): within csg_hit's clusters of those rays, so one
+    face (NUMERICS.md §6.1), and they hit the box's top. Spawned 64 u off it, a mirror ray
+    would start below the plane, and its own sweep, which measures by its smaller size,
+    would find the plane's crossing ahead at t ≈ the lift (a self-hit); spawned CSG_SPAWN
+    of the size off, it would still do so from far away. Every mirror ray meets
+    nothing."""
     size = max(1.0, at)
-    lift = 0.3 * CSG_TAU * size
+    lift = 0.3 * CSG_TAU * (size + 2 * away * size)
     text = f"""m = gr.rr_material({{0, 0, 0}}, {{1, 1, 1}}, 10, 1, 0, 1)
 root = gr.node('root')
 box = gr.cube('box')
@@ -242,7 +278,7 @@ gr.render(root, 'out.png', 1, 1, {{0, 0, 5}}, {{0, 0, -1}}, {{0, 1, 0}}, 40, {{0
     aim = top + size * np.c_[rng.uniform(-0.4, 0.4, n), np.zeros(n), rng.uniform(-0.4, 0.4, n)]
     d = np.c_[rng.uniform(-0.5, 0.5, n), -np.ones(n), rng.uniform(-0.5, 0.5, n)]
     d /= np.linalg.norm(d, axis=1, keepdims=True)
-    rays = ray_batch(aim - 3 * size * d, d, np.full(n, np.inf))
+    rays = ray_batch(aim - away * size * d, d, np.full(n, np.inf))
     hits, _, _ = intersect_closest(rays, world.geometry, True)
     assert (hits.inst == 0).all()
     frames = surface_frames(rays, hits, world, False)
@@ -350,3 +386,21 @@ def test_mirror_rays_of_leaning_normals_leave_above_the_surface(tmp_path, surfac
     assert (rise >= 0.5 * t).all(), (rise - t).min()
     leaning = np.einsum("ij,ij->i", frames.n, frames.ng) < 1 - 1e-9
     assert leaning.sum() > 100  # (the normals lean: the test means something)
+
+
+@pytest.mark.parametrize("tube", [0.999, 0.9999])
+def test_points_by_a_fat_torus_hole_are_reprojected_onto_it_to_their_rounding(tube):
+    """`reproject` moves points 1e-12 off the wall of the hole onto the torus to within
+    64 u of their own size (mpmath's distance), where the new distance from the axis is
+    a small difference 1 − r(1 − ρ)/d of numbers near 1."""
+    rng = np.random.default_rng(2)
+    nothing, no_triangles = np.zeros((1, 3)), np.zeros((1, 3), np.int32)
+    for _ in range(2000):
+        theta, phi = rng.uniform(0, 2 * math.pi), math.pi + rng.uniform(-0.3, 0.3)
+        ring = 1 + tube * math.cos(phi)
+        p = np.array([ring * math.cos(theta), ring * math.sin(theta), tube * math.sin(phi)])
+        p *= 1 + 1e-12 * rng.normal()
+        q = reproject(TORUS, 0, *p, tube, 0.0, 0.0, 0.0, nothing, no_triangles, 0)
+        x, y, z = (mpmath.mpf(c) for c in q)
+        off = abs(mpmath.sqrt((mpmath.sqrt(x * x + y * y) - 1) ** 2 + z * z) - tube)
+        assert off <= 64 * 2.0 ** -53 * max(abs(c) for c in q), (p, q, float(off))

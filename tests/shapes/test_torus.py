@@ -132,9 +132,20 @@ def test_torus_seen_from_1e5_units_is_hit_where_mpmath_says(r, u, v, log_cos, ph
     assert abs(mpmath.mpf(t) - ref[0]) <= 1e-12 * 1e5
 
 
+def self_hit(o, d, r, off):
+    """Does the ray from o meet the torus where the exact line does not: with no crossing
+    ahead of o, or nearer than half the first (mpmath; grazing roots are good to about
+    √u, so not to the digit; only hits within 1e-3 are looked at)?"""
+    t, _ = intersect_torus(*o, *d, r, math.inf)
+    if not t < 1e-3:
+        return False
+    ahead = [x for x in mp_roots(o, d, r) if x > 0]
+    return not ahead or t < 0.5 * float(ahead[0]) - 10 * off
+
+
 def test_spawned_rays_never_rehit_their_surface():
-    """From 1e4 hits, rays leave with the renderer's offset. A torus is not convex, so
-    a ray may meet it again elsewhere: every hit must be beyond 10x the offset."""
+    """From 1e4 hits, rays leave as the renderer spawns them. A torus is not convex, so
+    a ray may meet it again elsewhere, but only where the exact line crosses it."""
     rng = np.random.default_rng(6)
     self_hits = cases = 0
     while cases < 10000:
@@ -148,9 +159,9 @@ def test_spawned_rays_never_rehit_their_surface():
         nrm = unit_normal(p)
         p, off = spawned(TORUS, p, nrm, (r, 0.0))
         out = incoming(-nrm, 10.0 ** rng.uniform(-9, 0), rng.uniform(0, 2 * math.pi))
-        self_hits += intersect_torus(*(p + off * nrm), *out, r, math.inf)[0] < 10 * off
+        self_hits += self_hit(p + off * nrm, out, r, off)
         into = incoming(nrm, 10.0 ** rng.uniform(-6, 0), rng.uniform(0, 2 * math.pi))
-        self_hits += intersect_torus(*(p - off * nrm), *into, r, math.inf)[0] < 10 * off
+        self_hits += self_hit(p - off * nrm, into, r, off)
         cases += 1
     assert self_hits == 0
 
