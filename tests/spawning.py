@@ -16,3 +16,12 @@ def spawned(kind, p, n, params=(0.0, 0.0), part=0):
                                   np.array([params], np.float64), 0, *map(float, p), 0.0, 0.0,
                                   NO_VERTICES, NO_TRIANGLES, 0, *map(float, n), False, 0.0)
     return np.array([x, y, z]), offset
+
+
+def meets_only_real_crossings(t, roots, offset):
+    """Is a spawned ray's hit at t one of the exact line's crossings ahead of its origin
+    (roots: the exact line's, e.g. mpmath's)? Not if there is none ahead, or t is below
+    half the first: grazing roots are good to about √u, not to the digit, but a self-hit
+    comes at a t that has no crossing near it."""
+    ahead = [float(x) for x in roots if x > 0]
+    return bool(ahead) and t >= 0.5 * ahead[0] - 10 * offset

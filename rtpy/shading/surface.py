@@ -247,8 +247,10 @@ def _frame_kernel(index, origin, direction, t, inst, prim, b1, b2,
             sx, sy, sz = -sx, -sy, -sz
         kind = inst_type[i]
         k = tri_offset[inst_mesh[i]] + part if kind == MESH else 0
-        reach = (max(abs(origin[r, 0]), abs(origin[r, 1]), abs(origin[r, 2]))
-                 + t[r] * max(abs(dx), abs(dy), abs(dz)))
+        reach = 0.0  # (only a CSG solid's offset needs the ray's reach)
+        if in_csg:
+            reach = (max(abs(origin[r, 0]), abs(origin[r, 1]), abs(origin[r, 2]))
+                     + t[r] * max(abs(dx), abs(dy), abs(dz)))
         px, py, pz, offset = spawn_point(kind, part, ofw, wfo, params, i, px, py, pz,
                                          b1[r], b2[r], vertices, triangles, k, gx, gy, gz,
                                          in_csg, reach)

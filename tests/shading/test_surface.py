@@ -17,6 +17,7 @@ from rtpy.scene.nodes import TORUS
 from rtpy.shading.surface import keep_reflection_above, reproject, surface_frames
 from rtpy.shading.textures import apply_textures
 from tests.render.test_intersect import ray_batch
+from tests.spawning import meets_only_real_crossings
 from tests.shapes.test_torus import mp_roots
 
 # two shells of one primitive, the inner one g smaller about its middle; glass of index 1,
@@ -196,8 +197,7 @@ def test_rays_spawned_on_a_torus_start_on_their_side_and_meet_only_real_crossing
 def check_spawned_from_torus(world, rays, hits, refract):
     """The mirror or refracted rays of the hits on torus instance 0 start on the side of
     the tube they go to, by its exact distance, and meet the torus only where the exact
-    line does: no nearer than half the first root ahead of them of its quartic (grazing
-    roots are good to about √u, not to the digit)."""
+    line crosses it (`meets_only_real_crossings`, on mpmath's roots of its quartic)."""
     r = float(world.inst_params[0, 0])
     frames = surface_frames(rays, hits, world, False)
     if refract:
@@ -214,10 +214,9 @@ def check_spawned_from_torus(world, rays, hits, refract):
         assert (tube_distance < 0) == (refract == bool(frames.entering[s])), \
             (float(tube_distance), frames.scale[s])
         if after.inst[k] >= 0:
-            ahead = [float(t) for t in mp_roots(q0, q1, r) if t > 0]
-            assert ahead, (after.t[k], frames.scale[s])
-            assert after.t[k] >= 0.5 * ahead[0] - 10 * frames.scale[s], \
-                (after.t[k], ahead, frames.scale[s])
+            roots = mp_roots(q0, q1, r)
+            assert meets_only_real_crossings(after.t[k], roots, frames.scale[s]), \
+                (after.t[k], [float(x) for x in roots], frames.scale[s])
 
 
 @pytest.mark.parametrize("tube", [0.999, 0.9999])

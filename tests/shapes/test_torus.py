@@ -10,7 +10,7 @@ from hypothesis import assume, example, given, settings, strategies as st
 from rtpy.shapes.torus import (intersect_torus, torus_hits, torus_normal, torus_tangents,
                                torus_uv)
 from rtpy.scene.nodes import TORUS
-from tests.spawning import spawned
+from tests.spawning import meets_only_real_crossings, spawned
 
 mpmath.mp.dps = 50
 U = 2.0 ** -53
@@ -133,14 +133,12 @@ def test_torus_seen_from_1e5_units_is_hit_where_mpmath_says(r, u, v, log_cos, ph
 
 
 def self_hit(o, d, r, off):
-    """Does the ray from o meet the torus where the exact line does not: with no crossing
-    ahead of o, or nearer than half the first (mpmath; grazing roots are good to about
-    √u, so not to the digit; only hits within 1e-3 are looked at)?"""
+    """Does the ray from o meet the torus where the exact line does not (mpmath's roots;
+    only hits within 1e-3 are looked at, the others are far beyond any rounding)?"""
     t, _ = intersect_torus(*o, *d, r, math.inf)
     if not t < 1e-3:
         return False
-    ahead = [x for x in mp_roots(o, d, r) if x > 0]
-    return not ahead or t < 0.5 * float(ahead[0]) - 10 * off
+    return not meets_only_real_crossings(t, mp_roots(o, d, r), off)
 
 
 def test_spawned_rays_never_rehit_their_surface():
