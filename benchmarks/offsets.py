@@ -12,9 +12,9 @@ smallest t it accepts:
   none        p, t > 0;
   t > 1e-3    p, t > 10^-3 (Ray Tracing in One Weekend's t_min);
   p + 1e-4 n  p moved 10^-4 along n, t > 0 (a fixed ε);
-  1e-9 |p|    p moved 10^-9 · max(|p|∞, t) along n, t > 0 (rtpy's rule until its
-              eighteenth session, and still for tori and CSG solids: `shading/surface.py`,
-              SPAWN_OFFSET, relative to the hit's magnitude and distance);
+  1e-9 |p|    p moved 10^-9 · max(|p|∞, t) along n, t > 0 (rtpy's rule, relative to
+              the hit's magnitude and distance, until its eighteenth session, and for
+              tori and CSG solids until its nineteenth);
   pbrt-v4     p projected back onto the sphere, moved along n by the bound on its
               rounding error, Σ|n_i| γ5 |p_i|, and then one float further on each
               axis (PBR 4e §6.8.6), t > 0;

@@ -14,7 +14,8 @@ Refraction:  η = 1/ior entering, ior leaving (entering is decided by the
 geometric normal, NUMERICS.md §7); k = 1 − η²(1 − cos²θi), computed as
 (1 − η)(1 + η) + η²cos²θi;
 t = η d + (η cos θi − √k) n. When k < 0 (total internal reflection) there is no
-refracted ray and its share goes to the reflected ray.
+refracted ray and its share goes to the reflected ray; so too where a leaning shading
+normal gives a t that does not cross the surface (t·n_g ≥ 0).
 
 Rays carrying less than MIN_WEIGHT (in every channel) are not spawned: they
 could change no 8-bit pixel by more than a rounding step.
@@ -56,7 +57,10 @@ def _refract_kernel(ray, direction, weight, n, ng, p, scale, entering, material,
         eta = 1.0 / ior[m] if entering[s] else ior[m]
         ok, tx, ty, tz = refract(direction[r, 0], direction[r, 1], direction[r, 2],
                                  n[s, 0], n[s, 1], n[s, 2], eta)
-        if not ok:
+        # (a bumped or interpolated normal can lean so far that the refracted direction
+        # stays on the incoming side: a ray that does not cross the surface is not
+        # transmitted, and its share goes to the mirror ray, as in total reflection)
+        if not ok or tx * ng[s, 0] + ty * ng[s, 1] + tz * ng[s, 2] >= 0.0:
             tir_out[s] = True
             continue
         norm = np.sqrt(tx * tx + ty * ty + tz * tz)

@@ -4,9 +4,14 @@ import math
 import mpmath
 import numpy as np
 from hypothesis import example, given, settings
+import pytest
 from hypothesis import strategies as st
 
-from rtpy.shading.secondary import refract
+from rtpy.render.intersect import intersect_closest
+from rtpy.shading.secondary import refract, spawn_reflected_rays, spawn_refracted_rays
+from rtpy.shading.surface import surface_frames
+from rtpy.shading.textures import apply_textures
+from tests.shading.test_surface import LEANING_NORMALS, leaning_normals
 
 U = 2.0 ** -53
 mpmath.mp.dps = 50
@@ -80,3 +85,34 @@ def test_beyond_the_critical_angle_there_is_no_refracted_ray():
         assert not ok
     ok, *_ = refract(math.sin(critical - 1e-9), 0.0, -math.cos(critical - 1e-9), 0.0, 0.0, 1.0, ior)
     assert ok
+
+
+@pytest.mark.parametrize("surface", LEANING_NORMALS)
+def test_a_refracted_ray_that_would_not_cross_the_surface_reflects_instead(tmp_path, surface):
+    """Glass of index 0.8 (so rays entering it refract away from the normal, as rays
+    leaving glass do) on a bumped ball and a smooth-shaded octahedron: near their
+    silhouettes the refracted direction about the leaning shading normal can stay on
+    the incoming side of the surface, and ran back into it from the start point on the
+    far side. Every refracted ray now crosses the surface; where the direction about n
+    does not (computed here in numpy), the ray's share goes to the mirror ray, as in
+    total internal reflection."""
+    world, rays, textured = leaning_normals(tmp_path, surface, "0, 1, 0.8")
+    hits, _, _ = intersect_closest(rays, world.geometry, True)
+    frames = surface_frames(rays, hits, world, not textured)
+    if textured:
+        apply_textures(hits, frames, world)
+    refracted, tir = spawn_refracted_rays(rays, frames, world)
+    # (weights of 1: every frame without total reflection spawns its refracted ray)
+    assert refracted.size == (~tir).sum() and frames.size > 1000
+    assert (np.einsum("ij,ij->i", refracted.direction, frames.ng[~tir]) < 0).all()
+    d = rays.direction[frames.ray]
+    cos_i = np.clip(-np.einsum("ij,ij->i", d, frames.n), 0, 1)
+    eta = np.where(frames.entering, 1 / 0.8, 0.8)
+    k = 1 - eta ** 2 * (1 - cos_i ** 2)
+    t = eta[:, None] * d + (eta * cos_i - np.sqrt(np.maximum(k, 0)))[:, None] * frames.n
+    up = np.einsum("ij,ij->i", t, frames.ng)
+    stays = (k > 1e-12) & (up > 1e-12)
+    assert stays.sum() > 3 and tir[stays].all()  # (before: refracted back into the surface)
+    assert not tir[(k > 1e-12) & (up < -1e-12)].any()
+    mirror = spawn_reflected_rays(rays, frames, world, tir)
+    assert mirror.size == tir.sum()  # (the whole share: reflective 0, refractive 1)

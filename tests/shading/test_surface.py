@@ -244,25 +244,32 @@ def test_rays_spawned_beside_a_fat_torus_hole_start_on_their_side(tmp_path, tube
     check_spawned_from_torus(world, rays, hits, refract)
 
 
-@pytest.mark.parametrize("at, away", [(0.0, 3.0), (1e3, 3.0), (0.0, 1e4)])
-def test_rays_leaving_a_csg_solid_start_beyond_a_face_flush_with_theirs(tmp_path, at, away):
-    """A mirror box united with a plane laid 0.3 CSG_TAU of the rays' reach above its top
-    (the rays come from `away` sizes off): within csg_hit's clusters of those rays, so one
-    face (NUMERICS.md §6.1), and they hit the box's top. Spawned 64 u off it, a mirror ray
-    would start below the plane, and its own sweep, which measures by its smaller size,
-    would find the plane's crossing ahead at t ≈ the lift (a self-hit); spawned CSG_SPAWN
-    of the size off, it would still do so from far away. Every mirror ray meets
-    nothing."""
+@pytest.mark.parametrize("at, away, rungs", [(0.0, 3.0, 1), (1e3, 3.0, 1), (0.0, 1e4, 1),
+                                             (0.0, 3.0, 20), (0.0, 1e4, 20)])
+def test_rays_leaving_a_csg_solid_start_beyond_a_face_flush_with_theirs(tmp_path, at, away,
+                                                                        rungs):
+    """A mirror box united with a plane laid 0.5 CSG_TAU of the rays' reach above its top
+    (the rays come from `away` sizes off), or with a ladder of 20 such planes, each 0.5
+    CSG_TAU above the one below: within csg_hit's clusters of those rays (each crossing
+    within CSG_TAU of the one before), so one face (NUMERICS.md §6.1), and they hit the
+    box's top. Spawned 64 u off it, a mirror ray would start below the planes, and its
+    own sweep, which measures by its smaller size, would find their crossings ahead at
+    t ≈ the lift (a self-hit); spawned CSG_SPAWN of the size off, it would still do so
+    from far away, and spawned less than 10 CSG_TAU of the reach off, it would start
+    inside the ladder. Every mirror ray meets nothing."""
     size = max(1.0, at)
-    lift = 0.3 * CSG_TAU * (size + 2 * away * size)
+    lift = 0.5 * CSG_TAU * (size + 2 * away * size)
     text = f"""m = gr.rr_material({{0, 0, 0}}, {{1, 1, 1}}, 10, 1, 0, 1)
 root = gr.node('root')
 box = gr.cube('box')
 box:translate(-0.5, 0, -0.5)
-lid = gr.plane('lid')
-lid:scale(0.5, 1, 0.5)
-lid:translate(0, {1.0 + lift / size!r}, 0)
-s = gr.csg('s', 'u', box, lid)
+s = box
+for k = 1, {rungs} do
+  lid = gr.plane('lid' .. k)
+  lid:scale(0.5, 1, 0.5)
+  lid:translate(0, 1 + k * {lift / size!r}, 0)
+  s = gr.csg('s' .. k, 'u', s, lid)
+end
 s:scale({size}, {size}, {size})
 s:translate({at}, {at / 3}, {-at / 2})
 s:set_material(m)
@@ -352,19 +359,20 @@ def grazing_rays(centre, radius, n, rng):
     return ray_batch(origin, d, np.full(n, np.inf))
 
 
-@pytest.mark.parametrize("surface", ["bumped ball", "smooth mesh"])
-def test_mirror_rays_of_leaning_normals_leave_above_the_surface(tmp_path, surface):
-    """A mirror ball with a strong noise bump map, and a mirror octahedron shaded with
-    interpolated normals (-p): near their silhouettes these normals lean away from the
-    viewer, and the mirror ray about them ran into the surface (a dark rim). Every
-    mirror ray now rises at least half of min(0.9 wo·ng, 0.01) above the surface it
-    leaves."""
+LEANING_NORMALS = ["bumped ball", "smooth mesh"]
+
+
+def leaning_normals(tmp_path, surface, material):
+    """A ball with a strong noise bump map, or an octahedron shaded with interpolated
+    normals (-p), of the material's reflective, refractive and ior; near their
+    silhouettes these normals lean away from the viewer. (world, 4000 rays most of which
+    graze it, whether its frames need textures applied)."""
     if surface == "bumped ball":
-        text = ("m = gr.rr_material({0, 0, 0}, {1, 1, 1}, 10, 1, 0, 1)\n"
+        text = (f"m = gr.rr_material({{0, 0, 0}}, {{1, 1, 1}}, 10, {material})\n"
                 "m:set_bump(gr.simplenoise_texture({0.06, 0.06, 0.06}, {0, 0, 0}, 'l', 6))\n"
                 "s = gr.nh_sphere('s', {0, 0, 0}, 1)\n")
     else:
-        text = ("m = gr.rr_material({0, 0, 0}, {1, 1, 1}, 10, 1, 0, 1)\n"
+        text = (f"m = gr.rr_material({{0, 0, 0}}, {{1, 1, 1}}, 10, {material})\n"
                 "s = gr.mesh('s', 'octahedron.obj')\n")
         corners = "".join(f"v {' '.join(str(float(c)) for c in v)}\n" for v in np.vstack([np.eye(3), -np.eye(3)]))
         faces = "".join(  # each octant's face, counter-clockwise seen from outside
@@ -377,8 +385,17 @@ def test_mirror_rays_of_leaning_normals_leave_above_the_surface(tmp_path, surfac
     world = build_world(load_scene(tmp_path / "scene.lua", echo=lambda *a: None)[0])
     # (the octahedron's faces are 0.58 from its centre, its corners 1)
     reach = 1.0 if surface == "bumped ball" else 0.6
-    rays = grazing_rays(np.zeros(3), reach, 4000, np.random.default_rng(5))
-    frames, mirror = mirror_rays_of(world, rays, surface == "bumped ball")
+    return world, grazing_rays(np.zeros(3), reach, 4000, np.random.default_rng(5)), surface == "bumped ball"
+
+
+@pytest.mark.parametrize("surface", LEANING_NORMALS)
+def test_mirror_rays_of_leaning_normals_leave_above_the_surface(tmp_path, surface):
+    """A mirror ball with a bump map, a mirror octahedron shaded with interpolated
+    normals: the mirror ray about their leaning normals ran into the surface (a dark
+    rim). Every mirror ray now rises at least half of min(0.9 wo·ng, 0.01) above the
+    surface it leaves."""
+    world, rays, textured = leaning_normals(tmp_path, surface, "1, 0, 1")
+    frames, mirror = mirror_rays_of(world, rays, textured)
     assert frames.size > 1000 and mirror.size == frames.size
     rise = np.einsum("ij,ij->i", mirror.direction, frames.ng)
     t = np.minimum(0.9 * np.einsum("ij,ij->i", frames.wo, frames.ng), 0.01)
