@@ -130,7 +130,7 @@ def test_flat_slab_displaces_a_ray_as_snell_says(tmp_path):
     # perpendicular distance between the exit ray's line and the incoming ray's line
     offset = rays.origin[0] - np.array([0.0, 0.0, 2.0])
     lateral = np.linalg.norm(offset - (offset @ d[0]) * d[0])
-    # up to the spawn offsets (1e-9 of the hit's scale, along the normal)
+    # up to the spawn offsets (64 u of the hit point's size, along the normal)
     assert lateral == pytest.approx(shift, abs=1e-8)
 
 
