@@ -176,6 +176,15 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
     return best_t, best_i, best_prim, best_b1, best_b2, box_tests, prim_tests
 
 
+# The same walk, inlined where it is called: the shadow kernel's (`shading/lights.py`),
+# whose rays it takes one at a time with first_hit a constant True. Called as a function
+# for each ray there (13 arrays passed, a reference counted on each), it took 8-30% of
+# the shadow stage's time in the scenes measured (docs/bvh-measurements.md, twentieth
+# session). `_trace_kernel` keeps the call: inlined there too, the kernels took twice as
+# long to compile.
+trace_ray_inlined = inline_scalar(trace_ray.py_func)
+
+
 @scalar
 def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, prim, b1, b2,
                  box_tests, prim_tests):

@@ -17,7 +17,7 @@ from numba import prange
 
 from ..bvh import PACKET, _coherent
 from ..jit import inline_scalar, kernel
-from ..render.intersect import packets_apply, trace_packet, trace_ray
+from ..render.intersect import packets_apply, trace_packet, trace_ray_inlined
 from ..render.records import SurfaceBatch
 from ..render.sampling import uniform
 
@@ -73,7 +73,7 @@ def _trace_queued(geometry, packets, use_bounds, m, origin, direction, t_max, ow
             n_prim += prims[q]
     else:
         for q in range(m):
-            _, inst[q], _, _, _, nb, npr = trace_ray(
+            _, inst[q], _, _, _, nb, npr = trace_ray_inlined(
                 geometry, use_bounds, True, origin[q, 0], origin[q, 1], origin[q, 2],
                 direction[q, 0], direction[q, 1], direction[q, 2], t_max[q])
             n_box += nb
@@ -111,8 +111,15 @@ def _shadow_kernel(p, n, ng, scale, path, bounce, corner, edge1, edge2, is_area,
         n_prim = 0
         for k in range(corner.shape[0]):
             m = 0
-            for s in range(c * CHUNK, min((c + 1) * CHUNK, n_points)):
-                for j in range(first_sample[k + 1] - first_sample[k]):
+            s0 = c * CHUNK
+            n_samples = first_sample[k + 1] - first_sample[k]
+            n_rays = (min((c + 1) * CHUNK, n_points) - s0) * n_samples
+            # sample e is j = e % n_samples of point s0 + e // n_samples; one step more
+            # traces what is left in the queue (one call site: the walk inlined once)
+            for e in range(n_rays + 1):
+                if e < n_rays:
+                    s = s0 + e // n_samples
+                    j = e % n_samples
                     ox, oy, oz, lx, ly, lz = _to_sample(p, ng, scale, s, path, bounce, corner,
                                                         edge1, edge2, is_area, grid, k, j)
                     if not _faces(n, ng, s, lx, ly, lz):
@@ -123,21 +130,16 @@ def _shadow_kernel(p, n, ng, scale, path, bounce, corner, edge1, edge2, is_area,
                     t_max[m] = d * (1.0 - 1e-9)  # stop short of the light itself
                     owner[m] = s
                     m += 1
-                    if m == PACKET:
-                        nb, npr = _trace_queued(geometry, packets, use_bounds, m, origin,
-                                                direction, t_max, owner, k, reached, t, inst,
-                                                prim, b1, b2, boxes, prims)
-                        n_cast += m
-                        n_box += nb
-                        n_prim += npr
-                        m = 0
-            if m > 0:
-                nb, npr = _trace_queued(geometry, packets, use_bounds, m, origin, direction,
-                                        t_max, owner, k, reached, t, inst, prim, b1, b2,
-                                        boxes, prims)
-                n_cast += m
-                n_box += nb
-                n_prim += npr
+                    if m < PACKET:
+                        continue
+                if m > 0:
+                    nb, npr = _trace_queued(geometry, packets, use_bounds, m, origin,
+                                            direction, t_max, owner, k, reached, t, inst,
+                                            prim, b1, b2, boxes, prims)
+                    n_cast += m
+                    n_box += nb
+                    n_prim += npr
+                    m = 0
         cast[c] = n_cast
         box_tests[c] = n_box
         prim_tests[c] = n_prim

@@ -31,7 +31,8 @@ SPAWN_ULPS = 64.0
 # reach: beyond the cluster of crossings that the incoming ray's `csg_hit` merged with
 # the one it reports (each within CSG_TAU of that size of the one before), so that the
 # spawned ray's sweep, which measures by its own smaller size, does not find them ahead
-# (16: clusters up to 16 τ deep, such as a ladder of faces each within τ of the next)
+# (16: clusters up to 16 τ deep, such as a ladder of faces each within τ of the next;
+# tests/shading/test_surface.py's ladder, 10-12 τ deep, fails at 10)
 CSG_SPAWN = 16 * CSG_TAU
 U = 2.0 ** -53
 

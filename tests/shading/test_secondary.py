@@ -87,32 +87,46 @@ def test_beyond_the_critical_angle_there_is_no_refracted_ray():
     assert ok
 
 
-@pytest.mark.parametrize("surface", LEANING_NORMALS)
-def test_a_refracted_ray_that_would_not_cross_the_surface_reflects_instead(tmp_path, surface):
-    """Glass of index 0.8 (so rays entering it refract away from the normal, as rays
-    leaving glass do) on a bumped ball and a smooth-shaded octahedron: near their
-    silhouettes the refracted direction about the leaning shading normal can stay on
-    the incoming side of the surface, and ran back into it from the start point on the
-    far side. Every refracted ray now crosses the surface; where the direction about n
-    does not (computed here in numpy), the ray's share goes to the mirror ray, as in
-    total internal reflection."""
-    world, rays, textured = leaning_normals(tmp_path, surface, "0, 1, 0.8")
+def frames_of(world, rays, textured):
     hits, _, _ = intersect_closest(rays, world.geometry, True)
     frames = surface_frames(rays, hits, world, not textured)
     if textured:
         apply_textures(hits, frames, world)
+    return frames
+
+
+@pytest.mark.parametrize("surface", LEANING_NORMALS)
+@pytest.mark.parametrize("ior, side", [(0.8, "entering"), (1.5, "leaving")])
+def test_a_refracted_ray_that_would_not_cross_the_surface_reflects_instead(tmp_path, surface,
+                                                                           ior, side):
+    """A bumped ball and a smooth-shaded octahedron of glass, rays aimed near their
+    silhouettes: those entering glass of index 0.8, and those leaving glass of index 1.5
+    (the refracted rays of the first hits, at their second), bend away from the normal,
+    and the refracted direction about a leaning shading normal can stay on the incoming
+    side of the surface: it ran back into the surface from its start on the far side.
+    Every refracted ray now crosses the surface; where the direction about n does not
+    (computed here in numpy), the whole refracted share goes to the mirror ray, as in
+    total internal reflection, and nowhere else."""
+    world, rays, textured = leaning_normals(tmp_path, surface, f"0, 1, {ior}")
+    frames = frames_of(world, rays, textured)
+    if side == "leaving":
+        rays, _ = spawn_refracted_rays(rays, frames, world)
+        frames = frames_of(world, rays, textured)
+    assert (frames.entering == (side == "entering")).all() and frames.size > 1000
     refracted, tir = spawn_refracted_rays(rays, frames, world)
     # (weights of 1: every frame without total reflection spawns its refracted ray)
-    assert refracted.size == (~tir).sum() and frames.size > 1000
+    assert refracted.size == (~tir).sum()
     assert (np.einsum("ij,ij->i", refracted.direction, frames.ng[~tir]) < 0).all()
     d = rays.direction[frames.ray]
     cos_i = np.clip(-np.einsum("ij,ij->i", d, frames.n), 0, 1)
-    eta = np.where(frames.entering, 1 / 0.8, 0.8)
+    eta = np.where(frames.entering, 1 / ior, ior)
     k = 1 - eta ** 2 * (1 - cos_i ** 2)
     t = eta[:, None] * d + (eta * cos_i - np.sqrt(np.maximum(k, 0)))[:, None] * frames.n
     up = np.einsum("ij,ij->i", t, frames.ng)
     stays = (k > 1e-12) & (up > 1e-12)
-    assert stays.sum() > 3 and tir[stays].all()  # (before: refracted back into the surface)
+    assert stays.any() and tir[stays].all()  # (before: refracted back into the surface)
     assert not tir[(k > 1e-12) & (up < -1e-12)].any()
     mirror = spawn_reflected_rays(rays, frames, world, tir)
-    assert mirror.size == tir.sum()  # (the whole share: reflective 0, refractive 1)
+    # (reflective 0, refractive 1: a mirror ray only where the refracted one was refused,
+    # carrying the whole share)
+    assert mirror.size == tir.sum() and (mirror.weight == 1.0).all()

@@ -255,8 +255,9 @@ def test_rays_leaving_a_csg_solid_start_beyond_a_face_flush_with_theirs(tmp_path
     box's top. Spawned 64 u off it, a mirror ray would start below the planes, and its
     own sweep, which measures by its smaller size, would find their crossings ahead at
     t ≈ the lift (a self-hit); spawned CSG_SPAWN of the size off, it would still do so
-    from far away, and spawned less than 10 CSG_TAU of the reach off, it would start
-    inside the ladder. Every mirror ray meets nothing."""
+    from far away, and spawned 10 CSG_TAU of its reach off or less, it would start
+    inside the ladder (10-12 CSG_TAU of each ray's own reach deep). Every mirror ray
+    meets nothing."""
     size = max(1.0, at)
     lift = 0.5 * CSG_TAU * (size + 2 * away * size)
     text = f"""m = gr.rr_material({{0, 0, 0}}, {{1, 1, 1}}, 10, 1, 0, 1)
