@@ -177,11 +177,10 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
 
 
 # The same walk, inlined where it is called: the shadow kernel's (`shading/lights.py`),
-# whose rays it takes one at a time with first_hit a constant True. Called as a function
-# for each ray there (13 arrays passed, a reference counted on each), it took 8-30% of
-# the shadow stage's time in the scenes measured (docs/bvh-measurements.md, twentieth
-# session). `_trace_kernel` keeps the call: inlined there too, the kernels took twice as
-# long to compile.
+# whose rays it takes one at a time with first_hit a constant True. Inlined, the shadow
+# stage took 8-30% less time in the scenes measured than with a call per ray
+# (docs/bvh-measurements.md, twentieth session). `_trace_kernel` keeps the call: inlined
+# there too, the kernels took twice as long to compile.
 trace_ray_inlined = inline_scalar(trace_ray.py_func)
 
 
