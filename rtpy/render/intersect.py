@@ -178,10 +178,12 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
 
 # The same walk, inlined where it is called: the shadow kernel's (`shading/lights.py`),
 # whose rays it takes one at a time with first_hit a constant True. Inlined, the shadow
-# stage took 8-30% less time in the scenes measured than with a call per ray
-# (docs/bvh-measurements.md, twentieth session). `_trace_kernel` keeps the call: inlined
-# there too, the kernels took twice as long to compile.
-trace_ray_inlined = inline_scalar(trace_ray.py_func)
+# stage took about a third less time on room.lua than with a call per ray, 10-15% less
+# on nonhier and at -s 4, and the same where shadow rays go as packets (macho-cows), for
+# about 30 s more compile time (docs/bvh-measurements.md, twentieth session).
+# `_trace_kernel` keeps the call: inlined there too, the kernels took twice as long to
+# compile. (Without the JIT, trace_ray is the plain function.)
+trace_ray_inlined = inline_scalar(getattr(trace_ray, "py_func", trace_ray))
 
 
 @scalar
