@@ -3,15 +3,12 @@ import math
 
 import mpmath
 import numpy as np
-from hypothesis import example, given, settings
 import pytest
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from rtpy.render.intersect import intersect_closest
 from rtpy.shading.secondary import refract, spawn_reflected_rays, spawn_refracted_rays
-from rtpy.shading.surface import surface_frames
-from rtpy.shading.textures import apply_textures
-from tests.shading.test_surface import LEANING_NORMALS, leaning_normals
+from tests.shading.test_surface import LEANING_NORMALS, frames_of, leaning_normals
 
 U = 2.0 ** -53
 mpmath.mp.dps = 50
@@ -85,14 +82,6 @@ def test_beyond_the_critical_angle_there_is_no_refracted_ray():
         assert not ok
     ok, *_ = refract(math.sin(critical - 1e-9), 0.0, -math.cos(critical - 1e-9), 0.0, 0.0, 1.0, ior)
     assert ok
-
-
-def frames_of(world, rays, textured):
-    hits, _, _ = intersect_closest(rays, world.geometry, True)
-    frames = surface_frames(rays, hits, world, not textured)
-    if textured:
-        apply_textures(hits, frames, world)
-    return frames
 
 
 @pytest.mark.parametrize("surface", LEANING_NORMALS)

@@ -340,12 +340,18 @@ def test_a_leaning_normal_is_tilted_until_its_mirror_ray_clears_the_surface(xs, 
     assert m @ g > 0 and m @ w >= 0
 
 
-def mirror_rays_of(world, rays, textured):
-    """The mirror rays of the hits, with the frames they leave."""
+def frames_of(world, rays, textured):
+    """The surface frames of the rays' closest hits, bump maps applied if `textured`."""
     hits, _, _ = intersect_closest(rays, world.geometry, True)
     frames = surface_frames(rays, hits, world, not textured)
     if textured:
         apply_textures(hits, frames, world)
+    return frames
+
+
+def mirror_rays_of(world, rays, textured):
+    """The mirror rays of the hits, with the frames they leave."""
+    frames = frames_of(world, rays, textured)
     return frames, spawn_reflected_rays(rays, frames, world, np.zeros(frames.size, np.bool_))
 
 
