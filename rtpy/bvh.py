@@ -2499,12 +2499,6 @@ def _scatter_closest(perm, t, tri, nb, nt):
     return t_out, tri_out, nb_out, nt_out
 
 
-def mesh_bounds(packed, mesh_id):
-    """World box (lo (3,), hi (3,)) of mesh `mesh_id` of a PackedMeshes."""
-    b = packed.node_bounds[packed.node_offset[mesh_id]].astype(np.float64)
-    return b[0:3].min(axis=1), b[3:6].max(axis=1)
-
-
 SORT_MIN_BYTES = 8 * 2 ** 20  # 8 MiB; rays at smaller meshes are traced as given (docs/bvh.md, "Ray reordering")
 
 

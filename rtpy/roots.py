@@ -44,7 +44,6 @@ from rtpy.jit import scalar
 
 INF = np.inf
 U = 2.0 ** -53                 # unit roundoff
-SQRT_U = 2.0 ** -26.5
 RESIDUAL_TOL = 16.0 * U        # |p(t)| allowed, relative to sum |c_i| |t|^i (the NUMERICS 9 budget)
 POLISH_STEPS = 2
 FACTOR_TOL = 256.0 * U         # backward error of the quartic's two quadratic factors

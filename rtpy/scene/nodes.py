@@ -9,8 +9,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 SPHERE, BOX, MESH, CYLINDER, CONE, TORUS, PLANE, CSG = 0, 1, 2, 3, 4, 5, 6, 7
-PRIMITIVE_NAMES = {SPHERE: "sphere", BOX: "box", MESH: "mesh", CYLINDER: "cylinder",
-                   CONE: "cone", TORUS: "torus", PLANE: "plane", CSG: "CSG"}
 CSG_OPS = {"u": "union", "i": "intersection", "d": "difference"}
 NO_PARAMS = (0.0, 0.0, 0.0, 0.0)
 
