@@ -3,8 +3,8 @@
 
     python benchmarks/offsets.py [--rays 100000] [--json out.json]
 
-A unit sphere sits at distance D from the world origin (D = 0 .. 1e9). Rays from a
-sphere of radius 3 around it hit it at cosines down to 1e-9 (grazing); each hit spawns
+A unit sphere sits at distance D from the world origin (D = 0 .. 1e9). Rays from 3
+away hit it at cosines log-uniform down to 1e-9 (grazing); each hit spawns
 its reflected ray, the way the renderer does (p = o + t d in world space, the
 geometric normal n = p − centre). Each spawn rule gives the new ray's origin and the
 smallest t it accepts:
@@ -32,6 +32,18 @@ Reported for each D, as a share of the spawned rays:
 Both use rtpy's sphere test (`shapes/sphere.py: sphere_roots`). The rules cost a few
 floating-point operations each, nothing beside a ray's traversal: what a rule costs
 is the geometry it hides, which is the second count. A benchmark, never a test.
+
+The second table does the same for a torus (R = 1, tube r = 0.25, at D as the sphere;
+`--shape` picks one table), whose quartic roots are good to about u of its size
+wherever the hit lies, so that near its hole a hit's error is far above u |p|. The
+rays aim at points of the tube's outer half (within 60° of its outer equator), at
+cosines log-uniform in [1e-9, 1], and only hits there are counted: there the torus is
+convex to second order, so a reflected ray that meets it again within 0.01 of its
+start is a self-hit (a ray leaving the saddle-shaped inner half at a grazing angle
+may truly meet it again at once). The rules are those above but pbrt-v4's (pbrt has
+no torus); "rtpy" is the renderer's own `shading/surface.py: spawn_point`, called on
+the instance's matrices. The coats are tori of tube r + g. Torus test:
+`shapes/torus.py: torus_roots`.
 """
 import argparse
 import json
@@ -40,12 +52,18 @@ import math
 import numpy as np
 from numba import njit
 
+from rtpy.scene.nodes import TORUS
+from rtpy.shading.surface import spawn_point
 from rtpy.shapes.sphere import sphere_roots
+from rtpy.shapes.torus import torus_normal, torus_roots
 
 INF = math.inf
 GAPS = (1e-12, 1e-9, 1e-6, 1e-3)
 DISTANCES = (0.0, 1e3, 1e6, 1e9)
 RULES = ("none", "t > 1e-3", "p + 1e-4 n", "1e-9 |p|", "pbrt-v4", "rtpy")
+TORUS_RULES = (0, 1, 2, 3, 5)  # all but pbrt-v4's
+TUBE = 0.25
+SELF_HIT_REACH = 0.01  # a torus hit this close to the spawned ray's start is a self-hit
 GAMMA5 = 5 * 2.0 ** -53 / (1 - 5 * 2.0 ** -53)
 
 
@@ -121,20 +139,141 @@ def count(rule, o, d, c, gaps, self_hits, lost):
 
 
 def rays(distance, n, rng):
-    """Rays from a sphere of radius 3 around the unit sphere at `distance` (in a
-    direction with no special structure), at cosines log-uniform in [1e-9, 1]."""
+    """Rays from 3 away toward points of the unit sphere at `distance` (in a direction
+    with no special structure), at cosines log-uniform in [1e-9, 1] with its normal
+    there; the sphere's centre c. (Built from the hit: until the twenty-first session
+    the rays aimed past the centre by an impact parameter measured across the wrong
+    line, and met the sphere at cosines of 0.32 and more, never grazing.)"""
     c = distance * np.array([0.6, -0.64, 0.48])
-    u = rng.normal(size=(n, 3))
-    u /= np.linalg.norm(u, axis=1)[:, None]
-    o = c + 3.0 * u
-    # a target at impact parameter b = sqrt(1 - cos²) from the centre, across the ray
-    cos = 10.0 ** rng.uniform(-9, 0, n)
+    normal = rng.normal(size=(n, 3))
+    normal /= np.linalg.norm(normal, axis=1)[:, None]
+    return _aimed(c, c + normal, normal, rng)
+
+
+def _aimed(c, p, normal, rng):
+    """Rays from 3 away that meet the surface points p (normals `normal`) at cosines
+    log-uniform in [1e-9, 1], in a random direction across the normal; and c."""
+    n = len(p)
     side = rng.normal(size=(n, 3))
-    side -= np.einsum("ij,ij->i", side, u)[:, None] * u
+    side -= np.einsum("ij,ij->i", side, normal)[:, None] * normal
     side /= np.linalg.norm(side, axis=1)[:, None]
-    target = c + np.sqrt(1 - cos ** 2)[:, None] * side
-    d = target - o
-    return o, d / np.linalg.norm(d, axis=1)[:, None], c
+    cos = 10.0 ** rng.uniform(-9, 0, n)
+    d = -cos[:, None] * normal + np.sqrt(1 - cos ** 2)[:, None] * side
+    return p - 3.0 * d, d, c
+
+
+@njit(cache=True)
+def torus_spawn(rule, ox, oy, oz, dx, dy, dz, t, c, ofw, wfo, params, vertices, triangles):
+    """`spawn` for the hit at t on the torus at c (its instance matrices ofw and wfo, its
+    tube in params): (origin, direction, smallest t accepted)."""
+    px, py, pz = ox + t * dx, oy + t * dy, oz + t * dz
+    nx, ny, nz = torus_normal(px - c[0], py - c[1], pz - c[2])
+    length = math.sqrt(nx * nx + ny * ny + nz * nz)
+    nx, ny, nz = nx / length, ny / length, nz / length
+    k = 2.0 * (dx * nx + dy * ny + dz * nz)
+    wx, wy, wz = dx - k * nx, dy - k * ny, dz - k * nz
+    t_min = 0.0
+    if rule == 1:
+        t_min = 1e-3
+    elif rule == 2:
+        px, py, pz = px + 1e-4 * nx, py + 1e-4 * ny, pz + 1e-4 * nz
+    elif rule == 3:
+        s = 1e-9 * max(abs(px), abs(py), abs(pz), t)
+        px, py, pz = px + s * nx, py + s * ny, pz + s * nz
+    elif rule == 5:
+        px, py, pz, off = spawn_point(TORUS, 0, ofw, wfo, params, 0, px, py, pz, 0.0, 0.0,
+                                      vertices, triangles, 0, nx, ny, nz, False, 0.0)
+        px, py, pz = px + off * nx, py + off * ny, pz + off * nz
+    return px, py, pz, wx, wy, wz, t_min
+
+
+@njit(cache=True)
+def torus_count(rule, o, d, c, gaps, self_hits, lost, ofw, wfo, params, vertices, triangles):
+    """`count` for the torus at c, over the hits on its tube's outer half."""
+    spawned = 0
+    for r in range(o.shape[0]):
+        # the world-to-object transform of the renderer: a translation by -c
+        n, t0, _, _, _ = torus_roots(o[r, 0] - c[0], o[r, 1] - c[1], o[r, 2] - c[2],
+                                     d[r, 0], d[r, 1], d[r, 2], TUBE, 0.0)
+        if n == 0:
+            continue
+        x = o[r, 0] + t0 * d[r, 0] - c[0]
+        y = o[r, 1] + t0 * d[r, 1] - c[1]
+        if math.hypot(x, y) < 1.0 + 0.5 * TUBE:  # not on the outer half
+            continue
+        spawned += 1
+        qx, qy, qz, wx, wy, wz, t_min = torus_spawn(
+            rule, o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2], t0, c, ofw, wfo,
+            params, vertices, triangles)
+        ux, uy, uz = qx - c[0], qy - c[1], qz - c[2]
+        m, s0, s1, s2, s3 = torus_roots(ux, uy, uz, wx, wy, wz, TUBE, -INF)
+        for k in range(m):
+            s = s0 if k == 0 else (s1 if k == 1 else (s2 if k == 2 else s3))
+            if t_min < s < SELF_HIT_REACH:
+                self_hits[0] += 1
+                break
+        for g in range(gaps.size):
+            tube = TUBE + gaps[g]
+            # from inside the coat the ray leaves it at its first crossing ahead
+            rho = math.hypot(ux, uy)
+            inside = math.hypot(rho - 1.0, uz) < tube
+            m, s0, _, _, _ = torus_roots(ux, uy, uz, wx, wy, wz, tube, 0.0)
+            if not (inside and m > 0 and s0 > t_min):
+                lost[g] += 1
+    return spawned
+
+
+def torus_rays(distance, n, rng):
+    """`rays` for the torus at `distance`, toward points of the outer half of its tube
+    (within 60° of the outer equator)."""
+    c = distance * np.array([0.6, -0.64, 0.48])
+    phi = rng.uniform(0, 2 * np.pi, n)
+    theta = rng.uniform(-np.pi / 3, np.pi / 3, n)  # around the tube, 0 at the outer equator
+    radial = np.stack([np.cos(phi), np.sin(phi), np.zeros(n)], axis=1)
+    normal = np.cos(theta)[:, None] * radial + np.sin(theta)[:, None] * [0.0, 0.0, 1.0]
+    return _aimed(c, c + radial + TUBE * normal, normal, rng)
+
+
+def torus_instance(c):
+    """The matrices and parameters `spawn_point` reads for the torus at c (R = 1)."""
+    ofw = np.zeros((1, 3, 4))
+    wfo = np.zeros((1, 3, 4))
+    for a in range(3):
+        ofw[0, a, a] = wfo[0, a, a] = 1.0
+    ofw[0, :, 3] = -c
+    wfo[0, :, 3] = c
+    return ofw, wfo, np.array([[TUBE, 0.0]]), np.zeros((1, 3)), np.zeros((1, 3), np.int32)
+
+
+def table(shape, rays_per_distance, rng, gaps):
+    """The rows of one shape's table, printed as they come."""
+    rows = []
+    print(f"{shape}: {rays_per_distance:,} rays per distance; shares of the reflected rays spawned")
+    print(f"{'D':>6}  {'rule':12} {'self-hits':>10}  " + "  ".join(
+        f"{'lost g=' + format(g, '.0e'):>12}" for g in GAPS))
+    for distance in DISTANCES:
+        if shape == "sphere":
+            o, d, c = rays(distance, rays_per_distance, rng)
+            rules = range(len(RULES))
+        else:
+            o, d, c = torus_rays(distance, rays_per_distance, rng)
+            instance = torus_instance(c)
+            rules = TORUS_RULES
+        for rule in rules:
+            name = RULES[rule]
+            self_hits = np.zeros(1, np.int64)
+            lost = np.zeros(len(GAPS), np.int64)
+            if shape == "sphere":
+                n = count(rule, o, d, c, gaps, self_hits, lost)
+            else:
+                n = torus_count(rule, o, d, c, gaps, self_hits, lost, *instance)
+            row = {"shape": shape, "distance": distance, "rule": name, "spawned": n,
+                   "self_hits": self_hits[0] / n,
+                   "lost": {f"{g:g}": lost[k] / n for k, g in enumerate(GAPS)}}
+            rows.append(row)
+            print(f"{distance:6.0e}  {name:12} {100 * row['self_hits']:9.3f}%  " + "  ".join(
+                f"{100 * lost[k] / n:11.3f}%" for k in range(len(GAPS))), flush=True)
+    return rows
 
 
 def main():
@@ -142,28 +281,17 @@ def main():
     ap.add_argument("--rays", type=int, default=100_000)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--json", metavar="PATH")
+    ap.add_argument("--shape", choices=("sphere", "torus", "all"), default="all")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
     gaps = np.array(GAPS)
-    table = []
-    print(f"{args.rays:,} rays per distance; shares of the reflected rays spawned")
-    print(f"{'D':>6}  {'rule':12} {'self-hits':>10}  " + "  ".join(
-        f"{'lost g=' + format(g, '.0e'):>12}" for g in GAPS))
-    for distance in DISTANCES:
-        o, d, c = rays(distance, args.rays, rng)
-        for rule, name in enumerate(RULES):
-            self_hits = np.zeros(1, np.int64)
-            lost = np.zeros(len(GAPS), np.int64)
-            n = count(rule, o, d, c, gaps, self_hits, lost)
-            row = {"distance": distance, "rule": name, "spawned": n,
-                   "self_hits": self_hits[0] / n,
-                   "lost": {f"{g:g}": lost[k] / n for k, g in enumerate(GAPS)}}
-            table.append(row)
-            print(f"{distance:6.0e}  {name:12} {100 * row['self_hits']:9.3f}%  " + "  ".join(
-                f"{100 * lost[k] / n:11.3f}%" for k in range(len(GAPS))), flush=True)
+    rows = []
+    for shape in ("sphere", "torus"):
+        if args.shape in (shape, "all"):
+            rows += table(shape, args.rays, rng, gaps)
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"rays": args.rays, "seed": args.seed, "rows": table}, f, indent=2)
+            json.dump({"rays": args.rays, "seed": args.seed, "rows": rows}, f, indent=2)
 
 
 if __name__ == "__main__":
