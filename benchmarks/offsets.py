@@ -50,8 +50,9 @@ import json
 import math
 
 import numpy as np
-from numba import njit
 
+# rtpy's decorator: its cache is stamped with rtpy's sources, never stale after an edit
+from rtpy.jit import scalar
 from rtpy.scene.nodes import TORUS
 from rtpy.shading.surface import spawn_point
 from rtpy.shapes.sphere import sphere_roots
@@ -67,7 +68,7 @@ SELF_HIT_REACH = 0.01  # a torus hit this close to the spawned ray's start is a 
 GAMMA5 = 5 * 2.0 ** -53 / (1 - 5 * 2.0 ** -53)
 
 
-@njit(cache=True)
+@scalar
 def _away(x, direction):
     """The next float after x in the direction of `direction`'s sign (x itself at 0)."""
     if direction > 0.0:
@@ -77,7 +78,7 @@ def _away(x, direction):
     return x
 
 
-@njit(cache=True)
+@scalar
 def spawn(rule, ox, oy, oz, dx, dy, dz, t, cx, cy, cz):
     """The spawned reflected ray of the hit at t of the ray o + t d on the unit sphere
     at c: (origin, direction, smallest t accepted)."""
@@ -110,7 +111,7 @@ def spawn(rule, ox, oy, oz, dx, dy, dz, t, cx, cy, cz):
     return px, py, pz, wx, wy, wz, t_min
 
 
-@njit(cache=True)
+@scalar
 def count(rule, o, d, c, gaps, self_hits, lost):
     """Over the rays o + t d at the unit sphere at c: self-hits of their reflected
     rays, and for each gap the rays that miss the shell of radius 1 + gap."""
@@ -162,7 +163,7 @@ def _aimed(c, p, normal, rng):
     return p - 3.0 * d, d, c
 
 
-@njit(cache=True)
+@scalar
 def torus_spawn(rule, ox, oy, oz, dx, dy, dz, t, c, ofw, wfo, params, vertices, triangles):
     """`spawn` for the hit at t on the torus at c (its instance matrices ofw and wfo, its
     tube in params): (origin, direction, smallest t accepted)."""
@@ -187,7 +188,7 @@ def torus_spawn(rule, ox, oy, oz, dx, dy, dz, t, c, ofw, wfo, params, vertices, 
     return px, py, pz, wx, wy, wz, t_min
 
 
-@njit(cache=True)
+@scalar
 def torus_count(rule, o, d, c, gaps, self_hits, lost, ofw, wfo, params, vertices, triangles):
     """`count` for the torus at c, over the hits on its tube's outer half."""
     spawned = 0

@@ -18,8 +18,9 @@ import time
 
 import mpmath
 import numpy as np
-from numba import njit
 
+# rtpy's decorator: its cache is stamped with rtpy's sources, never stale after an edit
+from rtpy.jit import scalar
 from rtpy.roots import solve_quartic, solve_quartic_in_interval
 from rtpy.shapes.torus import torus_roots
 
@@ -27,7 +28,7 @@ R_TUBE = 0.25
 U = 2.0 ** -53
 
 
-@njit(cache=True)
+@scalar
 def unshifted(ox, oy, oz, dx, dy, dz, r, polish):
     """The textbook coefficients (NUMERICS §2) from the ray's own origin, unit d."""
     k = ox * ox + oy * oy + oz * oz - 1.0 - r * r
@@ -39,7 +40,7 @@ def unshifted(ox, oy, oz, dx, dy, dz, r, polish):
     return solve_quartic(1.0, c3, c2, c1, c0)
 
 
-@njit(cache=True)
+@scalar
 def run(method, o, d, out):
     for i in range(o.shape[0]):
         if method == 0:

@@ -7,7 +7,9 @@ of NUMERICS.md §1:
   * the discriminant as a·(1 - l)(1 + l), l = |f - (f·d/a) d| the distance of
     the line from the centre (Hearn–Baker), accurate for small, far spheres;
   * q = -(b + copysign(√Δ, b)), t0 = q/a, t1 = c/q, accurate when the origin
-    is near the surface (spawned rays, huge spheres).
+    is near the surface (spawned rays, huge spheres); t1 kept within √Δ (and its
+    rounding) of the line's nearest point, where c/q is not (an origin on the
+    surface within rounding, a direction within rounding of tangent).
 """
 import math
 
@@ -15,6 +17,7 @@ from ..jit import scalar
 from .direction import unit
 
 INF = math.inf
+SQRT_U = 2.0 ** -26.5  # √u, u the unit roundoff
 
 
 @scalar
@@ -37,7 +40,14 @@ def sphere_roots(ox, oy, oz, dx, dy, dz):
     q = -(b + math.copysign(math.sqrt(disc), b))
     if q == 0.0:  # origin at the centre's tangent point with b = 0 and c = 0
         return 0.0, 0.0
-    t0, t1 = q / a / length, c / q / length
+    t0 = q / a
+    # both roots lie within √disc of the line's nearest point -b/a; c/q is noise where
+    # c is below its own rounding and q as small (a line from the surface within
+    # rounding of tangent: a root anywhere, 0.1 to 9 measured), so it is kept to that
+    # interval, widened by the error of √disc (√(2 u l) near 0) and of b
+    reach = math.sqrt(disc) + 4.0 * SQRT_U * (abs(b) + l + 1.0)
+    t1 = min(max(c / q, -s - reach), -s + reach)
+    t0, t1 = t0 / length, t1 / length
     if t0 > t1:
         t0, t1 = t1, t0
     return t0, t1

@@ -60,6 +60,28 @@ def test_ray_aimed_at_a_point_hits_it_and_lies_on_the_sphere(u, v, log_cos, phi,
     assert n == 2 and abs(t0 - ref[0]) <= tol and abs(t1 - ref[1]) <= tol
 
 
+@SETTINGS
+@given(u=st.floats(0, 1), v=st.floats(0.001, 0.999), log_cos=st.floats(-20, -10),
+       sign=st.sampled_from([-1.0, 0.0, 1.0]), phi=st.floats(0, 2 * math.pi))
+@example(u=0.1, v=0.3, log_cos=-16.0, sign=1.0, phi=1.0)
+def test_a_line_from_the_surface_within_rounding_of_tangent_meets_it_only_there(
+        u, v, log_cos, sign, phi):
+    """An origin on the sphere to rounding and a direction tangent to rounding: the
+    line's roots lie within about sqrt(u) of its start (mpmath, on the exact doubles).
+    c/q alone put one anywhere (0.1 to 9), a self-hit for a ray spawned there with
+    no offset (benchmarks/offsets.py, t > 1e-3 at D = 0)."""
+    p = parametric(u, v)
+    d = incoming(p, -sign * 10.0 ** log_cos, phi)  # sign > 0: leaving the sphere
+    om, dm = [mpmath.mpf(x) for x in p], [mpmath.mpf(x) for x in d]
+    a = sum(x * x for x in dm)
+    b = sum(om[i] * dm[i] for i in range(3))
+    disc = b * b - a * (sum(x * x for x in om) - 1)
+    reach = float((abs(b) + mpmath.sqrt(max(disc, 0))) / a)  # every true root within it
+    n, t0, t1, *_ = sphere_hits(*p, *d)
+    for t in (t0, t1)[:n]:
+        assert abs(t) <= reach + 1e-7, (t, reach)
+
+
 def test_spawned_rays_never_rehit():
     rng = np.random.default_rng(10)
     self_hits = cases = 0
