@@ -153,6 +153,7 @@ def _render(args) -> int:
     jobs = load_scene(args.scene, era=args.era, echo=echo)
     from . import jit  # numba, after the scene loaded: a broken scene fails fast
 
+    from .render.film import check_writable
     from .render.loop import output_path, render
     from .render.options import RenderOptions
     from .render.progress import Progress
@@ -161,8 +162,10 @@ def _render(args) -> int:
     options = RenderOptions(antialias=args.a, depth=args.d, shadow_grid=args.s,
                             partial_writes=not args.f, use_bounds=not args.n, smooth=args.p,
                             size=args.size, output=args.output, quiet=args.quiet)
-    for index, job in enumerate(jobs):
-        path = output_path(job, options, index)
+    paths = [output_path(job, options, index) for index, job in enumerate(jobs)]
+    for path in paths:  # (before any render: a path that cannot be written fails now)
+        check_writable(path)
+    for job, path in zip(jobs, paths):
         width, height = options.size or (job.width, job.height)
         echo(f"Rendering {job.scene_file} -> {path} ({width}x{height})")
         echo(f"Transform order: {describe(job.era)}: {job.era_reason}")

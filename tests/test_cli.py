@@ -221,6 +221,40 @@ def test_failed_scene_leaves_existing_png_untouched(tmp_path, where):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.png", "scene.lua"]
 
 
+@pytest.mark.parametrize("output, said", [
+    ("folder", "cannot write the image to folder: it is a folder, not a file"),
+    ("a-file/out.png", "cannot write the image to a-file/out.png: a-file is a file, not a folder"),
+])
+def test_an_image_that_cannot_be_written_fails_before_the_render(tmp_path, output, said):
+    """Said at once and plainly: before, after the whole render (with -f), naming the
+    temporary file ("[Errno 21] Is a directory: '.folder.x.tmp' -> 'folder'") or the
+    wrong thing ("[Errno 17] File exists: 'a-file'")."""
+    (tmp_path / "folder").mkdir()
+    (tmp_path / "a-file").write_text("not a folder")
+    path = write_scene(tmp_path, SPHERE_SCENE)
+    code, out, err = run_cli("render", path, "-f", "-o", output)
+    assert (code, err) == (1, f"rtpy: error: {said}\n")
+    assert "Rendering" not in out
+
+
+@pytest.mark.parametrize("name", ["absolute", "../elsewhere.png"])
+def test_a_scene_writes_no_image_outside_the_current_folder(tmp_path, monkeypatch, name):
+    """The image name a scene gives gr.render stays inside the current folder (a
+    scene could otherwise replace any file the user may write); -o still goes
+    anywhere."""
+    elsewhere = tmp_path / "elsewhere.png"
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    text = SPHERE_SCENE.replace("'out.png'", repr(str(elsewhere) if name == "absolute" else name))
+    path = write_scene(work, text)
+    code, out, err = run_cli("render", path, "-f")
+    assert code == 1 and "outside the current folder; give -o PATH to write it there" in err, err
+    assert not elsewhere.exists()
+    code, _, err = run_cli("render", path, "--size", "4x4", "-f", "-o", elsewhere)
+    assert code == 0 and elsewhere.is_file(), err
+
+
 # -- a working scene (the only renders in this file: 8x8) -------------------------------
 
 def test_good_scene_renders_and_reports_the_era(tmp_path):

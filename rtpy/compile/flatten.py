@@ -22,7 +22,7 @@ from ..scene.nodes import CSG, NO_PARAMS, Material, Node
 from ..scene.transforms import compose
 
 DEFAULT_MATERIAL = Material((0.5, 0.5, 0.5), (0.0, 0.0, 0.0), 0.0)
-MAX_DEPTH = 256  # a cycle (a node added under itself) would recurse forever
+MAX_DEPTH = 400  # levels of nodes below the root (each one or two Python calls of the walk)
 
 
 class GraphError(ValueError):
@@ -35,8 +35,21 @@ class CycleError(GraphError):
 
 def flatten(root: Node, era: str) -> list[Instance]:
     out: list[Instance] = []
-    _walk(root, np.eye(4), None, _Context(era), out, 0)
+    _walk(root, np.eye(4), None, _Context(era), out, ())
     return out
+
+
+def _enter(node: Node, path: tuple, operand: bool) -> tuple:
+    """The path from the root down to node (the nodes above it, then it), or a
+    GraphError if node is already on it (a cycle) or it is too deep to walk."""
+    if any(above is node for above in path):
+        how = "ancestor or operand (a cycle in add_child or gr.csg)" if operand else (
+            "ancestor (a cycle in add_child)")
+        raise CycleError(f"node '{node.name}' is its own {how}")
+    if len(path) >= MAX_DEPTH:
+        raise GraphError(f"node '{node.name}' is {len(path)} levels below the root; "
+                         f"rtpy walks at most {MAX_DEPTH}")
+    return path + (node,)
 
 
 class _Context:
@@ -56,49 +69,59 @@ class _Context:
         return self.copies[material]
 
 
-def _walk(node: Node, parent: np.ndarray, material, ctx: _Context, out, depth):
-    if depth > MAX_DEPTH:
-        raise CycleError(f"node '{node.name}' is its own ancestor (a cycle in add_child)")
-    m = parent @ compose(node.ops, ctx.era)
+def _matrix(node: Node, parent: np.ndarray, era: str) -> np.ndarray:
+    """The world matrix of node under parent: its transforms composed onto parent's,
+    or a GraphError if that overflows (a scale of 1e200 twice, say: the node would
+    vanish from the picture unsaid)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        m = parent @ compose(node.ops, era)
+        whole = m @ node.primitive_matrix
+    if not (np.isfinite(m).all() and np.isfinite(whole).all()):
+        raise GraphError(f"node '{node.name}': its transforms overflow (a matrix entry "
+                         f"beyond ±1.8e308)")
+    return m
+
+
+def _walk(node: Node, parent: np.ndarray, material, ctx: _Context, out, path):
+    path = _enter(node, path, operand=False)
+    m = _matrix(node, parent, ctx.era)
     material = ctx.own(node.material) or material
     if node.primitive == CSG:
         out.append(Instance(node.name, CSG, m, material or DEFAULT_MATERIAL, None, NO_PARAMS,
-                            csg=_csg_tree(node, m, material, ctx, False, None, depth, m),
+                            csg=_csg_tree(node, m, material, ctx, False, None, path, m),
                             world_from_local=m))
     elif node.is_geometry:
         out.append(Instance(node.name, node.primitive, m @ node.primitive_matrix,
                             material or DEFAULT_MATERIAL, node.mesh, node.params,
                             world_from_local=m))
     for child in node.children:
-        _walk(child, m, material, ctx, out, depth + 1)
+        _walk(child, m, material, ctx, out, path)
 
 
-def _csg_tree(node: Node, m, material, ctx, inside_out, owner, depth, frame) -> CsgTree:
+def _csg_tree(node: Node, m, material, ctx, inside_out, owner, path, frame) -> CsgTree:
     """The tree of CSG node `node`, whose world matrix (its own transforms included)
     is m. inside_out: it is subtracted an odd number of times; owner: the material
     its faces show, when a difference above gave them a's; frame: the whole solid's
-    world_from_local."""
+    world_from_local; path: the nodes from the root down to it."""
     a, b = node.operands
     b_owner = owner
     if node.csg_op == "d" and owner is None:
         b_owner = _first_material(a, material, ctx)
     return CsgTree(node.csg_op,
-                   _operand(a, m, material, ctx, inside_out, owner, depth + 1, frame),
+                   _operand(a, m, material, ctx, inside_out, owner, path, frame),
                    _operand(b, m, material, ctx, inside_out ^ (node.csg_op == "d"), b_owner,
-                            depth + 1, frame))
+                            path, frame))
 
 
-def _operand(node: Node, parent, material, ctx, inside_out, owner, depth, frame):
-    if depth > MAX_DEPTH:
-        raise CycleError(f"node '{node.name}' is its own ancestor or operand (a cycle in "
-                         f"add_child or gr.csg)")
+def _operand(node: Node, parent, material, ctx, inside_out, owner, path, frame):
+    path = _enter(node, path, operand=True)
     if node.children:
         raise GraphError(f"CSG operand '{node.name}' has children (add_child); an operand "
                          f"is one primitive or CSG node, so put the children elsewhere")
-    m = parent @ compose(node.ops, ctx.era)
+    m = _matrix(node, parent, ctx.era)
     material = ctx.own(node.material) or material
     if node.primitive == CSG:
-        return _csg_tree(node, m, material, ctx, inside_out, owner, depth, frame)
+        return _csg_tree(node, m, material, ctx, inside_out, owner, path, frame)
     return Instance(node.name, node.primitive, m @ node.primitive_matrix,
                     owner or material or DEFAULT_MATERIAL, None, node.params,
                     inside_out=inside_out, world_from_local=frame)

@@ -20,6 +20,8 @@ from . import args as a
 from .args import ArgError
 from .sandbox import Sandbox
 
+IOR_RANGE = (1e-3, 1e3)  # the refractive indices rr_material takes (glass 1.5, diamond 2.4)
+
 
 class GrApi:
     """The Python side of gr for one scene run; collects render jobs."""
@@ -308,7 +310,10 @@ class GrApi:
         shininess = a.non_negative(args[2], a.label(3, "shininess"))
         reflective = a.fraction(args[3], a.label(4, "reflective"))
         refractive = a.fraction(args[4], a.label(5, "refractive"))
-        ior = a.positive(args[5], a.label(6, "ior"))
+        ior = a.number(args[5], a.label(6, "ior"))
+        if not IOR_RANGE[0] <= ior <= IOR_RANGE[1]:  # (beyond, Snell's law overflows: NaN pixels)
+            raise ArgError(f"{a.label(6, 'ior')} must be from {IOR_RANGE[0]:g} to "
+                           f"{IOR_RANGE[1]:g}, got {a.describe(args[5])}")
         return "material", Material(kd, ks, shininess, reflective, refractive, ior)
 
     def planelight(self, where, *args):
@@ -316,8 +321,12 @@ class GrApi:
         p1, p2, p3 = (a.vec3(args[i], a.label(i + 1, f"p{i + 1}")) for i in range(3))
         colour = a.vec3(args[3], a.label(4, "colour"))
         falloff = self._falloff(args[4], a.label(5, "falloff {c0, c1, c2}"))
-        e1, e2 = np.subtract(p2, p1), np.subtract(p3, p1)
-        if not np.linalg.norm(np.cross(e1, e2)) > 0:
+        with np.errstate(over="ignore", invalid="ignore"):
+            e1, e2 = np.subtract(p2, p1), np.subtract(p3, p1)
+            area = np.linalg.norm(np.cross(e1, e2))
+        if not np.isfinite(area):
+            raise ArgError("p1, p2 and p3 are too far apart: the light's area overflows")
+        if not area > 0:
             raise ArgError("p1, p2 and p3 must span a parallelogram (they are collinear)")
         return "light", PlaneLight(p1, p2, p3, colour, falloff)
 

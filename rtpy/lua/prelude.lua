@@ -3,7 +3,7 @@
 -- needs (gr, safe standard libraries, old-Lua names, require and io.open of files
 -- beside the scene). The real os, io, debug, package and load stay out of reach.
 local host = ...
-local real_load, getinfo = load, debug.getinfo
+local real_load, getinfo, sethook = load, debug.getinfo, debug.sethook
 local select, error, setmetatable, type = select, error, setmetatable, type
 
 -- A chunk's file name in full (short_src cuts long paths to "...tail").
@@ -171,14 +171,19 @@ env.loadstring = function(chunk, name) return real_load(chunk, name, "t", env) e
 env.load = function(chunk, name, mode, e) return real_load(chunk, name, "t", e or env) end
 
 -- require('name') runs name.lua from the scene's folder, once.
-local loaded = {}
+local loaded, loading = {}, {}
 env.require = function(name)
   if type(name) ~= "string" then error("require: the module name must be a string", 2) end
+  if loaded[name] == loading then
+    error("require('" .. name .. "'): '" .. name .. "' is still loading (modules that "
+          .. "require each other, or a module that requires itself)", 2)
+  end
   if loaded[name] ~= nil then return loaded[name] end
   local source, chunkname = host.read_module(name)
   if source == nil then error(chunkname, 2) end
   local chunk, message = real_load(source, chunkname, "t", env)
   if chunk == nil then error(message, 0) end
+  loaded[name] = loading
   local result = chunk(name)
   if result == nil then result = true end
   loaded[name] = result
@@ -200,15 +205,29 @@ end
 
 -- An error raised by Python (not by a gr check, which are Lua strings with the
 -- line already) carries no position: note where the scene was so Python can say.
+-- A scene's error(value) of another kind (a table, nil, a number) has none either:
+-- it becomes a message with the line, as Lua's own interpreter words it.
 local function locate(e)
-  if type(e) ~= "string" then host.note_where(scene_line(2)) end
-  return e
+  local kind = type(e)
+  if kind == "string" then return e end
+  if kind == "userdata" then  -- a Python exception
+    host.note_where(scene_line(2))
+    return e
+  end
+  local meta = getmetatable(e)
+  local text = (kind == "number" or (meta and meta.__tostring)) and tostring(e)
+               or ("error object is a " .. kind .. " value")
+  return (scene_line(2) or "?") .. ": " .. text
 end
 
--- Run the scene itself: syntax errors come back as (nil, message).
+-- Run the scene itself: syntax errors come back as (nil, message). Every million
+-- instructions it calls host.tick, where Python can deliver a Ctrl-C to a scene
+-- that loops without calling Python (Lua itself never looks).
 local function run(source, chunkname)
   local chunk, message = real_load(source, chunkname, "t", env)
   if chunk == nil then error(message, 0) end
+  local tick = host.tick
+  sethook(function() tick() end, "", 1000000)
   local ok, e = xpcall(chunk, locate)
   if not ok then error(e, 0) end
 end

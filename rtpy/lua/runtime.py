@@ -4,6 +4,9 @@ The script sees only the environment prelude.lua builds. Every gr call goes
 through a Lua wrapper that turns a failed check into `error(message, level)` so
 that Lua itself prefixes the script's file and line.
 """
+import signal
+import threading
+from contextlib import contextmanager
 from importlib import resources
 from pathlib import Path
 
@@ -40,7 +43,8 @@ def load_scene(path: str | Path, era: str | None = None, echo=print) -> list[Ren
     prelude = resources.files("rtpy.lua").joinpath("prelude.lua").read_text()
     run = lua.execute(prelude, host)
     try:
-        run(_source(path), "@" + str(path))
+        with _interruptible(host):
+            run(_source(path), "@" + str(path))
     except lupa.LuaError as e:
         raise SceneError(_full_names(_first_line(e), chunks)) from None
     except Exception as e:  # e.g. the attribute filter, or calling a Python object
@@ -49,6 +53,36 @@ def load_scene(path: str | Path, era: str | None = None, echo=print) -> list[Ren
     if not api.jobs:
         raise SceneError(f"{path}: the scene never calls gr.render, so there is nothing to render")
     return api.jobs
+
+
+@contextmanager
+def _interruptible(host):
+    """While the scene runs, a Ctrl-C raises KeyboardInterrupt at the next call into
+    Python, the prelude's tick among them, and at every call after it: a scene that
+    catches the first with pcall in a loop still stops. (Only the main thread may
+    handle signals; elsewhere the tick does nothing.)"""
+    interrupted = []
+
+    def tick():
+        if interrupted:
+            raise KeyboardInterrupt
+
+    host.tick = tick
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGINT)
+
+    def on_interrupt(signum, frame):
+        interrupted.append(signum)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, on_interrupt)
+    try:
+        yield
+    finally:
+        if previous is not None:  # (None: a handler not set from Python, left alone)
+            signal.signal(signal.SIGINT, previous)
 
 
 def _host(lua, api: GrApi, sandbox: Sandbox, echo, where: list, chunks: list):

@@ -107,6 +107,31 @@ def replace_atomically(path: str | Path, write: Callable[[BinaryIO], object]) ->
         raise
 
 
+def check_writable(path: str | Path) -> None:
+    """Fail now, before a render, with what is wrong (OSError), where
+    `replace_atomically` would fail only after it, naming its temporary file: a name
+    that is a folder, a folder on the way that is a file, a folder where no file can be
+    made. Makes the folders on the way, as `replace_atomically` would."""
+    path = Path(path)
+    if "\0" in str(path):
+        raise OSError(f"cannot write the image {str(path)!r}: its name holds a NUL character")
+    if path.name in ("", ".", "..") or path.is_dir():
+        raise IsADirectoryError(f"cannot write the image to {path}: it is a folder, not a file")
+    for folder in (path.parent, *path.parent.parents):  # the nearest one that exists
+        if folder.exists():
+            if not folder.is_dir():
+                raise NotADirectoryError(f"cannot write the image to {path}: {folder} is a "
+                                         f"file, not a folder")
+            break
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as e:
+        raise OSError(f"cannot write the image to {path}: {e.strerror or e}") from None
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)

@@ -39,8 +39,16 @@ BANDS = 20
 
 
 def output_path(job: RenderJob, options: RenderOptions, index: int = 0) -> Path:
+    """Where job's image goes: -o (with _2, _3 ... for a scene's later renders), else
+    the name the scene gave gr.render, which must stay inside the current folder (a
+    scene writes no file elsewhere: docs/lua-api.md). PermissionError if it does not."""
     if options.output is None:
-        return Path(job.output)
+        path = Path(job.output)
+        if path.is_absolute() or not Path.cwd().joinpath(path).resolve().is_relative_to(
+                Path.cwd().resolve()):
+            raise PermissionError(f"{job.scene_file}: gr.render names the image {job.output!r}, "
+                             f"outside the current folder; give -o PATH to write it there")
+        return path
     path = Path(options.output)
     return path if index == 0 else path.with_name(f"{path.stem}_{index + 1}{path.suffix}")
 

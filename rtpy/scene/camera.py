@@ -17,10 +17,13 @@ class Camera:
     def look(eye, view, up, fov_degrees: float) -> "Camera":
         """Build the frame; `view` is a direction, not a point. Raises ValueError."""
         view, up = np.asarray(view, float), np.asarray(up, float)
-        if not np.linalg.norm(view) > 0:
+        if not np.abs(view).max() > 0:
             raise ValueError("the view direction has zero length")
-        if not np.linalg.norm(up) > 0:
+        if not np.abs(up).max() > 0:
             raise ValueError("the up vector has zero length")
+        # each over its largest coordinate first, so that no norm below overflows
+        # ({0, 1e308, -1e308}) or underflows ({0, 0, -1e-320})
+        view, up = view / np.abs(view).max(), up / np.abs(up).max()
         forward = view / np.linalg.norm(view)
         right = np.cross(forward, up)
         if not np.linalg.norm(right) > 1e-12 * np.linalg.norm(up):

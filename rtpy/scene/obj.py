@@ -40,7 +40,7 @@ def _read_plain(text: str) -> MeshData | None:
     skipped as `_read_lines` skips it. The numbers are converted by numpy in one call
     per kind instead of line by line (the cow, 5 804 triangles: 12 ms against 43).
     None for any other file (normals, texture coordinates, other face forms, polygons, an index out of
-    range, a malformed number), which `_read_lines` reads, or reports with its line
+    range, a malformed or infinite number), which `_read_lines` reads, or reports with its line
     number; a face of another form ends the scan at once."""
     coords, corners = [], []
     for line in text.split("\n"):
@@ -65,7 +65,8 @@ def _read_plain(text: str) -> MeshData | None:
         index = np.array(corners, dtype=np.int64)
     except (ValueError, OverflowError):
         return None
-    if vertices.shape[1:] != (3,) or index.min() < 1 or index.max() > len(vertices):
+    if (vertices.shape[1:] != (3,) or index.min() < 1 or index.max() > len(vertices)
+            or not np.isfinite(vertices).all()):
         return None
     return MeshData(vertices, (index - 1).astype(np.int32))
 
@@ -127,7 +128,10 @@ def _read_lines(path: Path, text: str) -> MeshData:
 def _coords(words: list[str], n: int) -> list[float]:
     if len(words) < n + 1:
         raise ValueError(f"expected {n} numbers after {words[0]!r}, got {len(words) - 1}")
-    return [float(w) for w in words[1:n + 1]]
+    coords = [float(w) for w in words[1:n + 1]]
+    if not all(math.isfinite(c) for c in coords):  # (a NaN vertex would silently vanish)
+        raise ValueError("coordinates must be finite numbers")
+    return coords
 
 
 def _texture_coordinates(words: list[str]) -> list[float]:

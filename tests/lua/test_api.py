@@ -167,6 +167,38 @@ def test_render_up_parallel_to_view_is_refused(tmp_path):
     assert error(tmp_path, text) == "1: gr.render: the up vector is parallel to the view direction"
 
 
+@pytest.mark.parametrize("view", ["{0, 1e308, -1e308}", "{0, 0, -1e-320}"])
+def test_render_view_directions_near_the_ends_of_the_doubles(tmp_path, view):
+    """A direction is a direction however long: each vector is divided by its largest
+    coordinate before its norm, which overflowed (a wrong 'parallel' error) or
+    underflowed ('zero length')."""
+    job = job_of(tmp_path, "root = gr.node('root')\n",
+                 camera=f"{{0, 0, 5}}, {view}, {{0, 1, 0}}, 50, {{0, 0, 0}}, {{}}")
+    expected = np.array([0, 1, -1]) / math.sqrt(2) if "308" in view else np.array([0, 0, -1])
+    np.testing.assert_allclose(job.camera.forward, expected, atol=1e-15)
+
+
+@pytest.mark.parametrize("body, said", [
+    ("m = gr.rr_material({0, 0, 0}, {1, 1, 1}, 10, 0, 1, 1e300)\n",
+     "1: gr.rr_material: argument 6 (ior) must be from 0.001 to 1000, got 1e+300"),
+    ("m = gr.rr_material({0, 0, 0}, {1, 1, 1}, 10, 0, 1, 1e-4)\n",
+     "1: gr.rr_material: argument 6 (ior) must be from 0.001 to 1000, got 0.0001"),
+    ("l = gr.planelight({0, 5, 0}, {1e308, 5, 0}, {0, 5, 1e308}, {1, 1, 1}, {1, 0, 0})\n",
+     "1: gr.planelight: p1, p2 and p3 are too far apart: the light's area overflows"),
+    ("l = gr.planelight({0, 5, 0}, {1, 5, 0}, {2, 5, 0}, {1, 1, 1}, {1, 0, 0})\n",
+     "1: gr.planelight: p1, p2 and p3 must span a parallelogram (they are collinear)"),
+    ("root = gr.node('root')\ns = gr.nh_sphere('s', {0, 0, 0}, 1)\nroot:add_child(s)\n"
+     "s:scale(1e200, 1e200, 1e200)\ns:scale(1e200, 1e200, 1e200)\n"
+     "gr.render(root, 'o.png', 8, 8, {0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 50, {0, 0, 0}, {})\n",
+     "6: gr.render: node 's': its transforms overflow (a matrix entry beyond ±1.8e308)"),
+])
+def test_values_that_overflow_the_doubles_are_refused(tmp_path, body, said):
+    """Each of these was taken: numpy warned on stderr, and the picture lost the
+    sphere, or had NaN pixels (an ior of 1e300), or the light."""
+    with np.errstate(all="raise"):  # (and no numpy warning on the way)
+        assert error(tmp_path, body) == said
+
+
 @pytest.mark.parametrize("fov", ["0", "180", "-5"])
 def test_render_fov_out_of_range_is_refused(tmp_path, fov):
     text = f"gr.render(gr.node('r'), 'o.png', 8, 8, {{0, 0, 5}}, {{0, 0, -1}}, {{0, 1, 0}}, {fov}, {{0, 0, 0}}, {{}})\n"

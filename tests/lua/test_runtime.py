@@ -1,4 +1,9 @@
 """load_scene: running a script, collecting its jobs, and error messages with file and line."""
+import signal
+import subprocess
+import sys
+import time
+
 import pytest
 
 from rtpy.lua.runtime import SceneError, load_scene
@@ -50,6 +55,48 @@ def test_scene_error_call_is_reported(tmp_path):
     assert message == f"{tmp_path / 'scene.lua'}:1: my own mistake"
 
 
+@pytest.mark.parametrize("value, said", [
+    ("{code = 1}", "error object is a table value"),
+    ("nil", "error object is a nil value"),
+    ("42", "42"),
+    ("setmetatable({}, {__tostring = function() return 'my own mistake' end})",
+     "my own mistake"),
+])
+def test_scene_error_of_a_value_that_is_not_a_string_names_the_line(tmp_path, value, said):
+    """Lua adds no position to such a value; it is worded as Lua's own interpreter
+    does, after the scene's line (before: 'unknown Lua error', 'stack traceback:')."""
+    message = scene_error(tmp_path, f"local x = 1\nerror({value})\n")
+    assert message == f"{tmp_path / 'scene.lua'}:2: {said}"
+
+
+def test_modules_that_require_each_other_are_reported(tmp_path):
+    write_scene(tmp_path, "require('b')\n", "a.lua")
+    write_scene(tmp_path, "require('a')\n", "b.lua")
+    message = scene_error(tmp_path, "require('a')\n")
+    assert message == (f"{tmp_path / 'b.lua'}:1: require('a'): 'a' is still loading "
+                       "(modules that require each other, or a module that requires itself)")
+
+
+@pytest.mark.parametrize("loop", ["for i = 1, 1e12 do end",
+                                  "for i = 1, 1e12 do pcall(gr.node, 'n') end"])
+def test_ctrl_c_stops_a_scene_that_loops(tmp_path, loop):
+    """A loop that never calls Python (Lua never looks at signals), or catches each
+    KeyboardInterrupt with pcall, still stops at Ctrl-C: rtpy says so and exits 130.
+    Without the prelude's hook the first loop runs on for hours."""
+    scene = write_scene(tmp_path, f"print('looping')\n{loop}\n" + RENDER)
+    cli = subprocess.Popen([sys.executable, "-m", "rtpy", "render", str(scene), "-f",
+                            "-o", str(tmp_path / "out.png")],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert cli.stdout.readline().strip() == "looping"
+        time.sleep(0.2)
+        cli.send_signal(signal.SIGINT)
+        _, err = cli.communicate(timeout=60)
+    finally:
+        cli.kill()
+    assert cli.returncode == 130 and err.strip() == "rtpy: interrupted", err
+
+
 def test_scene_may_catch_a_gr_error_with_pcall(tmp_path):
     text = "local ok, e = pcall(gr.nh_sphere, 's', {0, 0, 0}, -1)\nprint(ok, e)\n"
     _, printed = run_scene(tmp_path, text)
@@ -88,6 +135,28 @@ def test_cycle_in_the_graph_is_reported_at_render(tmp_path):
     message = scene_error(tmp_path, text, render=False)
     assert message.startswith(f"{tmp_path / 'scene.lua'}:5: gr.render: node ")
     assert "is its own ancestor (a cycle in add_child)" in message
+
+
+def test_a_node_under_itself_is_the_node_named(tmp_path):
+    text = ("root = gr.node('root')\nroot:add_child(gr.nh_sphere('s', {0, 0, 0}, 1))\n"
+            "root:add_child(root)\n"
+            "gr.render(root, 'o.png', 8, 8, {0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 50, {0, 0, 0}, {})\n")
+    message = scene_error(tmp_path, text, render=False)
+    assert message == (f"{tmp_path / 'scene.lua'}:4: gr.render: node 'root' is its own "
+                       "ancestor (a cycle in add_child)")
+
+
+def test_a_deep_chain_of_nodes_is_not_a_cycle(tmp_path):
+    """Cycles are found on the path from the root, not by depth: 300 levels render (the
+    walk stops at MAX_DEPTH, 400, with a message of its own)."""
+    chain = ("local n = gr.node('n0')\nroot = n\nfor i = 1, {} do local c = gr.node('n' .. i);"
+             " n:add_child(c); n = c end\nn:add_child(gr.nh_sphere('s', {{0, 0, 0}}, 1))\n"
+             "gr.render(root, 'o.png', 8, 8, {{0, 0, 5}}, {{0, 0, -1}}, {{0, 1, 0}}, 50, {{0, 0, 0}}, {{}})\n")
+    jobs, _ = run_scene(tmp_path, chain.format(300), render=False)
+    assert len(jobs) == 1
+    message = scene_error(tmp_path, chain.format(500), render=False)
+    assert message.endswith("gr.render: node 'n400' is 400 levels below the root; "
+                            "rtpy walks at most 400")
 
 
 def test_syntax_error_in_a_module_names_the_module(tmp_path):

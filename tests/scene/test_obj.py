@@ -107,6 +107,11 @@ def test_vertex_normals_dropped_when_a_corner_has_none(tmp_path):
     (SQUARE + "vt nan 0\nf 1/1 2/1 3/1\n", 5, "(texture coordinates must be finite numbers)"),
     (SQUARE + "vt 0 inf\nf 1/1 2/1 3/1\n", 5, "(texture coordinates must be finite numbers)"),
     (SQUARE + "vt 0 one\nf 1//1 2//1 3//1\n", 5, "cannot read 'vt 0 one'"),
+    # non-finite vertices and normals (a NaN vertex made its triangles vanish unsaid)
+    ("v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", 1, "(coordinates must be finite numbers)"),
+    ("v 0 0 0\nv 1e999 0 0\nv 0 1 0\nf 1 2 3\n", 2, "(coordinates must be finite numbers)"),
+    (SQUARE + "vn 0 nan 1\nf 1//1 2//1 3//1\n", 5, "(coordinates must be finite numbers)"),
+    (SQUARE + "vn 0 -inf 1\nf 1//1 2//1 3//1\n", 5, "(coordinates must be finite numbers)"),
 ])
 def test_malformed_line_names_file_and_line(tmp_path, text, line, detail):
     path = tmp_path / "bad.obj"
