@@ -176,6 +176,8 @@ class GrApi:
     def _table_mesh(lua_verts, lua_faces) -> MeshData:
         label_v, label_f = a.label(2, "vertices"), a.label(3, "faces")
         verts = [a.vec3(v, f"{label_v}[{i}]") for i, v in enumerate(a.sequence(lua_verts, label_v), 1)]
+        if not verts:
+            raise ArgError(f"{label_v} is empty")
         faces = []
         for i, face in enumerate(a.sequence(lua_faces, label_f), 1):
             here = f"{label_f}[{i}]"

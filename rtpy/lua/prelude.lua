@@ -119,7 +119,7 @@ local env = {
   pcall = pcall, select = select, tonumber = tonumber, tostring = tostring,
   type = type, xpcall = xpcall, setmetatable = setmetatable,
   getmetatable = getmetatable, rawget = rawget, rawset = rawset,
-  rawequal = rawequal, rawlen = rawlen, _VERSION = _VERSION,
+  rawequal = rawequal, rawlen = rawlen, collectgarbage = collectgarbage, _VERSION = _VERSION,
   string = copy(string), table = copy(table), math = copy(math),
   coroutine = copy(coroutine), utf8 = copy(utf8),
   os = {time = os.time, clock = os.clock, date = os.date},

@@ -47,6 +47,10 @@ def load_scene(path: str | Path, era: str | None = None, echo=print) -> list[Ren
             run(_source(path), "@" + str(path))
     except lupa.LuaError as e:
         raise SceneError(_full_names(_first_line(e), chunks)) from None
+    except UnicodeDecodeError as e:  # a string handed to Python that is not UTF-8 text
+        at = where[-1] if where else str(path)
+        raise SceneError(f"{at}: a string is not UTF-8 text (byte {e.object[e.start:e.start + 1]!r} "
+                         f"at {e.start}); rtpy reads scene strings as UTF-8") from e
     except Exception as e:  # e.g. the attribute filter, or calling a Python object
         at = where[-1] if where else str(path)
         raise SceneError(f"{at}: {e}") from e
@@ -140,8 +144,9 @@ def _host(lua, api: GrApi, sandbox: Sandbox, echo, where: list, chunks: list):
 
 
 def _source(path: Path) -> str:
-    """The script's text; a leading '#' line is blanked as Lua's own loader does."""
-    text = path.read_text(encoding="utf-8", errors="replace")
+    """The script's text; a byte-order mark is dropped and a leading '#' line blanked,
+    as Lua's own loader does."""
+    text = path.read_text(encoding="utf-8", errors="replace").removeprefix("\ufeff")
     if text.startswith("#"):
         text = "--" + text  # keeps the line numbers
     return text

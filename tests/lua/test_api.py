@@ -344,6 +344,12 @@ def test_mesh_face_with_two_vertices_is_refused(tmp_path):
     assert message == "1: gr.mesh: argument 3 (faces)[1] must have at least 3 vertex indices, got 2"
 
 
+def test_mesh_of_no_vertices_says_so(tmp_path):
+    """(Before: "... must be a whole number from 0 to -1, got 0".)"""
+    message = error(tmp_path, "m = gr.mesh('m', {}, {{0, 1, 2}})\n")
+    assert message == "1: gr.mesh: argument 2 (vertices) is empty"
+
+
 def test_mesh_vertex_must_be_three_numbers(tmp_path):
     message = error(tmp_path, "m = gr.mesh('m', {{0, 0, 0}, {1, 0}, {0, 1, 0}}, {{0, 1, 2}})\n")
     assert message == "1: gr.mesh: argument 2 (vertices)[2] must have exactly 3 numbers, got 2"

@@ -250,3 +250,34 @@ def test_course_icosa_fails_at_its_second_line(tmp_path):
     with pytest.raises(SceneError) as info:
         load_scene(OLD / "icosa.lua", echo=lambda *a: None)
     assert str(info.value) == f"{OLD / 'icosa.lua'}:2: unexpected symbol near '#'"
+
+
+@pytest.mark.parametrize("name, said", [
+    ("a\\0b.obj", "'a\\x00b.obj' holds a NUL character, which no file name may"),
+    ("a" * 300 + ".obj", f"'{'a' * 300}.obj' names no file: File name too long"),
+    ("loop.obj", "'loop.obj' names no file: Symlink loop from"),
+])
+def test_a_name_that_names_no_file_is_said_with_the_gr_call(tmp_path, name, said):
+    """Before, Python's own words with no gr function ("embedded null byte", "[Errno
+    36] File name too long: ...", "Symlink loop from ...")."""
+    (tmp_path / "loop.obj").symlink_to(tmp_path / "loop.obj")
+    message = scene_error(tmp_path, f"m = gr.mesh('m', '{name}')\n")
+    assert message.startswith(f"{tmp_path / 'scene.lua'}:1: gr.mesh: {said}"), message
+
+
+def test_a_string_that_is_not_utf8_is_said_so(tmp_path):
+    path = tmp_path / "scene.lua"
+    path.write_bytes(b"s = gr.nh_sphere('caf\\233', {0, 0, 0}, 1)\n")
+    message = scene_error(tmp_path, path.read_text(encoding="latin-1"), render=False)
+    assert message == (f"{path}:1: a string is not UTF-8 text (byte b'\\xe9' at 3); rtpy "
+                       "reads scene strings as UTF-8")
+
+
+def test_a_byte_order_mark_is_skipped_as_lua_skips_it(tmp_path):
+    _, printed = run_scene(tmp_path, "\ufeffprint('after the mark')\n")
+    assert printed == ["after the mark"]
+
+
+def test_collectgarbage_is_there(tmp_path):
+    _, printed = run_scene(tmp_path, "collectgarbage()\nprint(collectgarbage('count') > 0)\n")
+    assert printed == ["true"]
