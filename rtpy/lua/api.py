@@ -156,6 +156,8 @@ class GrApi:
             name = a.string(args[0], a.label(1, "name"))
             filename = a.string(args[1], a.label(2, "OBJ file name"))
             path = self.sandbox.resolve(filename)
+            if path.is_dir():
+                raise ArgError(f"argument 2: {path} is a folder, not an OBJ file")
             if not path.is_file():
                 raise ArgError(f"argument 2: OBJ file not found (tried {path})")
             try:
@@ -260,6 +262,8 @@ class GrApi:
         filename = a.string(args[0], a.label(1, "file"))
         path = self.sandbox.resolve(filename)
         if path not in self.bitmaps:
+            if path.is_dir():
+                raise ArgError(f"argument 1 (file): {path} is a folder, not an image")
             if not path.is_file():
                 raise ArgError(f"argument 1 (file): texture file not found (tried {path})")
             self.bitmaps[path] = BitmapTexture(filename, read_image(path))

@@ -116,8 +116,10 @@ def _host(lua, api: GrApi, sandbox: Sandbox, echo, where: list, chunks: list):
             text = path.read_text(encoding="utf-8", errors="replace")
         except PermissionError as e:
             return None, str(e)
+        except IsADirectoryError:
+            return None, f"{name}: a folder, not a file (tried {path})"
         except OSError:
-            return None, f"{name}: no such file beside the scene (tried {sandbox.resolve(name)})"
+            return None, f"{name}: no such file beside the scene (tried {path})"
         return lua.table_from(text.splitlines()), None
 
     def read_module(name):

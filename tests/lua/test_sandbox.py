@@ -281,3 +281,21 @@ def test_a_byte_order_mark_is_skipped_as_lua_skips_it(tmp_path):
 def test_collectgarbage_is_there(tmp_path):
     _, printed = run_scene(tmp_path, "collectgarbage()\nprint(collectgarbage('count') > 0)\n")
     assert printed == ["true"]
+
+
+@pytest.mark.parametrize("call, said", [
+    ("m = gr.mesh('m', 'meshes')", "gr.mesh: argument 2: {folder} is a folder, not an OBJ file"),
+    ("t = gr.bitmap_texture('meshes')", "gr.bitmap_texture: argument 1 (file): {folder} is a "
+                                        "folder, not an image"),
+    ("print(io.open('meshes'))", None),
+])
+def test_a_folder_named_as_a_file_is_said_to_be_one(tmp_path, call, said):
+    """(Before: "not found", though the folder is there.)"""
+    folder = tmp_path / "meshes"
+    folder.mkdir()
+    if said is None:  # io.open returns nil and the message, as Lua's does
+        _, printed = run_scene(tmp_path, call + "\n")
+        assert printed == [f"nil\tmeshes: a folder, not a file (tried {folder})"]
+        return
+    message = scene_error(tmp_path, call + "\n")
+    assert message == f"{tmp_path / 'scene.lua'}:1: " + said.format(folder=folder)
