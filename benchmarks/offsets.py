@@ -79,11 +79,10 @@ def _away(x, direction):
 
 
 @scalar
-def spawn(rule, ox, oy, oz, dx, dy, dz, t, cx, cy, cz):
-    """The spawned reflected ray of the hit at t of the ray o + t d on the unit sphere
-    at c: (origin, direction, smallest t accepted)."""
-    px, py, pz = ox + t * dx, oy + t * dy, oz + t * dz
-    nx, ny, nz = px - cx, py - cy, pz - cz
+def _reflect(rule, px, py, pz, nx, ny, nz, dx, dy, dz, t):
+    """The reflected ray of direction d at the hit p (normal n, any length) and, for
+    the rules that need nothing of the shape (0-3), its origin and smallest t:
+    (origin, unit normal, direction, t_min)."""
     length = math.sqrt(nx * nx + ny * ny + nz * nz)
     nx, ny, nz = nx / length, ny / length, nz / length
     k = 2.0 * (dx * nx + dy * ny + dz * nz)
@@ -96,7 +95,17 @@ def spawn(rule, ox, oy, oz, dx, dy, dz, t, cx, cy, cz):
     elif rule == 3:
         s = 1e-9 * max(abs(px), abs(py), abs(pz), t)
         px, py, pz = px + s * nx, py + s * ny, pz + s * nz
-    elif rule == 4:
+    return px, py, pz, nx, ny, nz, wx, wy, wz, t_min
+
+
+@scalar
+def spawn(rule, ox, oy, oz, dx, dy, dz, t, cx, cy, cz):
+    """The spawned reflected ray of the hit at t of the ray o + t d on the unit sphere
+    at c: (origin, direction, smallest t accepted)."""
+    px, py, pz = ox + t * dx, oy + t * dy, oz + t * dz
+    px, py, pz, nx, ny, nz, wx, wy, wz, t_min = _reflect(
+        rule, px, py, pz, px - cx, py - cy, pz - cz, dx, dy, dz, t)
+    if rule == 4:
         # object space p − c projected onto the unit sphere, back to world space
         px, py, pz = cx + nx, cy + ny, cz + nz
         off = GAMMA5 * (abs(nx) * abs(px) + abs(ny) * abs(py) + abs(nz) * abs(pz))
@@ -168,20 +177,10 @@ def torus_spawn(rule, ox, oy, oz, dx, dy, dz, t, c, ofw, wfo, params, vertices, 
     """`spawn` for the hit at t on the torus at c (its instance matrices ofw and wfo, its
     tube in params): (origin, direction, smallest t accepted)."""
     px, py, pz = ox + t * dx, oy + t * dy, oz + t * dz
-    nx, ny, nz = torus_normal(px - c[0], py - c[1], pz - c[2])
-    length = math.sqrt(nx * nx + ny * ny + nz * nz)
-    nx, ny, nz = nx / length, ny / length, nz / length
-    k = 2.0 * (dx * nx + dy * ny + dz * nz)
-    wx, wy, wz = dx - k * nx, dy - k * ny, dz - k * nz
-    t_min = 0.0
-    if rule == 1:
-        t_min = 1e-3
-    elif rule == 2:
-        px, py, pz = px + 1e-4 * nx, py + 1e-4 * ny, pz + 1e-4 * nz
-    elif rule == 3:
-        s = 1e-9 * max(abs(px), abs(py), abs(pz), t)
-        px, py, pz = px + s * nx, py + s * ny, pz + s * nz
-    elif rule == 5:
+    gx, gy, gz = torus_normal(px - c[0], py - c[1], pz - c[2])
+    px, py, pz, nx, ny, nz, wx, wy, wz, t_min = _reflect(rule, px, py, pz, gx, gy, gz,
+                                                         dx, dy, dz, t)
+    if rule == 5:
         px, py, pz, off = spawn_point(TORUS, 0, ofw, wfo, params, 0, px, py, pz, 0.0, 0.0,
                                       vertices, triangles, 0, nx, ny, nz, False, 0.0)
         px, py, pz = px + off * nx, py + off * ny, pz + off * nz
