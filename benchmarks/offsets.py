@@ -149,27 +149,33 @@ def count(rule, o, d, c, gaps, self_hits, lost):
 
 
 def rays(distance, n, rng):
-    """Rays from 3 away toward points of the unit sphere at `distance` (in a direction
-    with no special structure), at cosines log-uniform in [1e-9, 1] with its normal
-    there; the sphere's centre c. (Built from the hit: until the twenty-first session
-    the rays aimed past the centre by an impact parameter measured across the wrong
-    line, and met the sphere at cosines of 0.32 and more, never grazing.)"""
+    """Rays from 3 away at the unit sphere at `distance` (in a direction with no special
+    structure) that meet it at cosines log-uniform in [1e-9, 1]; and its centre c.
+    Built as the renderer sees them: the world origin o is rounded at D, but o − c, the
+    object-space origin, is exact (Sterbenz: each coordinate of o is within 4 of c's),
+    and the direction passes that exact origin's line at the distance √(1 − cos²) from
+    the centre, so the hit's cosine is the one drawn to the rounding of d (about 1e-8).
+    (Until the twenty-first session the rays aimed past the centre by an impact
+    parameter measured across the wrong line: cosines of 0.32 and more, never grazing.)"""
     c = distance * np.array([0.6, -0.64, 0.48])
-    normal = rng.normal(size=(n, 3))
-    normal /= np.linalg.norm(normal, axis=1)[:, None]
-    return _aimed(c, c + normal, normal, rng)
+    u = _unit(rng.normal(size=(n, 3)))
+    o = c + 3.0 * u
+    o_obj = o - c
+    r = np.linalg.norm(o_obj, axis=1)[:, None]
+    toward = -o_obj / r
+    side = _unit(_across(rng.normal(size=(n, 3)), toward))
+    cos = 10.0 ** rng.uniform(-9, 0, n)[:, None]
+    sin_a = np.sqrt(1 - cos ** 2) / r  # the angle at the origin between the centre and the ray
+    return o, toward * np.sqrt(1 - sin_a ** 2) + side * sin_a, c
 
 
-def _aimed(c, p, normal, rng):
-    """Rays from 3 away that meet the surface points p (normals `normal`) at cosines
-    log-uniform in [1e-9, 1], in a random direction across the normal; and c."""
-    n = len(p)
-    side = rng.normal(size=(n, 3))
-    side -= np.einsum("ij,ij->i", side, normal)[:, None] * normal
-    side /= np.linalg.norm(side, axis=1)[:, None]
-    cos = 10.0 ** rng.uniform(-9, 0, n)
-    d = -cos[:, None] * normal + np.sqrt(1 - cos ** 2)[:, None] * side
-    return p - 3.0 * d, d, c
+def _unit(v):
+    return v / np.linalg.norm(v, axis=1)[:, None]
+
+
+def _across(v, normal):
+    """v without its part along the unit vectors `normal`."""
+    return v - np.einsum("ij,ij->i", v, normal)[:, None] * normal
 
 
 @scalar
@@ -206,7 +212,7 @@ def torus_count(rule, o, d, c, gaps, self_hits, lost, ofw, wfo, params, vertices
             rule, o[r, 0], o[r, 1], o[r, 2], d[r, 0], d[r, 1], d[r, 2], t0, c, ofw, wfo,
             params, vertices, triangles)
         ux, uy, uz = qx - c[0], qy - c[1], qz - c[2]
-        m, s0, s1, s2, s3 = torus_roots(ux, uy, uz, wx, wy, wz, TUBE, -INF)
+        m, s0, s1, s2, s3 = torus_roots(ux, uy, uz, wx, wy, wz, TUBE, 0.0)
         for k in range(m):
             s = s0 if k == 0 else (s1 if k == 1 else (s2 if k == 2 else s3))
             if t_min < s < SELF_HIT_REACH:
@@ -224,14 +230,22 @@ def torus_count(rule, o, d, c, gaps, self_hits, lost, ofw, wfo, params, vertices
 
 
 def torus_rays(distance, n, rng):
-    """`rays` for the torus at `distance`, toward points of the outer half of its tube
-    (within 60° of the outer equator)."""
+    """Rays from 3 away toward points p of the outer half of the torus's tube (within
+    60° of the outer equator) at `distance`, at cosines log-uniform in [1e-9, 1] with
+    its normal there; and its centre c. The world origin is rounded at D and o − c is
+    exact (as in `rays`); the direction aims from that exact origin at p, so the cosine
+    drawn moves by up to the origin's rounding over 3 (a torus has no closed form for
+    the line that meets it at a given cosine): grazing holds down to about 1e-16 D."""
     c = distance * np.array([0.6, -0.64, 0.48])
     phi = rng.uniform(0, 2 * np.pi, n)
     theta = rng.uniform(-np.pi / 3, np.pi / 3, n)  # around the tube, 0 at the outer equator
     radial = np.stack([np.cos(phi), np.sin(phi), np.zeros(n)], axis=1)
     normal = np.cos(theta)[:, None] * radial + np.sin(theta)[:, None] * [0.0, 0.0, 1.0]
-    return _aimed(c, c + radial + TUBE * normal, normal, rng)
+    p = radial + TUBE * normal
+    side = _unit(_across(rng.normal(size=(n, 3)), normal))
+    cos = 10.0 ** rng.uniform(-9, 0, n)[:, None]
+    o = c + (p + 3.0 * (cos * normal - np.sqrt(1 - cos ** 2) * side))
+    return o, _unit(p - (o - c)), c
 
 
 def torus_instance(c):

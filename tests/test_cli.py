@@ -255,6 +255,17 @@ def test_a_scene_writes_no_image_outside_the_current_folder(tmp_path, monkeypatc
     assert code == 0 and elsewhere.is_file(), err
 
 
+def test_a_scene_may_write_through_the_users_own_links(tmp_path):
+    """The rule is on the name alone: a folder the user linked into the current one
+    (renders -> a disk elsewhere) is theirs to write into."""
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    (tmp_path / "renders").symlink_to(disk)
+    path = write_scene(tmp_path, SPHERE_SCENE.replace("'out.png'", "'renders/out.png'"))
+    code, _, err = run_cli("render", path, "--size", "4x4", "-f")
+    assert code == 0 and (disk / "out.png").is_file(), err
+
+
 # -- a working scene (the only renders in this file: 8x8) -------------------------------
 
 def test_good_scene_renders_and_reports_the_era(tmp_path):

@@ -364,6 +364,8 @@ class GrApi:
         def label(i):  # i indexes RENDER_ARGS[1:]
             return a.label(first + i, self.RENDER_ARGS[1 + i])
         output = a.string(args[0], label(0))
+        if "\0" in output:
+            raise ArgError(f"{label(0)} holds a NUL character, which no file name may")
         width = a.integer(args[1], label(1), 1, 16384)
         height = a.integer(args[2], label(2), 1, 16384)
         eye, view, up = (a.vec3(args[i], label(i)) for i in (3, 4, 5))

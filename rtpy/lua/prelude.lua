@@ -170,20 +170,56 @@ env.math.pow = function(x, y) return x ^ y end
 env.loadstring = function(chunk, name) return real_load(chunk, name, "t", env) end
 env.load = function(chunk, name, mode, e) return real_load(chunk, name, "t", e or env) end
 
+-- Ctrl-C (runtime.py: _interruptible). Lua never looks at signals: a count hook
+-- calls host.tick every TICK instructions, where Python raises KeyboardInterrupt
+-- once Ctrl-C was pressed. A hook is set per thread, so every coroutine the scene
+-- makes sets its own; and a pcall, xpcall or resume that failed ticks once more, out
+-- of the protected call, so that a loop of protected calls cannot swallow it.
+local TICK = 1000000
+local function tick() host.tick() end
+local function tick_if_failed(ok, ...)
+  if not ok then tick() end
+  return ok, ...
+end
+local real_pcall, real_xpcall = pcall, xpcall
+env.pcall = function(...) return tick_if_failed(real_pcall(...)) end
+env.xpcall = function(...) return tick_if_failed(real_xpcall(...)) end
+local real_create, real_wrap, real_resume = coroutine.create, coroutine.wrap, coroutine.resume
+local function hooked(f)
+  if type(f) ~= "function" then return f end  -- (the real create or wrap says what is wrong)
+  return function(...)
+    sethook(tick, "", TICK)
+    return f(...)
+  end
+end
+env.coroutine.create = function(f) return real_create(hooked(f)) end
+env.coroutine.wrap = function(f) return real_wrap(hooked(f)) end
+env.coroutine.resume = function(...) return tick_if_failed(real_resume(...)) end
+
 -- require('name') runs name.lua from the scene's folder, once.
-local loaded, loading = {}, {}
+-- A module whose chunk is still on the stack is being loaded: requiring it again is a
+-- cycle. (One that failed before, its error caught by pcall, is not: it loads again.)
+local loaded = {}
+local function running(chunkname)
+  local level = 2
+  while true do
+    local info = getinfo(level, "S")
+    if info == nil then return false end
+    if info.source == chunkname then return true end
+    level = level + 1
+  end
+end
 env.require = function(name)
   if type(name) ~= "string" then error("require: the module name must be a string", 2) end
-  if loaded[name] == loading then
-    error("require('" .. name .. "'): '" .. name .. "' is still loading (modules that "
-          .. "require each other, or a module that requires itself)", 2)
-  end
   if loaded[name] ~= nil then return loaded[name] end
   local source, chunkname = host.read_module(name)
   if source == nil then error(chunkname, 2) end
+  if running(chunkname) then
+    error("require('" .. name .. "'): '" .. name .. "' is still loading (modules that "
+          .. "require each other, or a module that requires itself)", 2)
+  end
   local chunk, message = real_load(source, chunkname, "t", env)
   if chunk == nil then error(message, 0) end
-  loaded[name] = loading
   local result = chunk(name)
   if result == nil then result = true end
   loaded[name] = result
@@ -210,24 +246,23 @@ end
 local function locate(e)
   local kind = type(e)
   if kind == "string" then return e end
-  if kind == "userdata" then  -- a Python exception
+  if kind == "userdata" and host.is_exception(e) then  -- raised by Python
     host.note_where(scene_line(2))
     return e
   end
-  local meta = getmetatable(e)
+  local meta = kind ~= "userdata" and getmetatable(e)
   local text = (kind == "number" or (meta and meta.__tostring)) and tostring(e)
-               or ("error object is a " .. kind .. " value")
+               or ("(error object is a " .. kind .. " value)")
   return (scene_line(2) or "?") .. ": " .. text
 end
 
--- Run the scene itself: syntax errors come back as (nil, message). Every million
+-- Run the scene itself: syntax errors come back as (nil, message). Every TICK
 -- instructions it calls host.tick, where Python can deliver a Ctrl-C to a scene
--- that loops without calling Python (Lua itself never looks).
+-- that loops without calling Python (Lua itself never looks; see the hook above).
 local function run(source, chunkname)
   local chunk, message = real_load(source, chunkname, "t", env)
   if chunk == nil then error(message, 0) end
-  local tick = host.tick
-  sethook(function() tick() end, "", 1000000)
+  sethook(tick, "", TICK)
   local ok, e = xpcall(chunk, locate)
   if not ok then error(e, 0) end
 end

@@ -62,9 +62,10 @@ def load_scene(path: str | Path, era: str | None = None, echo=print) -> list[Ren
 @contextmanager
 def _interruptible(host):
     """While the scene runs, a Ctrl-C raises KeyboardInterrupt at the next call into
-    Python, the prelude's tick among them, and at every call after it: a scene that
-    catches the first with pcall in a loop still stops. (Only the main thread may
-    handle signals; elsewhere the tick does nothing.)"""
+    Python, the prelude's tick among them, and at every tick after it: a scene that
+    catches the first with pcall in a loop still stops. Only where Python's own
+    handler is in place, in the main thread (elsewhere, or where the caller set a
+    handler or SIG_IGN, the tick does nothing)."""
     interrupted = []
 
     def tick():
@@ -72,21 +73,20 @@ def _interruptible(host):
             raise KeyboardInterrupt
 
     host.tick = tick
-    if threading.current_thread() is not threading.main_thread():
-        yield
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
+        yield  # (a handler of the caller's own, or SIG_IGN: theirs to keep)
         return
-    previous = signal.getsignal(signal.SIGINT)
 
     def on_interrupt(signum, frame):
         interrupted.append(signum)
         raise KeyboardInterrupt
 
-    signal.signal(signal.SIGINT, on_interrupt)
     try:
+        signal.signal(signal.SIGINT, on_interrupt)
         yield
     finally:
-        if previous is not None:  # (None: a handler not set from Python, left alone)
-            signal.signal(signal.SIGINT, previous)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def _host(lua, api: GrApi, sandbox: Sandbox, echo, where: list, chunks: list):
@@ -142,6 +142,7 @@ def _host(lua, api: GrApi, sandbox: Sandbox, echo, where: list, chunks: list):
         "call_gr": call_gr, "call_method": call_method, "read_lines": read_lines,
         "read_module": read_module, "evidence": api.era.add, "print": echo_lua,
         "note_where": lambda at: where.append(at) if at else None,
+        "is_exception": lambda value: isinstance(value, BaseException),
     })
 
 

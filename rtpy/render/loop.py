@@ -11,6 +11,7 @@ kernel over the whole wave; a stage the scene does not need is never called
 (Stages.plan). Secondary rays form the next, smaller wave: only live rays
 (weight ≥ secondary.MIN_WEIGHT) are spawned, so the buffers shrink.
 """
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,10 +45,11 @@ def output_path(job: RenderJob, options: RenderOptions, index: int = 0) -> Path:
     scene writes no file elsewhere: docs/lua-api.md). PermissionError if it does not."""
     if options.output is None:
         path = Path(job.output)
-        if path.is_absolute() or not Path.cwd().joinpath(path).resolve().is_relative_to(
-                Path.cwd().resolve()):
-            raise PermissionError(f"{job.scene_file}: gr.render names the image {job.output!r}, "
-                             f"outside the current folder; give -o PATH to write it there")
+        # by the name alone: the folders and links inside the current one are the user's
+        if path.is_absolute() or os.path.normpath(path).split(os.sep)[0] == os.pardir:
+            raise PermissionError(f"{job.scene_file}: gr.render names the image "
+                                  f"{job.output!r}, outside the current folder; give -o PATH "
+                                  f"to write it there")
         return path
     path = Path(options.output)
     return path if index == 0 else path.with_name(f"{path.stem}_{index + 1}{path.suffix}")

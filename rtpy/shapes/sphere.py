@@ -44,7 +44,8 @@ def sphere_roots(ox, oy, oz, dx, dy, dz):
     # both roots lie within √disc of the line's nearest point -b/a; c/q is noise where
     # c is below its own rounding and q as small (a line from the surface within
     # rounding of tangent: a root anywhere, 0.1 to 9 measured), so it is kept to that
-    # interval, widened by the error of √disc (√(2 u l) near 0) and of b
+    # interval, widened by the error of √disc (near 0 about √(u l (|b| + l)): l is
+    # the length of o − s d, rounded to u |o|) and of b
     reach = math.sqrt(disc) + 4.0 * SQRT_U * (abs(b) + l + 1.0)
     t1 = min(max(c / q, -s - reach), -s + reach)
     t0, t1 = t0 / length, t1 / length

@@ -199,6 +199,12 @@ def test_values_that_overflow_the_doubles_are_refused(tmp_path, body, said):
         assert error(tmp_path, body) == said
 
 
+def test_render_file_name_with_a_nul_is_refused(tmp_path):
+    text = "gr.render(gr.node('r'), 'a\\0b.png', 8, 8, {0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 50, {0, 0, 0}, {})\n"
+    assert error(tmp_path, text) == (
+        "1: gr.render: argument 2 (file) holds a NUL character, which no file name may")
+
+
 @pytest.mark.parametrize("fov", ["0", "180", "-5"])
 def test_render_fov_out_of_range_is_refused(tmp_path, fov):
     text = f"gr.render(gr.node('r'), 'o.png', 8, 8, {{0, 0, 5}}, {{0, 0, -1}}, {{0, 1, 0}}, {fov}, {{0, 0, 0}}, {{}})\n"

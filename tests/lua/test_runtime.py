@@ -56,8 +56,9 @@ def test_scene_error_call_is_reported(tmp_path):
 
 
 @pytest.mark.parametrize("value, said", [
-    ("{code = 1}", "error object is a table value"),
-    ("nil", "error object is a nil value"),
+    ("{code = 1}", "(error object is a table value)"),
+    ("nil", "(error object is a nil value)"),
+    ("gr.node('n')._py", "(error object is a userdata value)"),
     ("42", "42"),
     ("setmetatable({}, {__tostring = function() return 'my own mistake' end})",
      "my own mistake"),
@@ -69,6 +70,15 @@ def test_scene_error_of_a_value_that_is_not_a_string_names_the_line(tmp_path, va
     assert message == f"{tmp_path / 'scene.lua'}:2: {said}"
 
 
+def test_a_module_that_failed_loads_again(tmp_path):
+    """Its error caught by pcall, it is not "still loading" (a cycle) the next time."""
+    write_scene(tmp_path, "n = (n or 0) + 1\nif n == 1 then error('first time') end\n",
+                "flaky.lua")
+    _, printed = run_scene(tmp_path, "print(pcall(require, 'flaky'))\nprint(require('flaky'), n)\n")
+    assert printed[0].startswith("false\t") and printed[0].endswith("flaky.lua:2: first time")
+    assert printed[1] == "true\t2"  # (loaded again, and this time it ran to its end)
+
+
 def test_modules_that_require_each_other_are_reported(tmp_path):
     write_scene(tmp_path, "require('b')\n", "a.lua")
     write_scene(tmp_path, "require('a')\n", "b.lua")
@@ -77,12 +87,20 @@ def test_modules_that_require_each_other_are_reported(tmp_path):
                        "(modules that require each other, or a module that requires itself)")
 
 
-@pytest.mark.parametrize("loop", ["for i = 1, 1e12 do end",
-                                  "for i = 1, 1e12 do pcall(gr.node, 'n') end"])
+@pytest.mark.parametrize("loop", [
+    "for i = 1, 1e12 do end",
+    "for i = 1, 1e12 do pcall(gr.node, 'n') end",
+    "while true do pcall(function() for i = 1, 1e12 do end end) end",
+    "while true do xpcall(function() for i = 1, 1e12 do end end, print) end",
+    "coroutine.wrap(function() for i = 1, 1e12 do end end)()",
+    "local co = coroutine.create(function() for i = 1, 1e12 do end end)\n"
+    "while true do coroutine.resume(co) end",
+])
 def test_ctrl_c_stops_a_scene_that_loops(tmp_path, loop):
-    """A loop that never calls Python (Lua never looks at signals), or catches each
-    KeyboardInterrupt with pcall, still stops at Ctrl-C: rtpy says so and exits 130.
-    Without the prelude's hook the first loop runs on for hours."""
+    """A loop that never calls Python (Lua never looks at signals), one in a
+    coroutine (a hook is per thread), or one that catches each KeyboardInterrupt with
+    pcall, still stops at Ctrl-C: rtpy says so and exits 130. Without the prelude's
+    hook the first loop runs on for hours."""
     scene = write_scene(tmp_path, f"print('looping')\n{loop}\n" + RENDER)
     cli = subprocess.Popen([sys.executable, "-m", "rtpy", "render", str(scene), "-f",
                             "-o", str(tmp_path / "out.png")],
