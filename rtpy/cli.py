@@ -148,9 +148,10 @@ def main(argv: list[str] | None = None) -> int:
 def _render(args) -> int:
     started = time.perf_counter()
     from .lua.era import describe
-    from .lua.runtime import load_scene
+    from .lua.runtime import load_scene, stop_if_ctrl_c_is_stuck
     echo = (lambda *a: None) if args.quiet else print
-    jobs = load_scene(args.scene, era=args.era, echo=echo)
+    with stop_if_ctrl_c_is_stuck():
+        jobs = load_scene(args.scene, era=args.era, echo=echo)
     from . import jit  # numba, after the scene loaded: a broken scene fails fast
 
     from .render.film import check_writable
@@ -223,13 +224,14 @@ def _sweep(args) -> int:
 def _run_sweeps(args) -> int:
     from .compile.world import build_world
     from .lua.era import describe
-    from .lua.runtime import load_scene
+    from .lua.runtime import load_scene, stop_if_ctrl_c_is_stuck
     from .render.film import write_png
     from .render.options import RenderOptions
     from .sweep import format_step, HEADER, knobs_called_for, plot, sweep_levels, \
         why_not_called_for, write_json
     note = (lambda *a: None) if args.quiet else print
-    jobs = load_scene(args.scene, era=args.era, echo=note)  # (a scene with none is an error)
+    with stop_if_ctrl_c_is_stuck():
+        jobs = load_scene(args.scene, era=args.era, echo=note)  # (a scene with none is an error)
     job = jobs[0]
     called = knobs_called_for(build_world(job).features)
     knobs = []

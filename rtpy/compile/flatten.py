@@ -72,13 +72,21 @@ class _Context:
 def _matrix(node: Node, parent: np.ndarray, era: str) -> np.ndarray:
     """The world matrix of node under parent: its transforms composed onto parent's,
     or a GraphError if that overflows (a scale of 1e200 twice, say: the node would
-    vanish from the picture unsaid)."""
-    with np.errstate(over="ignore", invalid="ignore"):
+    vanish from the picture unsaid) or cannot be inverted, which the renderer does
+    (a scale of 1e-200 twice underflows to 0)."""
+    with np.errstate(over="ignore", invalid="ignore", under="ignore", divide="ignore"):
         m = parent @ compose(node.ops, era)
         whole = m @ node.primitive_matrix
-    if not (np.isfinite(m).all() and np.isfinite(whole).all()):
-        raise GraphError(f"node '{node.name}': its transforms overflow (a matrix entry "
-                         f"beyond ±1.8e308)")
+        if not (np.isfinite(m).all() and np.isfinite(whole).all()):
+            raise GraphError(f"node '{node.name}': its transforms overflow (a matrix entry "
+                             f"beyond ±1.8e308)")
+        try:
+            inverse_ok = np.isfinite(np.linalg.inv(whole)).all()
+        except np.linalg.LinAlgError:
+            inverse_ok = False
+    if not inverse_ok:
+        raise GraphError(f"node '{node.name}': its transforms cannot be undone (a scale "
+                         f"that underflows to 0, or whose inverse overflows)")
     return m
 
 

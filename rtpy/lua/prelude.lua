@@ -3,7 +3,7 @@
 -- needs (gr, safe standard libraries, old-Lua names, require and io.open of files
 -- beside the scene). The real os, io, debug, package and load stay out of reach.
 local host = ...
-local real_load, getinfo, sethook = load, debug.getinfo, debug.sethook
+local real_load, getinfo = load, debug.getinfo
 local select, error, setmetatable, type = select, error, setmetatable, type
 
 -- A chunk's file name in full (short_src cuts long paths to "...tail").
@@ -170,32 +170,6 @@ env.math.pow = function(x, y) return x ^ y end
 env.loadstring = function(chunk, name) return real_load(chunk, name, "t", env) end
 env.load = function(chunk, name, mode, e) return real_load(chunk, name, "t", e or env) end
 
--- Ctrl-C (runtime.py: _interruptible). Lua never looks at signals: a count hook
--- calls host.tick every TICK instructions, where Python raises KeyboardInterrupt
--- once Ctrl-C was pressed. A hook is set per thread, so every coroutine the scene
--- makes sets its own; and a pcall, xpcall or resume that failed ticks once more, out
--- of the protected call, so that a loop of protected calls cannot swallow it.
-local TICK = 1000000
-local function tick() host.tick() end
-local function tick_if_failed(ok, ...)
-  if not ok then tick() end
-  return ok, ...
-end
-local real_pcall, real_xpcall = pcall, xpcall
-env.pcall = function(...) return tick_if_failed(real_pcall(...)) end
-env.xpcall = function(...) return tick_if_failed(real_xpcall(...)) end
-local real_create, real_wrap, real_resume = coroutine.create, coroutine.wrap, coroutine.resume
-local function hooked(f)
-  if type(f) ~= "function" then return f end  -- (the real create or wrap says what is wrong)
-  return function(...)
-    sethook(tick, "", TICK)
-    return f(...)
-  end
-end
-env.coroutine.create = function(f) return real_create(hooked(f)) end
-env.coroutine.wrap = function(f) return real_wrap(hooked(f)) end
-env.coroutine.resume = function(...) return tick_if_failed(real_resume(...)) end
-
 -- require('name') runs name.lua from the scene's folder, once.
 -- A module whose chunk is still on the stack is being loaded: requiring it again is a
 -- cycle. (One that failed before, its error caught by pcall, is not: it loads again.)
@@ -256,13 +230,10 @@ local function locate(e)
   return (scene_line(2) or "?") .. ": " .. text
 end
 
--- Run the scene itself: syntax errors come back as (nil, message). Every TICK
--- instructions it calls host.tick, where Python can deliver a Ctrl-C to a scene
--- that loops without calling Python (Lua itself never looks; see the hook above).
+-- Run the scene itself: syntax errors come back as (nil, message).
 local function run(source, chunkname)
   local chunk, message = real_load(source, chunkname, "t", env)
   if chunk == nil then error(message, 0) end
-  sethook(tick, "", TICK)
   local ok, e = xpcall(chunk, locate)
   if not ok then error(e, 0) end
 end

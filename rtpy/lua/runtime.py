@@ -4,7 +4,10 @@ The script sees only the environment prelude.lua builds. Every gr call goes
 through a Lua wrapper that turns a failed check into `error(message, level)` so
 that Lua itself prefixes the script's file and line.
 """
+import os
+import select
 import signal
+import sys
 import threading
 from contextlib import contextmanager
 from importlib import resources
@@ -43,8 +46,7 @@ def load_scene(path: str | Path, era: str | None = None, echo=print) -> list[Ren
     prelude = resources.files("rtpy.lua").joinpath("prelude.lua").read_text()
     run = lua.execute(prelude, host)
     try:
-        with _interruptible(host):
-            run(_source(path), "@" + str(path))
+        run(_source(path), "@" + str(path))
     except lupa.LuaError as e:
         raise SceneError(_full_names(_first_line(e), chunks)) from None
     except UnicodeDecodeError as e:  # a string handed to Python that is not UTF-8 text
@@ -60,33 +62,41 @@ def load_scene(path: str | Path, era: str | None = None, echo=print) -> list[Ren
 
 
 @contextmanager
-def _interruptible(host):
-    """While the scene runs, a Ctrl-C raises KeyboardInterrupt at the next call into
-    Python, the prelude's tick among them, and at every tick after it: a scene that
-    catches the first with pcall in a loop still stops. Only where Python's own
-    handler is in place, in the main thread (elsewhere, or where the caller set a
-    handler or SIG_IGN, the tick does nothing)."""
-    interrupted = []
-
-    def tick():
-        if interrupted:
-            raise KeyboardInterrupt
-
-    host.tick = tick
-    if (threading.current_thread() is not threading.main_thread()
-            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
-        yield  # (a handler of the caller's own, or SIG_IGN: theirs to keep)
+def stop_if_ctrl_c_is_stuck(grace: float = 1.0):
+    """Lua never looks at signals, and a scene that loops without calling Python (or
+    catches every KeyboardInterrupt with pcall) never lets Python deliver a Ctrl-C.
+    Inside this block a Ctrl-C that has not ended it after `grace` seconds ends the
+    process: "rtpy: interrupted", status 130, as the command line says it otherwise.
+    A thread waits on Python's wakeup fd, which the signal writes to at once (lupa
+    lets other threads run while Lua does). For the command line, around the scene's
+    run, which writes no file; in the main thread only (elsewhere it does nothing).
+    A count hook in Lua would do it from inside, but made the scene load 1.6 times slower
+    (macho-cows' scene: 127 ms → 202)."""
+    if threading.current_thread() is not threading.main_thread() or sys.platform == "win32":
+        yield  # (Windows: select takes sockets only)
         return
+    read_end, write_end = os.pipe()
+    os.set_blocking(write_end, False)
+    previous = signal.set_wakeup_fd(write_end)
+    done = threading.Event()
 
-    def on_interrupt(signum, frame):
-        interrupted.append(signum)
-        raise KeyboardInterrupt
+    def watch():
+        while not done.is_set():
+            ready, _, _ = select.select([read_end], [], [], 0.1)
+            if ready and signal.SIGINT in os.read(read_end, 64) and not done.wait(grace):
+                print("rtpy: interrupted", file=sys.stderr, flush=True)
+                os._exit(130)
 
+    watcher = threading.Thread(target=watch, name="rtpy-ctrl-c", daemon=True)
+    watcher.start()
     try:
-        signal.signal(signal.SIGINT, on_interrupt)
         yield
     finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+        done.set()
+        signal.set_wakeup_fd(previous)
+        watcher.join()
+        os.close(read_end)
+        os.close(write_end)
 
 
 def _host(lua, api: GrApi, sandbox: Sandbox, echo, where: list, chunks: list):

@@ -191,12 +191,26 @@ def test_render_view_directions_near_the_ends_of_the_doubles(tmp_path, view):
      "s:scale(1e200, 1e200, 1e200)\ns:scale(1e200, 1e200, 1e200)\n"
      "gr.render(root, 'o.png', 8, 8, {0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 50, {0, 0, 0}, {})\n",
      "6: gr.render: node 's': its transforms overflow (a matrix entry beyond ±1.8e308)"),
+    ("root = gr.node('root')\ns = gr.nh_sphere('s', {0, 0, 0}, 1)\nroot:add_child(s)\n"
+     "s:scale(1e-200, 1e-200, 1e-200)\ns:scale(1e-200, 1e-200, 1e-200)\n"
+     "gr.render(root, 'o.png', 8, 8, {0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 50, {0, 0, 0}, {})\n",
+     "6: gr.render: node 's': its transforms cannot be undone (a scale that underflows to "
+     "0, or whose inverse overflows)"),
 ])
 def test_values_that_overflow_the_doubles_are_refused(tmp_path, body, said):
     """Each of these was taken: numpy warned on stderr, and the picture lost the
-    sphere, or had NaN pixels (an ior of 1e300), or the light."""
+    sphere, or had NaN pixels (an ior of 1e300), or the light (the scale that
+    underflows: "LinAlgError: Singular matrix" when the render began)."""
     with np.errstate(all="raise"):  # (and no numpy warning on the way)
         assert error(tmp_path, body) == said
+
+
+def test_a_tiny_scale_that_can_be_undone_is_kept(tmp_path):
+    """1e-200 once has an inverse of 1e200 (its determinant, 1e-600, underflows: the
+    check is the inverse itself, not the determinant)."""
+    inst, = instances(tmp_path, "s = gr.nh_sphere('s', {0, 0, 0}, 1)\nroot:add_child(s)\n"
+                                "s:scale(1e-200, 1e-200, 1e-200)\n")
+    assert inst.world_from_object[0, 0] == 1e-200
 
 
 def test_render_file_name_with_a_nul_is_refused(tmp_path):

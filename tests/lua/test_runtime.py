@@ -98,9 +98,9 @@ def test_modules_that_require_each_other_are_reported(tmp_path):
 ])
 def test_ctrl_c_stops_a_scene_that_loops(tmp_path, loop):
     """A loop that never calls Python (Lua never looks at signals), one in a
-    coroutine (a hook is per thread), or one that catches each KeyboardInterrupt with
-    pcall, still stops at Ctrl-C: rtpy says so and exits 130. Without the prelude's
-    hook the first loop runs on for hours."""
+    coroutine, or one that catches each KeyboardInterrupt with pcall, still stops at
+    Ctrl-C: rtpy says so and exits 130 (`runtime.stop_if_ctrl_c_is_stuck`). Without
+    it the first loop runs on for hours."""
     scene = write_scene(tmp_path, f"print('looping')\n{loop}\n" + RENDER)
     cli = subprocess.Popen([sys.executable, "-m", "rtpy", "render", str(scene), "-f",
                             "-o", str(tmp_path / "out.png")],
