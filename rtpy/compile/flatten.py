@@ -69,9 +69,9 @@ class _Context:
         return self.copies[material]
 
 
-def _matrix(node: Node, parent: np.ndarray, era: str) -> np.ndarray:
-    """The world matrix of node under parent: its transforms composed onto parent's,
-    or a GraphError if that overflows (a scale of 1e200 twice, say: the node would
+def _matrix(node: Node, parent: np.ndarray, era: str) -> tuple[np.ndarray, np.ndarray]:
+    """The world matrix m of node under parent (its transforms composed onto parent's)
+    and m times its primitive's own matrix, or a GraphError if that overflows (a scale of 1e200 twice, say: the node would
     vanish from the picture unsaid) or cannot be inverted, which the renderer does
     (a scale of 1e-200 twice underflows to 0)."""
     with np.errstate(over="ignore", invalid="ignore", under="ignore", divide="ignore"):
@@ -87,19 +87,19 @@ def _matrix(node: Node, parent: np.ndarray, era: str) -> np.ndarray:
     if not inverse_ok:
         raise GraphError(f"node '{node.name}': its transforms cannot be undone (a scale "
                          f"that underflows to 0, or whose inverse overflows)")
-    return m
+    return m, whole
 
 
 def _walk(node: Node, parent: np.ndarray, material, ctx: _Context, out, path):
     path = _enter(node, path, operand=False)
-    m = _matrix(node, parent, ctx.era)
+    m, whole = _matrix(node, parent, ctx.era)
     material = ctx.own(node.material) or material
     if node.primitive == CSG:
         out.append(Instance(node.name, CSG, m, material or DEFAULT_MATERIAL, None, NO_PARAMS,
                             csg=_csg_tree(node, m, material, ctx, False, None, path, m),
                             world_from_local=m))
     elif node.is_geometry:
-        out.append(Instance(node.name, node.primitive, m @ node.primitive_matrix,
+        out.append(Instance(node.name, node.primitive, whole,
                             material or DEFAULT_MATERIAL, node.mesh, node.params,
                             world_from_local=m))
     for child in node.children:
@@ -126,11 +126,11 @@ def _operand(node: Node, parent, material, ctx, inside_out, owner, path, frame):
     if node.children:
         raise GraphError(f"CSG operand '{node.name}' has children (add_child); an operand "
                          f"is one primitive or CSG node, so put the children elsewhere")
-    m = _matrix(node, parent, ctx.era)
+    m, whole = _matrix(node, parent, ctx.era)
     material = ctx.own(node.material) or material
     if node.primitive == CSG:
         return _csg_tree(node, m, material, ctx, inside_out, owner, path, frame)
-    return Instance(node.name, node.primitive, m @ node.primitive_matrix,
+    return Instance(node.name, node.primitive, whole,
                     owner or material or DEFAULT_MATERIAL, None, node.params,
                     inside_out=inside_out, world_from_local=frame)
 

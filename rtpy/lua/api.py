@@ -4,6 +4,8 @@ Each function takes the raw Lua arguments, checks them (args.py) and returns
 (kind, object) where kind says how Lua wraps the result ('node', 'material',
 'light' or None). Reference: docs/lua-api.md.
 """
+from pathlib import Path
+
 import numpy as np
 
 from ..compile.flatten import flatten
@@ -155,11 +157,7 @@ class GrApi:
         if len(args) == 2:
             name = a.string(args[0], a.label(1, "name"))
             filename = a.string(args[1], a.label(2, "OBJ file name"))
-            path = self.sandbox.resolve(filename)
-            if path.is_dir():
-                raise ArgError(f"argument 2: {path} is a folder, not an OBJ file")
-            if not path.is_file():
-                raise ArgError(f"argument 2: OBJ file not found (tried {path})")
+            path = self._existing_file(filename, "argument 2", "OBJ file", "an OBJ file")
             try:
                 data = read_obj(path)
             except ObjError as e:
@@ -173,6 +171,16 @@ class GrApi:
             raise ArgError("expects (name, 'file.obj') or (name, vertices, faces), "
                            f"got {len(args)} arguments")
         return "node", Node(name, primitive=MESH, mesh=data)
+
+    def _existing_file(self, filename: str, label: str, what: str, a_what: str) -> Path:
+        """The file beside the scene that a gr call reads, or an ArgError that says it
+        is a folder, or missing (and where it was looked for)."""
+        path = self.sandbox.resolve(filename)
+        if path.is_dir():
+            raise ArgError(f"{label}: {path} is a folder, not {a_what}")
+        if not path.is_file():
+            raise ArgError(f"{label}: {what} not found (tried {path})")
+        return path
 
     @staticmethod
     def _table_mesh(lua_verts, lua_faces) -> MeshData:
@@ -260,12 +268,8 @@ class GrApi:
     def bitmap_texture(self, where, *args):
         a.count(args, ["file"])
         filename = a.string(args[0], a.label(1, "file"))
-        path = self.sandbox.resolve(filename)
+        path = self._existing_file(filename, "argument 1 (file)", "texture file", "an image")
         if path not in self.bitmaps:
-            if path.is_dir():
-                raise ArgError(f"argument 1 (file): {path} is a folder, not an image")
-            if not path.is_file():
-                raise ArgError(f"argument 1 (file): texture file not found (tried {path})")
             self.bitmaps[path] = BitmapTexture(filename, read_image(path))
         return "texture", self.bitmaps[path]
 

@@ -5,7 +5,6 @@ through a Lua wrapper that turns a failed check into `error(message, level)` so
 that Lua itself prefixes the script's file and line.
 """
 import os
-import select
 import signal
 import sys
 import threading
@@ -49,13 +48,13 @@ def load_scene(path: str | Path, era: str | None = None, echo=print) -> list[Ren
         run(_source(path), "@" + str(path))
     except lupa.LuaError as e:
         raise SceneError(_full_names(_first_line(e), chunks)) from None
-    except UnicodeDecodeError as e:  # a string handed to Python that is not UTF-8 text
-        at = where[-1] if where else str(path)
-        raise SceneError(f"{at}: a string is not UTF-8 text (byte {e.object[e.start:e.start + 1]!r} "
-                         f"at {e.start}); rtpy reads scene strings as UTF-8") from e
     except Exception as e:  # e.g. the attribute filter, or calling a Python object
         at = where[-1] if where else str(path)
-        raise SceneError(f"{at}: {e}") from e
+        said = str(e)
+        if isinstance(e, UnicodeDecodeError):  # a string handed to Python, not UTF-8 text
+            said = (f"a string is not UTF-8 text (byte {e.object[e.start:e.start + 1]!r} at "
+                    f"{e.start}); rtpy reads scene strings as UTF-8")
+        raise SceneError(f"{at}: {said}") from e
     if not api.jobs:
         raise SceneError(f"{path}: the scene never calls gr.render, so there is nothing to render")
     return api.jobs
@@ -73,7 +72,7 @@ def stop_if_ctrl_c_is_stuck(grace: float = 1.0):
     A count hook in Lua would do it from inside, but made the scene load 1.6 times slower
     (macho-cows' scene: 127 ms → 202)."""
     if threading.current_thread() is not threading.main_thread() or sys.platform == "win32":
-        yield  # (Windows: select takes sockets only)
+        yield  # (Windows: set_wakeup_fd takes sockets only)
         return
     read_end, write_end = os.pipe()
     os.set_blocking(write_end, False)
@@ -82,8 +81,7 @@ def stop_if_ctrl_c_is_stuck(grace: float = 1.0):
 
     def watch():
         while not done.is_set():
-            ready, _, _ = select.select([read_end], [], [], 0.1)
-            if ready and signal.SIGINT in os.read(read_end, 64) and not done.wait(grace):
+            if signal.SIGINT in os.read(read_end, 64) and not done.wait(grace):
                 print("rtpy: interrupted", file=sys.stderr, flush=True)
                 os._exit(130)
 
@@ -94,6 +92,7 @@ def stop_if_ctrl_c_is_stuck(grace: float = 1.0):
     finally:
         done.set()
         signal.set_wakeup_fd(previous)
+        os.write(write_end, b"\0")  # (wakes the watcher's read: it sees done and ends)
         watcher.join()
         os.close(read_end)
         os.close(write_end)

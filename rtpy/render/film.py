@@ -113,8 +113,6 @@ def check_writable(path: str | Path) -> None:
     that is a folder, a folder on the way that is a file, a folder where no file can be
     made. Makes the folders on the way, as `replace_atomically` would."""
     path = Path(path)
-    if "\0" in str(path):
-        raise OSError(f"cannot write the image {str(path)!r}: its name holds a NUL character")
     if path.name in ("", ".", "..") or path.is_dir():
         raise IsADirectoryError(f"cannot write the image to {path}: it is a folder, not a file")
     for folder in (path.parent, *path.parent.parents):  # the nearest one that exists
