@@ -93,13 +93,13 @@ RENDER_CALL = ("gr.render(gr.node('root'), 'out.png', 8, 8, {{0, 0, 5}}, {view},
 def test_zero_length_view_vector_is_refused(tmp_path):
     text = RENDER_CALL.format(view="{0, 0, 0}", up="{0, 1, 0}", lights="{}")
     line = cli_error(tmp_path, text)
-    assert "scene.lua:1: gr.render: the view direction has zero length" in line
+    assert "scene.lua:1: gr.render: argument 6 (view) has zero length" in line
 
 
 def test_zero_length_up_vector_is_refused(tmp_path):
     text = RENDER_CALL.format(view="{0, 0, -1}", up="{0, 0, 0}", lights="{}")
     line = cli_error(tmp_path, text)
-    assert "scene.lua:1: gr.render: the up vector has zero length" in line
+    assert "scene.lua:1: gr.render: argument 7 (up) has zero length" in line
 
 
 def test_light_list_with_a_non_light_is_refused(tmp_path):
@@ -235,6 +235,29 @@ def test_an_image_that_cannot_be_written_fails_before_the_render(tmp_path, outpu
     code, out, err = run_cli("render", path, "-f", "-o", output)
     assert (code, err) == (1, f"rtpy: error: {said}\n")
     assert "Rendering" not in out
+
+
+def test_a_job_that_cannot_be_written_leaves_no_folder_of_an_earlier_one(tmp_path):
+    """Every job's image is checked before the first render, and the check makes no
+    folder (before, 'new/' stayed behind though nothing was rendered)."""
+    (tmp_path / "folder").mkdir()
+    text = ("s = gr.sphere('s')\n"
+            "gr.render(s, 'new/deeper/a.png', 4, 4, {0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 50, "
+            "{0.1, 0.1, 0.1}, {})\n"
+            "gr.render(s, 'folder', 4, 4, {0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 50, "
+            "{0.1, 0.1, 0.1}, {})\n")
+    code, _, err = run_cli("render", write_scene(tmp_path, text), "-f")
+    assert (code, err) == (1, "rtpy: error: cannot write the image to folder: it is a "
+                              "folder, not a file\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["folder", "scene.lua"]
+    assert not any((tmp_path / "folder").iterdir())
+
+
+def test_an_image_in_folders_not_yet_made_is_written_there(tmp_path):
+    code, _, err = run_cli("render", write_scene(tmp_path, SPHERE_SCENE), "-q", "-o",
+                           "new/deeper/out.png")
+    assert (code, err) == (0, "")
+    assert (tmp_path / "new/deeper/out.png").read_bytes().startswith(b"\x89PNG")
 
 
 @pytest.mark.parametrize("name", ["absolute", "../elsewhere.png"])

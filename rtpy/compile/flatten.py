@@ -45,9 +45,9 @@ def _enter(node: Node, path: tuple, operand: bool) -> tuple:
     if any(above is node for above in path):
         how = "ancestor or operand (a cycle in add_child or gr.csg)" if operand else (
             "ancestor (a cycle in add_child)")
-        raise CycleError(f"node '{node.name}' is its own {how}")
+        raise CycleError(f"node {node.name!r} is its own {how}")
     if len(path) >= MAX_DEPTH:
-        raise GraphError(f"node '{node.name}' is {len(path)} levels below the root; "
+        raise GraphError(f"node {node.name!r} is {len(path)} levels below the root; "
                          f"rtpy walks at most {MAX_DEPTH}")
     return path + (node,)
 
@@ -78,14 +78,14 @@ def _matrix(node: Node, parent: np.ndarray, era: str) -> tuple[np.ndarray, np.nd
         m = parent @ compose(node.ops, era)
         whole = m @ node.primitive_matrix
         if not (np.isfinite(m).all() and np.isfinite(whole).all()):
-            raise GraphError(f"node '{node.name}': its transforms overflow (a matrix entry "
+            raise GraphError(f"node {node.name!r}: its transforms overflow (a matrix entry "
                              f"beyond ±1.8e308)")
         try:
             inverse_ok = np.isfinite(np.linalg.inv(whole)).all()
         except np.linalg.LinAlgError:
             inverse_ok = False
     if not inverse_ok:
-        raise GraphError(f"node '{node.name}': its transforms cannot be undone (a scale "
+        raise GraphError(f"node {node.name!r}: its transforms cannot be undone (a scale "
                          f"that underflows to 0, or whose inverse overflows)")
     return m, whole
 
@@ -124,7 +124,7 @@ def _csg_tree(node: Node, m, material, ctx, inside_out, owner, path, frame) -> C
 def _operand(node: Node, parent, material, ctx, inside_out, owner, path, frame):
     path = _enter(node, path, operand=True)
     if node.children:
-        raise GraphError(f"CSG operand '{node.name}' has children (add_child); an operand "
+        raise GraphError(f"CSG operand {node.name!r} has children (add_child); an operand "
                          f"is one primitive or CSG node, so put the children elsewhere")
     m, whole = _matrix(node, parent, ctx.era)
     material = ctx.own(node.material) or material

@@ -252,7 +252,7 @@ def _with_csg_operands(scene: tuple) -> tuple[list, np.ndarray, np.ndarray]:
             _postfix(inst.csg, instances, program)
             start.append(len(program))
             if len(instances) - first > MAX_CSG_PRIMITIVES:  # (gr.csg refuses them first)
-                raise ValueError(f"CSG '{inst.name}' has {len(instances) - first} primitives; "
+                raise ValueError(f"CSG {inst.name!r} has {len(instances) - first} primitives; "
                                  f"at most {MAX_CSG_PRIMITIVES} fit csg_hit's stacks")
     return instances, np.array(program, np.int32), np.array(start, np.int32)
 

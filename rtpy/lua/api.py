@@ -11,7 +11,7 @@ import numpy as np
 from ..compile.flatten import flatten
 from ..csg import MAX_CSG_PRIMITIVES
 from ..scene import transforms
-from ..scene.camera import Camera
+from ..scene.camera import Camera, CameraError
 from ..scene.job import RenderJob
 from ..scene.nodes import (BOX, CONE, CSG, CSG_OPS, CYLINDER, MESH, PLANE, SPHERE, TORUS,
                            Material, MeshData, Node, PlaneLight, PointLight)
@@ -139,12 +139,12 @@ class GrApi:
             node = a.instance_of(args[i - 1], Node, a.label(i, what), "a primitive or CSG node")
             if node.primitive is None:
                 raise ArgError(f"{a.label(i, what)} must be a primitive or CSG node, got the "
-                               f"transform node '{node.name}'")
+                               f"transform node {node.name!r}")
             if node.primitive == MESH:
-                raise ArgError(f"{a.label(i, what)} is the mesh '{node.name}': a mesh has no "
+                raise ArgError(f"{a.label(i, what)} is the mesh {node.name!r}: a mesh has no "
                                f"inside that CSG could rely on; use solid primitives")
             if node.children:  # (children added later are reported at gr.render)
-                raise ArgError(f"{a.label(i, what)} '{node.name}' has children (add_child); "
+                raise ArgError(f"{a.label(i, what)} {node.name!r} has children (add_child); "
                                f"an operand is one primitive or CSG node")
             operands.append(node)
         primitives = sum(_primitives(node) for node in operands)
@@ -381,8 +381,8 @@ class GrApi:
                        for i, x in enumerate(a.sequence(args[8], label(8)), 1))
         try:
             camera = Camera.look(eye, view, up, fov)
-        except ValueError as e:
-            raise ArgError(str(e)) from None
+        except CameraError as e:
+            raise ArgError(f"{label(self.RENDER_ARGS.index(e.argument) - 1)} {e}") from None
         era, reason = (self.forced_era, "forced by --era") if self.forced_era else self.era.decide()
         self.jobs.append(RenderJob(output, width, height, camera, ambient, lights,
                                    tuple(flatten(root, era)), era, reason,

@@ -18,6 +18,26 @@ local function caller(level)
   return info and (source_name(info) .. ":" .. info.currentline) or "?"
 end
 
+-- A name for a message on one line: control characters as escapes ("a\nb").
+local function escaped(value)
+  return (tostring(value):gsub("%c", function(c)
+    local named = {["\n"] = "\\n", ["\t"] = "\\t", ["\r"] = "\\r"}
+    return named[c] or string.format("\\%d", c:byte())
+  end))
+end
+
+-- Text Python can read: a byte that is not UTF-8 becomes its escape ("bad \255"), so
+-- that a message keeps its line instead of failing to reach Python at all.
+local function as_text(s)
+  local parts, i = {}, 1
+  while true do
+    local n, bad = utf8.len(s, i)
+    if n then parts[#parts + 1] = s:sub(i); return table.concat(parts) end
+    parts[#parts + 1] = s:sub(i, bad - 1) .. "\\" .. s:byte(bad)
+    i = bad + 1
+  end
+end
+
 local function copy(t)
   local c = {}
   for k, v in pairs(t) do c[k] = v end
@@ -46,7 +66,7 @@ for _, name in ipairs(host.gr_names) do
   end
 end
 setmetatable(gr, {__index = function(_, name)
-  error("gr." .. tostring(name) .. " is not a function rtpy knows (see docs/lua-api.md)", 2)
+  error("gr." .. escaped(name) .. " is not a function rtpy knows (see docs/lua-api.md)", 2)
 end})
 
 for kind, names in pairs(host.method_names) do
@@ -65,7 +85,7 @@ for kind, names in pairs(host.method_names) do
   metatables[kind] = {
     __index = function(_, key)
       local m = methods[key]
-      if m == nil then error(kind .. " has no method '" .. tostring(key) .. "'", 2) end
+      if m == nil then error(kind .. " has no method '" .. escaped(key) .. "'", 2) end
       return m
     end,
     __tostring = function(self) return kind end,
@@ -133,7 +153,7 @@ env._G = env
 -- call a nil value". Other undefined globals stay nil, as in plain Lua.
 local function refuse(prefix, why)
   return {__index = function(_, key)
-    error(prefix .. tostring(key) .. " is not available to scenes: " .. why, 2)
+    error(prefix .. escaped(key) .. " is not available to scenes: " .. why, 2)
   end}
 end
 setmetatable(env.os, refuse("os.", "a scene cannot run programs or change files"))
@@ -189,7 +209,7 @@ env.require = function(name)
   local source, chunkname = host.read_module(name)
   if source == nil then error(chunkname, 2) end
   if running(chunkname) then
-    error("require('" .. name .. "'): '" .. name .. "' is still loading (modules that "
+    error("require('" .. escaped(name) .. "'): '" .. escaped(name) .. "' is still loading (modules that "
           .. "require each other, or a module that requires itself)", 2)
   end
   local chunk, message = real_load(source, chunkname, "t", env)
@@ -213,13 +233,21 @@ local function scene_line(level)
   end
 end
 
+-- A message placed in a chunk of loadstring or load ('[string "..."]:2: ...') is
+-- prefixed with the scene's line that ran the chunk.
+local function in_scene(message)
+  if message:sub(1, 9) ~= '[string "' then return message end
+  local at = scene_line(3)
+  return at and (at .. ": " .. message) or message
+end
+
 -- An error raised by Python (not by a gr check, which are Lua strings with the
 -- line already) carries no position: note where the scene was so Python can say.
 -- A scene's error(value) of another kind (a table, nil, a number) has none either:
 -- it becomes a message with the line, as Lua's own interpreter words it.
 local function locate(e)
   local kind = type(e)
-  if kind == "string" then return e end
+  if kind == "string" then return in_scene(as_text(e)) end
   if kind == "userdata" and host.is_exception(e) then  -- raised by Python
     host.note_where(scene_line(2))
     return e
@@ -227,7 +255,7 @@ local function locate(e)
   local meta = kind ~= "userdata" and getmetatable(e)
   local text = (kind == "number" or (meta and meta.__tostring)) and tostring(e)
                or ("(error object is a " .. kind .. " value)")
-  return (scene_line(2) or "?") .. ": " .. text
+  return (scene_line(2) or "?") .. ": " .. as_text(text)
 end
 
 -- Run the scene itself: syntax errors come back as (nil, message).

@@ -111,7 +111,7 @@ def _host(lua, api: GrApi, sandbox: Sandbox, echo, where: list, chunks: list):
         try:
             result = getattr(api, f"{kind}_{name}")(obj, *args)
         except (ArgError, PermissionError, GraphError) as e:
-            named = f" '{obj.name}'" if hasattr(obj, "name") else ""  # (materials have none)
+            named = f" {obj.name!r}" if hasattr(obj, "name") else ""  # (materials have none)
             return False, f"{kind}{named}:{name}: {e}", None
         return (True,) + (result or (None, None))
 
@@ -136,9 +136,9 @@ def _host(lua, api: GrApi, sandbox: Sandbox, echo, where: list, chunks: list):
         try:
             path = sandbox.resolve(filename)
         except PermissionError as e:
-            return None, f"require('{name}'): {e}"
+            return None, f"require({name!r}): {e}"
         if not path.is_file():
-            return None, f"require('{name}'): module not found (tried {path})"
+            return None, f"require({name!r}): module not found (tried {path})"
         chunks.append(sandbox.display(path))
         return _source(path), "@" + sandbox.display(path)
 

@@ -111,21 +111,22 @@ def check_writable(path: str | Path) -> None:
     """Fail now, before a render, with what is wrong (OSError), where
     `replace_atomically` would fail only after it, naming its temporary file: a name
     that is a folder, a folder on the way that is a file, a folder where no file can be
-    made. Makes the folders on the way, as `replace_atomically` would."""
+    made. Makes nothing that stays: the folders on the way are made by the first write,
+    so a render that fails first leaves none behind."""
     path = Path(path)
     if path.name in ("", ".", "..") or path.is_dir():
         raise IsADirectoryError(f"cannot write the image to {path}: it is a folder, not a file")
-    for folder in (path.parent, *path.parent.parents):  # the nearest one that exists
-        if folder.exists():
-            if not folder.is_dir():
-                raise NotADirectoryError(f"cannot write the image to {path}: {folder} is a "
-                                         f"file, not a folder")
-            break
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        os.close(fd)
-        os.unlink(tmp)
+    nearest = next(f for f in (path.parent, *path.parent.parents) if f.exists())
+    if not nearest.is_dir():
+        raise NotADirectoryError(f"cannot write the image to {path}: {nearest} is a "
+                                 f"file, not a folder")
+    try:  # (a file beside the image, or the first folder to make, made and taken back)
+        if nearest == path.parent:
+            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=nearest)
+            os.close(fd)
+            os.unlink(tmp)
+        else:
+            os.rmdir(tempfile.mkdtemp(prefix=".rtpy-check.", dir=nearest))
     except OSError as e:
         raise OSError(f"cannot write the image to {path}: {e.strerror or e}") from None
 

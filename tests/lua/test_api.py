@@ -164,7 +164,13 @@ def test_render_oblique_camera_is_orthonormal(tmp_path):
 
 def test_render_up_parallel_to_view_is_refused(tmp_path):
     text = "gr.render(gr.node('r'), 'o.png', 8, 8, {0, 0, 5}, {0, 0, -1}, {0, 0, 2}, 50, {0, 0, 0}, {})\n"
-    assert error(tmp_path, text) == "1: gr.render: the up vector is parallel to the view direction"
+    assert error(tmp_path, text) == "1: gr.render: argument 7 (up) is parallel to the view direction"
+
+
+def test_root_render_method_names_its_own_argument_positions(tmp_path):
+    """root:render has no root argument, so view is its argument 5."""
+    text = "gr.node('r'):render('o.png', 8, 8, {0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 50, {0, 0, 0}, {})\n"
+    assert error(tmp_path, text) == "1: node 'r':render: argument 5 (view) has zero length"
 
 
 @pytest.mark.parametrize("view", ["{0, 1e308, -1e308}", "{0, 0, -1e-320}"])

@@ -70,6 +70,45 @@ def test_scene_error_of_a_value_that_is_not_a_string_names_the_line(tmp_path, va
     assert message == f"{tmp_path / 'scene.lua'}:2: {said}"
 
 
+@pytest.mark.parametrize("value, said", [
+    ("'bad \\255 byte'", "bad \\255 byte"),  # (an invalid UTF-8 byte, as Lua escapes it)
+    ("'caf\\195\\169 \\200'", "caf\u00e9 \\200"),  # (a valid é kept)
+    ("setmetatable({}, {__tostring = function() return 'x\\255' end})", "x\\255"),
+])
+def test_an_error_that_is_not_utf8_keeps_its_line(tmp_path, value, said):
+    """Before, the message itself could not reach Python: 'scene.lua: a string is not
+    UTF-8 text', with no line."""
+    message = scene_error(tmp_path, f"local x = 1\nerror({value})\n")
+    assert message == f"{tmp_path / 'scene.lua'}:2: {said}"
+
+
+@pytest.mark.parametrize("body, said", [
+    ("local f = loadstring('local a = 1\\n gr.sphere(3, 4)')\n\nf()\n",
+     "3: [string \"local a = 1...\"]:2: gr.sphere: expects 1 argument (name), got 2"),
+    ("local g = load(\"error('inner')\")\npcall(print)\ng()\n",
+     "3: [string \"error('inner')\"]:1: inner"),
+])
+def test_an_error_in_a_loaded_chunk_names_the_scene_line_that_ran_it(tmp_path, body, said):
+    """A chunk of loadstring or load has no file: its own position alone ('[string
+    ...]:2:') did not say where in the scene."""
+    assert scene_error(tmp_path, body) == f"{tmp_path / 'scene.lua'}:{said}"
+
+
+@pytest.mark.parametrize("body, said", [
+    ("s = gr.sphere('a\\nb')\ns:set_material(3)\n",
+     "2: node 'a\\nb':set_material: argument 1 (material) must be a material, got 3"),
+    ("s = gr.sphere('s')\ns['x\\ty'](s)\n", "2: node has no method 'x\\ty'"),
+    ("require('a\\0b')\n", "1: require('a\\x00b'): 'a\\x00b.lua' holds a NUL character"),
+    ("x = os['a\\nb']\n", "1: os.a\\nb is not available to scenes"),
+])
+def test_a_name_with_control_characters_stays_on_one_line(tmp_path, body, said):
+    """Before, a newline in a node's name ended the one-line message at 'node 'a', and
+    a NUL was printed as it was."""
+    message = scene_error(tmp_path, body)
+    assert message.startswith(f"{tmp_path / 'scene.lua'}:{said}"), message
+    assert "\n" not in message and "\0" not in message
+
+
 def test_a_module_that_failed_loads_again(tmp_path):
     """Its error caught by pcall, it is not "still loading" (a cycle) the next time."""
     write_scene(tmp_path, "n = (n or 0) + 1\nif n == 1 then error('first time') end\n",
