@@ -120,6 +120,54 @@ def test_axis_aligned_rays_with_origins_on_slab_planes_never_lose_a_hit():
     assert not np.isnan(a[0]).any()
 
 
+def cube_row(n):
+    """n x n unit cubes of 12 integer-coordinate triangles each, two apart: every box of
+    the tree has corners and edges at exact integers."""
+    corners = [(x, y, z) for x in (0, 1) for y in (0, 1) for z in (0, 1)]
+    faces = []
+    for axis in range(3):
+        for side in (0, 1):
+            q = [i for i, c in enumerate(corners) if c[axis] == side]
+            faces += [(q[0], q[1], q[3]), (q[0], q[3], q[2])]
+    v, f = [], []
+    for cx in range(0, 2 * n, 2):
+        for cy in range(0, 2 * n, 2):
+            f += [(a + len(v), b + len(v), c + len(v)) for a, b, c in faces]
+            v += [(cx + x, cy + y, z) for x, y, z in corners]
+    return np.array(v, float), np.array(f, np.int32)
+
+
+CUBES = B.pack_meshes([B.build_mesh_bvh(*cube_row(3), max_leaf=1)])
+unit_component = st.floats(-1.0, 1.0, allow_nan=False).filter(lambda x: abs(x) > 1e-3)
+corner_ray = st.tuples(st.integers(0, 5), st.integers(0, 5), st.integers(0, 1),  # a corner
+                       st.sampled_from([None, 0, 1, 2]), st.integers(1, 7),  # or a point of an edge
+                       st.tuples(unit_component, unit_component, unit_component),
+                       st.floats(0.0, 6.0))  # log10 of the distance back
+
+
+@settings(max_examples=60, deadline=None)
+@given(rays=st.lists(corner_ray, min_size=1, max_size=64))
+def test_rays_through_box_corners_and_edges_lose_no_hit(rays):
+    """A ray through a box's corner or along its edge enters and leaves it at one t,
+    and rounding may put the computed entry above the exit: the box would be culled,
+    and a hit behind it lost, without Ize's widening of t_far (NUMERICS.md §5; without
+    it about one ray in ten here is lost). Checked against the brute force, which tests
+    no box."""
+    o, d = [], []
+    for x, y, z, edge, eighths, u, back in rays:
+        target = np.array([x, y, z], float)
+        if edge is not None:  # a dyadic point on the edge along that axis
+            target[edge] = (target[edge] if edge < 2 else 0.0) + eighths / 8
+        dd = np.array(u) / np.linalg.norm(u)
+        o.append(target - 10.0 ** back * dd)
+        d.append(dd)
+    o, d = np.array(o), np.array(d)
+    tm = np.full(len(o), np.inf)
+    assert_same_closest(closest(CUBES, o, d, tm), brute(CUBES, o, d, tm))
+    hit, _, _ = B.intersect_any_batch(o, d, tm, *CUBES.arrays, 0)
+    np.testing.assert_array_equal(hit, brute(CUBES, o, d, tm)[1] >= 0)
+
+
 def test_rays_on_box_faces_of_a_flat_mesh_hit():
     # a mesh in the plane z = 0: every box is flat, rays run inside the slab z = 0
     v = np.array([(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)], float)

@@ -265,8 +265,13 @@ def test_double_root_is_returned_twice():
     assert solve_quadratic(2.0, 0.0, 0.0) == (2, 0.0, 0.0)
     n, *r = solve_cubic(1.0, -4.0, 5.0, -2.0)            # (x-1)^2 (x-2)
     assert n == 3 and r[0] == pytest.approx(1.0, abs=1e-7) and r[1] == pytest.approx(1.0, abs=1e-7)
-    n, *r = solve_quartic(1.0, -4.0, 6.0, -4.0, 1.0)     # (x-1)^4
-    assert n in (0, 2, 4) and all(abs(x - 1.0) < 1e-3 for x in r[:n])
+    # fourfold roots with exact coefficients: all four, within u^(1/4) of the root
+    # (before, n = 0 passed too)
+    for coeffs, root in (((1.0, -4.0, 6.0, -4.0, 1.0), 1.0),         # (x-1)^4
+                         ((1.0, -8.0, 24.0, -32.0, 16.0), 2.0),      # (x-2)^4
+                         ((16.0, -32.0, 24.0, -8.0, 1.0), 0.5)):     # (2x-1)^4
+        n, *r = solve_quartic(*coeffs)
+        assert n == 4 and all(abs(x - root) <= 2.0 ** -13 * root for x in r), (coeffs, n, r)
     n, *r = real_roots_in_interval(0.0, 1.0, -4.0, 5.0, -2.0, -10.0, 10.0)
     assert n == 3 and r[0] == r[1] and abs(r[0] - 1.0) < 1e-7 and abs(r[2] - 2.0) < 1e-12
 

@@ -2,9 +2,10 @@
 instance matrix).
 
 Slab test: for each axis the ray is inside the slab for t between
-(0 - o_i)/d_i and (1 - o_i)/d_i. With d_i = 0 the quotient is ±inf, and an
-origin exactly on a slab plane gives 0·inf = NaN; the comparisons below are
-written so that a NaN never wins (NUMERICS.md §5). The face hit is returned as
+(0 - o_i)/d_i and (1 - o_i)/d_i. An axis with d_i = 0 is decided by o_i alone
+(inside or not); for every other the two quotients are divided, not multiplied by
+1/d_i: a subnormal d_i has 1/d_i = inf, and an origin on the slab's plane would
+give 0·inf = NaN, which dropped the axis from the test (NUMERICS.md §5). The face hit is returned as
 0..5 = -x, +x, -y, +y, -z, +z, so the normal needs no recomputation.
 """
 import math
@@ -15,10 +16,10 @@ INF = math.inf
 
 
 @scalar
-def slab(o, inv_d):
-    """Entry and exit t of the slab 0 <= x <= 1 along one axis."""
-    t_a = (0.0 - o) * inv_d
-    t_b = (1.0 - o) * inv_d
+def slab(o, d):
+    """Entry and exit t of the slab 0 <= x <= 1 along one axis, d != 0."""
+    t_a = (0.0 - o) / d
+    t_b = (1.0 - o) / d
     return (t_a, t_b) if t_a <= t_b else (t_b, t_a)
 
 
@@ -36,7 +37,7 @@ def box_hits(ox, oy, oz, dx, dy, dz):
             if o < 0.0 or o > 1.0:
                 return 0, INF, INF, INF, INF, -1, -1, -1, -1
             continue
-        t_a, t_b = slab(o, 1.0 / d)
+        t_a, t_b = slab(o, d)
         if t_a > t_in:
             t_in = t_a
             face_in = 2 * axis + (1 if d < 0.0 else 0)

@@ -90,8 +90,8 @@ def test_ray_aimed_at_a_wall_point_hits_it(u, v, log_cos, phi, k):
     ref = min(roots, key=lambda r: abs(r - t_nom))
     scale = max(np.abs(o).max(), 1.0, t_nom)
     # §9's 16·u·S/|cosθ| for every θ (a ray along a ruling is flat, not tangent),
-    # grown by S/(√2·z) near the apex, where |∇F| = 2√2·z vanishes
-    tol = 16 * U * scale / cos_theta * max(1.0, scale / (math.sqrt(2) * v))
+    # grown by 1/(√2·z) near the apex, where |∇F| = 2√2·z vanishes
+    tol = 16 * U * scale / cos_theta * max(1.0, 1.0 / (math.sqrt(2) * v))
     if len(roots) == 2 and abs(roots[1] - roots[0]) < 2 * tol:
         return
     n, *ts = cone_hits(*o, *d)[:3]

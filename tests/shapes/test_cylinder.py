@@ -38,6 +38,46 @@ def mp_point(o, d, t):
     return [mpmath.mpf(o[i]) + mpmath.mpf(t) * mpmath.mpf(d[i]) for i in range(3)]
 
 
+def mp_roots(A, B, C):
+    """The real roots of A t² + 2B t + C in mpmath, stably (A can be 1e-50)."""
+    if A == 0:
+        return [-C / (2 * B)] if B != 0 else []
+    disc = B * B - A * C
+    if disc < 0:
+        return []
+    q = -(B + mpmath.sign(B) * mpmath.sqrt(disc)) if B != 0 else mpmath.sqrt(disc)
+    return sorted([q / A, C / q]) if q != 0 else [mpmath.mpf(0), mpmath.mpf(0)]
+
+
+def mp_interval(o, d, a, b):
+    """The exact line's (lo, hi) inside the capped solid, None when it misses: where
+    F <= 0, clipped to 0 <= z <= 1, in mpmath on the exact doubles (an independent
+    account of what `_unit_cylinder_hits` computes)."""
+    A, B, C = mp_line_f(o, d, a, b)
+    inf, roots = mpmath.inf, mp_roots(A, B, C)
+    if A > 0:
+        pieces = [tuple(roots)] if roots else []
+    elif A < 0:
+        pieces = [(-inf, roots[0]), (roots[1], inf)] if roots else [(-inf, inf)]
+    elif roots:  # linear: 2B t + C <= 0
+        pieces = [(-inf, roots[0])] if B > 0 else [(roots[0], inf)]
+    else:
+        pieces = [(-inf, inf)] if C <= 0 else []
+    oz, dz = mpmath.mpf(o[2]), mpmath.mpf(d[2])
+    if dz == 0:
+        if not 0 <= oz <= 1:
+            return None
+        slab = (-inf, inf)
+    else:
+        slab = tuple(sorted([-oz / dz, (1 - oz) / dz]))
+    best = None
+    for lo, hi in pieces:
+        lo, hi = max(lo, slab[0]), min(hi, slab[1])
+        if lo <= hi and (best is None or hi - lo > best[1] - best[0]):
+            best = (lo, hi)
+    return best
+
+
 def surface_distance(part, p, a, b):
     """|F|/|∇F| of the part the code reported, at the exact point."""
     x, y, z = p
@@ -139,9 +179,10 @@ def test_ray_aimed_at_a_surface_point_hits_it(ab, part, u, v, log_cos, phi, k):
     scale = max(np.abs(o).max(), 1.0, t_nom)
     # §9's 16·u·S/|cosθ|, for every θ: the wall is ruled, so a ray along a ruling is
     # flat, not tangent (no √u regime); and F's gradient shrinks like ρ toward an apex,
-    # so the bound grows by S/(ρ√(1 + s²)) there (F is singular at the apex)
+    # so the bound grows by 1/(ρ√(1 + s²)) there (F is singular at the apex; before,
+    # S/(ρ√(1 + s²)), which let a far ray be wrong by 16u·S²)
     rho = a + (b - a) * p[2] if part == SIDE else 1.0
-    tol = 16 * U * scale / cos_theta * max(1.0, scale / (rho * math.hypot(1.0, b - a)))
+    tol = 16 * U * scale / cos_theta * max(1.0, 1.0 / (rho * math.hypot(1.0, b - a)))
     if len(roots) == 2 and abs(roots[1] - roots[0]) < 2 * tol:
         return  # a near-double root: hit or miss both fine
     n, *ts = cylinder_hits(*o, *d, a, b)[:3]
@@ -155,6 +196,9 @@ def test_ray_aimed_at_a_surface_point_hits_it(ab, part, u, v, log_cos, phi, k):
 @given(ab=radii, u=unit, v=st.floats(0.0, 1.0), log_eps=st.floats(-17, -3), s=sign,
        tilt=st.floats(-1e-6, 1e-6), k=st.floats(-2, 6))
 def test_grazing_rays_give_two_hits_or_none(ab, u, v, log_eps, s, tilt, k):
+    """A line passing the wall at 10^log_eps, nearly tangent: where the exact line's
+    interval is longer than the roots' rounding, both ends within it; where it misses
+    by more than F's rounding, no hit; never one hit."""
     a, b = ab
     p = parametric(SIDE, u, v, a, b)
     nrm = unit_normal(SIDE, p, a, b)
@@ -164,29 +208,92 @@ def test_grazing_rays_give_two_hits_or_none(ab, u, v, log_eps, s, tilt, k):
     tangent /= np.linalg.norm(tangent)
     d = tangent + tilt * nrm
     o = p + s * 10.0 ** log_eps * nrm - 10.0 ** k * d
-    n = cylinder_hits(*o, *d, a, b)[0]
+    n, t0, t1, *_ = cylinder_hits(*o, *d, a, b)
     assert n in (0, 2)
+    A, B, C = mp_line_f(o, d, a, b)  # (A ≈ 1: d is nearly horizontal)
+    scale = max(np.abs(o).max(), 1.0, 10.0 ** k)
+    # a root near a double one moves by √(δF/A) for an error δF in F: the line moved by
+    # rounding (16u·S, F's gradient is about 2 there) and F's own near the wall (16u)
+    slack = float(mpmath.sqrt((32 * U * scale + 16 * U) / A) + 16 * U * scale / A)
+    exact = mp_interval(o, d, a, b)
+    if exact is None:
+        if B * B - A * C < -16 * U * scale ** 2 * A:  # F > 16u·S² all along the line
+            assert n == 0
+        return
+    if exact[1] - exact[0] > 2 * slack:
+        assert n == 2
+        assert abs(t0 - exact[0]) <= slack and abs(t1 - exact[1]) <= slack, (t0, t1, exact)
 
 
 @SETTINGS
-@given(ab=radii, top=st.booleans(), u=unit, log_cos=st.floats(-9, 0), phi=st.floats(0, 2 * math.pi),
-       k=st.floats(-3, 6))
-def test_rays_through_the_rim_are_counted_once(ab, top, u, log_cos, phi, k):
-    """Side and cap meet at the rim at the same t: one entry, one exit, never more."""
+@given(ab=radii, top=st.booleans(), u=unit, log_wall=st.floats(-9, 0), log_cap=st.floats(-9, 0),
+       along=st.floats(-1, 1), k=st.floats(-3, 6))
+def test_rays_through_the_rim_are_counted_once(ab, top, u, log_wall, log_cap, along, k):
+    """Side and cap meet at the rim at the same t: one entry, one exit, never more. A
+    line that enters through both at the rim (cosines 10^log_wall and 10^log_cap
+    against their normals, or near that) gets the exact entry to within §9's
+    16u·S/cos of the shallower of the two."""
     a, b = ab
     radius = b if top else a
     assume(radius > 0)
     th = 2 * math.pi * u
     p = np.array([radius * math.cos(th), radius * math.sin(th), 1.0 if top else 0.0])
-    # from outside: the sum of the two outward normals at the rim
-    out = unit_normal(SIDE, p, a, b) + unit_normal(TOP if top else BOTTOM, p, a, b)
-    out /= np.linalg.norm(out)
-    d = incoming(out, 10.0 ** log_cos, phi)
+    n_wall, n_cap = unit_normal(SIDE, p, a, b), unit_normal(TOP if top else BOTTOM, p, a, b)
+    rim = np.cross(n_wall, n_cap)
+    d = -(10.0 ** log_wall) * n_wall - (10.0 ** log_cap) * n_cap + along * rim / np.linalg.norm(rim)
+    d /= np.linalg.norm(d)
     o = p - 10.0 ** k * d
     n, t0, t1, _, _, k0, k1, _, _ = cylinder_hits(*o, *d, a, b)
     assert n in (0, 2)
     if n == 2:
         assert t0 <= t1 and math.isfinite(t0) and math.isfinite(t1)
+    cos_in = min(-d @ n_wall, -d @ n_cap)
+    if cos_in <= 0:
+        return  # (a cone's wall leans over its cap) it only touches the rim: either answer
+    scale = max(np.abs(o).max(), 1.0, 10.0 ** k)
+    tol = 16 * U * scale / cos_in * max(1.0, 1.0 / (radius * math.hypot(1.0, b - a)))
+    exact = mp_interval(o, d, a, b)
+    if exact is not None and exact[1] - exact[0] > 2 * tol:
+        assert n == 2 and abs(t0 - exact[0]) <= tol, (t0, exact, tol)
+
+
+@SETTINGS
+@given(ab=radii, u=unit, v=st.floats(0.01, 0.99), log_cos=st.floats(-20, -8),
+       sign=st.sampled_from([-1.0, 0.0, 1.0]), phi=st.floats(0, 2 * math.pi))
+@example(ab=(1.0, 1.0), u=0.1, v=0.5, log_cos=-16.0, sign=1.0, phi=0.0)
+def test_a_line_from_the_wall_within_rounding_of_tangent_meets_it_only_there(
+        ab, u, v, log_cos, sign, phi):
+    """An origin on the wall to rounding and a direction tangent to rounding (the
+    sphere's case of test_sphere, where c/q put a root anywhere): every wall root lies
+    within the exact line's reach of its start, plus the rounding of a near-double
+    root, √(16u/A); a line near a ruling (A small) is ill-conditioned along it."""
+    a, b = ab
+    p = parametric(SIDE, u, v, a, b)
+    d = incoming(unit_normal(SIDE, p, a, b), -sign * 10.0 ** log_cos, phi)
+    check_wall_roots_near_start(p, d, a, b)
+
+
+def check_wall_roots_near_start(p, d, a, b):
+    n, t0, t1, _, _, k0, k1, _, _ = cylinder_hits(*p, *d, a, b)
+    assert n in (0, 2)
+    A, B, C = mp_line_f(p, d, a, b)
+    roots = mp_roots(A, B, C)
+    reach = max((abs(r) for r in roots), default=mpmath.mpf(0))
+    slack = mpmath.sqrt(16 * U / abs(A)) + 16 * U / abs(A) if A != 0 else mpmath.inf
+    for t, part in ((t0, k0), (t1, k1))[:n]:
+        if part == SIDE:
+            assert abs(t) <= reach + slack, (t, reach, slack)
+        else:  # a cap's plane bounds it there
+            z = mpmath.mpf(p[2]) + mpmath.mpf(t) * mpmath.mpf(d[2])
+            assert abs(z - (1 if part == TOP else 0)) <= 16 * U * (1 + abs(t))
+
+
+def test_a_line_from_the_wall_near_a_ruling_meets_it_only_there():
+    """Found by a review: C's rounding (exact −1.96e-17) moves these roots to ±2.55e-5
+    for the exact ±7.59e-6, within √(16u/A) at A = 3.4e-7."""
+    check_wall_roots_near_start(
+        (-0.9980253996032189, 0.06281163703355624, 0.5038660796953718),
+        (3.665471184826328e-05, 0.0005824133101348752, 0.9999998297255697), 1.0, 1.0)
 
 
 def test_ray_parallel_to_the_axis_hits_the_caps_without_nan():

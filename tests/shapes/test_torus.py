@@ -40,7 +40,10 @@ def mp_roots(o, d, r):
     g0 = sum(x * x for x in o) + 1 - r * r
     c = [w * w, 4 * w * od, 4 * od * od + 2 * w * g0 - 4 * (d[0] ** 2 + d[1] ** 2),
          4 * od * g0 - 8 * (o[0] * d[0] + o[1] * d[1]), g0 * g0 - 4 * (o[0] ** 2 + o[1] ** 2)]
-    roots = mpmath.polyroots(c[::-1], maxsteps=400, extraprec=400, asc=True)
+    try:
+        roots = mpmath.polyroots(c[::-1], maxsteps=400, extraprec=400, asc=True)
+    except mpmath.libmp.NoConvergence:  # a root of multiplicity 4, e.g. (t - 1)^4 exactly
+        roots = mpmath.polyroots(c[::-1], maxsteps=400, extraprec=2000, asc=True)
     return sorted(mpmath.re(z) for z in roots if abs(mpmath.im(z)) < mpmath.mpf(10) ** -30)
 
 
@@ -111,12 +114,31 @@ def test_ray_aimed_at_a_surface_point_hits_it(r, u, v, log_cos, phi, k):
 @SETTINGS
 @given(r=tubes, u=st.floats(0, 1), v=st.floats(0, 1), log_eps=st.floats(-17, -4),
        s=st.sampled_from([-1.0, 1.0]), phi=st.floats(0, 2 * math.pi), k=st.floats(-2, 5))
+@example(r=0.25, u=0.0, v=0.25, log_eps=-17.0, s=-1.0, phi=0.0, k=0.0)  # (t - 1)^4 exactly
+@example(r=0.25, u=0.0, v=0.4375, log_eps=-17.0, s=-1.0, phi=2.0, k=0.0)  # a rise of 4e-8
 def test_grazing_rays_give_pairs_never_an_odd_count(r, u, v, log_eps, s, phi, k):
+    """A line tangent to a circle 10^log_eps off the tube: never an odd count, and every
+    root of the exact line that is clearly one is found, within √u·S: one farther from
+    its neighbours (on either side: the line's dip into the tube, or on the inner side
+    its rise out of it) than the rounding and than §9's 1e-7·S of depth."""
     p = parametric(u, v, r)
     nrm = unit_normal(p)
     d = incoming(nrm, 0.0, phi)  # tangent
     o = p + s * 10.0 ** log_eps * nrm - 10.0 ** k * d
-    assert torus_hits(*o, *d, r)[0] in (0, 2, 4)
+    n, *ts = torus_hits(*o, *d, r)[:5]
+    assert n in (0, 2, 4)
+    ref = mp_roots(o, d, r)
+    if len(ref) % 2:
+        return  # (a root of the exact line that is double to mpmath's precision)
+    scale = max(np.abs(o).max(), 1.0 + r, 10.0 ** k)
+    tol = math.sqrt(U) * scale
+    apart = max(1e-3 * math.sqrt(scale), 2 * tol)  # (a depth of 1e-7·S is a gap of about this)
+    ends = [-mpmath.inf] + ref + [mpmath.inf]
+    for before, root, after in zip(ends, ends[1:], ends[2:]):
+        if root - before < apart or after - root < apart:
+            continue  # a dip or rise within rounding: found or not
+        assert min([abs(mpmath.mpf(t) - root) for t in ts[:n]], default=mpmath.inf) <= tol, \
+            (ts[:n], ref)
 
 
 @settings(max_examples=100, deadline=None)
