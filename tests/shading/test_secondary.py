@@ -25,29 +25,50 @@ def incoming(cos_i, phi):
     return sin_i * math.cos(phi), sin_i * math.sin(phi), -cos_i
 
 
+def check_refraction(d, eta):
+    """refract(d, +z, η) against mpmath on the exact doubles d: the TIR decision wherever
+    k = 1 − η²(1 − cos²θi) is farther from 0 than its rounding, u(1 + η²) (twice
+    that); the direction to 32u·|t|, plus the conditioning of √k near the critical
+    angle, k's rounding over 2√k (8 u(1 + η²)/√k: measured 1.1 of a quarter of it);
+    Snell's sin θt = η sin θi to 16u·max(1, η) (measured 3u·max(1, η))."""
+    ok, tx, ty, tz = refract(*d, 0.0, 0.0, 1.0, eta)
+    dm = [mpmath.mpf(x) for x in d]
+    c = -dm[2]
+    k = 1 - mpmath.mpf(eta) ** 2 * (1 - c * c)
+    band = U * (1 + eta * eta)
+    if abs(k) <= 2 * band:
+        return  # at the critical angle to rounding: either answer
+    assert ok == (k > 0)
+    if not ok:
+        return
+    expected = [eta * dm[0], eta * dm[1], eta * dm[2] + (eta * c - mpmath.sqrt(k))]
+    norm = float(mpmath.sqrt(sum(x * x for x in expected)))
+    tol = 32 * U * max(1.0, norm) + 8 * band / math.sqrt(float(k))
+    for got, want in zip((tx, ty, tz), expected):
+        assert abs(got - float(want)) <= tol
+    # Snell: sin θt = η sin θi; the refracted ray stays in the plane of d and n
+    sin_t = math.hypot(tx, ty) / math.sqrt(tx * tx + ty * ty + tz * tz)
+    assert abs(sin_t - eta * math.hypot(d[0], d[1])) <= 16 * U * max(1.0, eta)
+    assert tz < 0  # transmitted through the surface
+
+
 @settings(max_examples=300, deadline=None)
 @given(cosines, azimuths, etas)
 @example(1.0, 0.0, 1.5)
 def test_refraction_obeys_snell_or_reflects_totally(cos_i, phi, eta):
-    dx, dy, dz = incoming(cos_i, phi)
-    ok, tx, ty, tz = refract(dx, dy, dz, 0.0, 0.0, 1.0, eta)
-    # mpmath on the exact doubles the code received
-    d = [mpmath.mpf(dx), mpmath.mpf(dy), mpmath.mpf(dz)]
-    c = -d[2]
-    k = 1 - mpmath.mpf(eta) ** 2 * (1 - c * c)
-    if abs(k) < 1e-12:
-        return  # don't-care band at the critical angle
-    assert ok == (k > 0)
-    if not ok:
-        return
-    expected = [eta * d[0], eta * d[1], eta * d[2] + (eta * c - mpmath.sqrt(k))]
-    norm = float(mpmath.sqrt(sum(x * x for x in expected)))
-    for got, want in zip((tx, ty, tz), expected):
-        assert abs(got - float(want)) <= 32 * U * max(1.0, norm)
-    # Snell: sin θt = η sin θi; the refracted ray stays in the plane of d and n
-    sin_t = math.hypot(tx, ty) / math.sqrt(tx * tx + ty * ty + tz * tz)
-    assert abs(sin_t - eta * math.hypot(dx, dy)) <= 1e-13
-    assert tz < 0  # transmitted through the surface
+    check_refraction(incoming(cos_i, phi), eta)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from([1.5, 2.42, 1.333, 1.0 + 1e-7]), st.floats(-17, -4),
+       st.sampled_from([-1.0, 1.0]), azimuths)
+@example(1.5, -12.0, 1.0, 0.0)
+@example(1.5, -12.0, -1.0, 0.0)
+def test_refraction_at_the_critical_angle_to_within_1e_4(eta, log_k, side, phi):
+    """Incidences built from k = ±10^log_k (cos θi = √(1 − (1 − k)/η²)), out of the
+    denser medium: on either side of the critical angle, down to rounding."""
+    k = side * 10.0 ** log_k
+    check_refraction(incoming(math.sqrt(max(0.0, 1 - (1 - k) / eta ** 2)), phi), eta)
 
 
 @given(cosines, azimuths)

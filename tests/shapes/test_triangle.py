@@ -2,6 +2,7 @@
 import itertools
 import math
 
+import mpmath
 import numpy as np
 from hypothesis import given, settings, strategies as st
 
@@ -17,22 +18,59 @@ def _hit(o, d, a, b, c, t_max=math.inf):
     return intersect_triangle(*o, *d, t_max, *a, *b, *c)
 
 
-@FAST
-@given(a=vec, b=vec, c=vec, w=st.tuples(st.floats(0.05, 1), st.floats(0.05, 1), st.floats(0.05, 1)),
-       d=vec, t=st.floats(0.1, 100))
-def test_ray_through_interior_point_hits_with_its_barycentrics(a, b, c, w, d, t):
-    a, b, c, d = map(np.array, (a, b, c, d))
+U = 2.0 ** -53
+scaled_vec = st.tuples(vec, st.floats(-2, 2)).map(lambda v: np.array(v[0]) * 10.0 ** v[1])
+
+
+def mp_hit(o, d, a, b, c):
+    """(t, b1, b2) of the exact line o + t d and the exact triangle's plane: mpmath on
+    the same doubles, o + t d = a + b1 (b - a) + b2 (c - a)."""
+    with mpmath.workdps(60):  # (differences of the doubles exact, the solve to 60 digits)
+        m = mpmath.matrix([[mpmath.mpf(d[i]), mpmath.mpf(a[i]) - mpmath.mpf(b[i]),
+                            mpmath.mpf(a[i]) - mpmath.mpf(c[i])] for i in range(3)])
+        return tuple(mpmath.lu_solve(m, mpmath.matrix([mpmath.mpf(a[i]) - mpmath.mpf(o[i])
+                                                       for i in range(3)])))
+
+
+@settings(max_examples=300, deadline=None)
+@given(a=scaled_vec, b=scaled_vec, c=scaled_vec,
+       w=st.tuples(st.floats(0.02, 1), st.floats(0.02, 1), st.floats(0.02, 1)),
+       log_cos=st.floats(-6, 0), phi=st.floats(0, 2 * math.pi), back=st.booleans(),
+       log_d=st.floats(-2, 2), log_t=st.floats(-3, 6))
+def test_ray_through_interior_point_hits_with_its_barycentrics(a, b, c, w, log_cos, phi, back,
+                                                              log_d, log_t):
+    """Against mpmath on the same doubles, for rays aimed at an interior point at
+    cosines down to 1e-6, from either side, with directions of any length: t to
+    16u·S/cos (S the largest vertex offset from o) times the triangle's aspect
+    size²/|n| (a sliver's plane is ill-conditioned), the barycentrics to 16u·S·size /
+    (|n| cos) (measured: 1.2 and 1.3 of those units at worst). A ray that starts within
+    1e-6·S of the plane may be refused (pbrt's conservative t > δt), no other."""
     n = np.cross(b - a, c - a)
-    dn = np.linalg.norm(d)
-    if np.linalg.norm(n) < 1e-3 or dn < 1e-3 or abs(n @ d) < 1e-3 * np.linalg.norm(n) * dn:
-        return  # don't-care band: nearly degenerate or grazing
+    size = max(np.linalg.norm(b - a), np.linalg.norm(c - a), np.linalg.norm(c - b))
+    if not np.linalg.norm(n) > 1e-4 * size ** 2:
+        return  # a sliver beyond the aspect this test covers (degenerate: its own tests)
     w = np.array(w) / sum(w)
     p = w[0] * a + w[1] * b + w[2] * c
+    un = n / np.linalg.norm(n) * (-1.0 if back else 1.0)
+    t1 = np.cross(un, [1.0, 0.0, 0.0] if abs(un[0]) < 0.9 else [0.0, 1.0, 0.0])
+    t1 /= np.linalg.norm(t1)
+    cos = 10.0 ** log_cos
+    d = (-cos * un + math.sqrt(1 - cos * cos) * (math.cos(phi) * t1 + math.sin(phi) * np.cross(un, t1)))
+    d *= 10.0 ** log_d
+    t = 10.0 ** log_t
     o = p - t * d
+    te, be, ge = mp_hit(o, d, a, b, c)
+    if min(be, ge, 1 - be - ge) < 1e-9:
+        return  # o's rounding put the line at an edge: the edge tests' business
     th, b1, b2 = _hit(o, d, a, b, c)
-    assert math.isfinite(th)
-    assert abs(th - t) <= 1e-9 * (1 + t) * (1 + np.abs(o).max() + np.abs(p).max())
-    assert abs(b1 - w[1]) < 1e-7 and abs(b2 - w[2]) < 1e-7
+    scale = np.abs(np.array([a, b, c]) - o).max()
+    if not math.isfinite(th):
+        assert t * np.linalg.norm(d) * cos <= 1e-6 * scale
+        return
+    aspect = max(1.0, size ** 2 / np.linalg.norm(n))
+    assert abs(mpmath.mpf(th) - te) * np.linalg.norm(d) <= 16 * U * scale / cos * aspect
+    tol_b = 16 * U * scale * size / (np.linalg.norm(n) * cos)
+    assert abs(mpmath.mpf(b1) - be) <= tol_b and abs(mpmath.mpf(b2) - ge) <= tol_b
 
 
 def test_ray_outside_the_triangle_misses():
