@@ -56,12 +56,11 @@ def test_hits_lie_on_the_upper_nappe_or_the_cap(k, o, target):
             assert abs(z - 1) <= 16 * U * scale and x * x + y * y <= 1 + 32 * U * scale
         else:
             g = 2 * mpmath.sqrt(x * x + y * y + z * z)
-            # NUMERICS §9: the quadratic's t is good to 16·u·S/|cos θ| (θ from the normal)
-            grad = np.array([float(2 * x), float(2 * y), float(-2 * z)])
-            cos = abs(grad @ d) / max(np.linalg.norm(grad) * np.linalg.norm(d), 1e-300)
-            # ... grown by S/|∇F| near the apex, where the gradient vanishes
-            apex = max(1.0, scale / max(float(g), 1e-300))
-            assert g == 0 or abs(x * x + y * y - z * z) / g <= 16 * U * scale / max(cos, U ** 0.5) * apex
+            # NUMERICS §9: within 16u·S of the wall (|F|/|∇F|) at every incidence (the t
+            # error of a grazing ray runs along the wall), grown by 1/|∇F| near the
+            # apex, where the gradient vanishes (before, S/max(cos, √u) of it)
+            apex = max(1.0, 1.0 / max(float(g), 1e-300))
+            assert g == 0 or abs(x * x + y * y - z * z) / g <= 16 * U * scale * apex
             assert z >= -16 * U * scale  # never the mirror nappe z < 0
         assert z <= 1 + 16 * U * scale
 

@@ -50,7 +50,7 @@ def test_ray_aimed_at_a_point_hits_it_and_lies_on_the_sphere(u, v, log_cos, phi,
     for t in (t0, t1)[:n]:
         x = [om[i] + mpmath.mpf(t) * dm[i] for i in range(3)]
         f = mpmath.sqrt(sum(y * y for y in x)) - 1
-        assert abs(f) <= (16 * U * scale if c > 1e-4 else tol)
+        assert abs(f) <= 16 * U * scale  # at every angle (was 16u·S/c below c = 1e-4)
     if disc <= 0:
         return
     q = -(b + mpmath.sign(b) * mpmath.sqrt(disc))

@@ -75,13 +75,9 @@ def test_hits_of_random_rays_lie_on_the_surface_in_pairs(r, k, o, target, dscale
     for t in ts:
         p = [mpmath.mpf(o[i]) + mpmath.mpf(t) * mpmath.mpf(d[i]) for i in range(3)]
         scale = max(np.abs(o).max(), 1.0 + r, abs(t) * np.linalg.norm(d))
-        x, y, z = p
-        rho = mpmath.sqrt(x * x + y * y)
-        # cos of the incidence at the point: near tangency the hit may sit √u·S off
-        nn = [x * (1 - 1 / rho), y * (1 - 1 / rho), z]
-        cos = abs(sum(nn[i] * d[i] for i in range(3))) / (mpmath.sqrt(sum(c * c for c in nn)) * np.linalg.norm(d))
-        tol = 16 * U * scale if cos > 1e-4 else math.sqrt(U) * scale
-        assert distance(p, r) <= tol
+        # within 16u·S of the surface at every incidence: near tangency t may be off
+        # by √u·S, but along a line that hugs the surface (before, √u·S below cos 1e-4)
+        assert distance(p, r) <= 16 * U * scale
 
 
 @SETTINGS
