@@ -151,7 +151,7 @@ def test_rays_through_box_corners_and_edges_lose_no_hit(rays):
     """A ray through a box's corner or along its edge enters and leaves it at one t,
     and rounding may put the computed entry above the exit: the box would be culled,
     and a hit behind it lost, without Ize's widening of t_far (NUMERICS.md §5; without
-    it about one ray in ten here is lost). Checked against the brute force, which tests
+    it 275 of 3000 such rays lose their hit). Checked against the brute force, which tests
     no box."""
     o, d = [], []
     for x, y, z, edge, eighths, u, back in rays:
