@@ -13,6 +13,8 @@ from .sweep import KNOBS
 def _ranged(lo: int, hi: int):
     def parse(text: str) -> int:
         try:
+            if not text.isascii() or "_" in text:  # (int() reads '٢' and '1_6' too)
+                raise ValueError
             value = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected a whole number from {lo} to {hi}, got {text!r}")
@@ -24,6 +26,8 @@ def _ranged(lo: int, hi: int):
 
 def _size(text: str) -> tuple[int, int]:
     try:
+        if not text.isascii() or "_" in text:  # (int() reads '٨' and '1_6' too)
+            raise ValueError
         w, h = (int(x) for x in text.lower().split("x"))
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 512x512, got {text!r}")
@@ -140,7 +144,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             raise
         from .lua.runtime import SceneError
-        message = str(e) if isinstance(e, (SceneError, OSError)) else f"{type(e).__name__}: {e}"
+        from .render.film import ImageNameError
+        message = (str(e) if isinstance(e, (SceneError, OSError, ImageNameError)) else
+                   f"{type(e).__name__}: {e}" if str(e) else type(e).__name__)
         print(f"rtpy: error: {message}", file=sys.stderr)
         return 1
 
@@ -193,17 +199,22 @@ class _NothingToSweep(Exception):
     """Every knob asked for changes nothing in the scene (a usage error: exit 2)."""
 
 
-def _writable(path: str | None, folder: bool = False) -> None:
-    """Make `path`'s folder (or `path` itself, a folder) now, so that a path that cannot
-    be written fails before the renders, not after them (OSError)."""
+def _writable(path: str | None, what: str, folder: bool = False) -> None:
+    """Fail now if `path` cannot be written (a file: `film.check_writable`), or make it
+    (a folder), so that the failure comes before the renders, not after them (OSError)."""
     if path is None:
         return
+    if not folder:
+        from .render.film import check_writable
+        check_writable(path, what)
+        return
     path = Path(path)
-    if folder and path.exists() and not path.is_dir():
+    if path.exists() and not path.is_dir():
         raise NotADirectoryError(f"{path}: is a file, not a folder to write the pictures in")
-    (path if folder else path.parent).mkdir(parents=True, exist_ok=True)
-    if not folder and path.is_dir():
-        raise IsADirectoryError(f"{path}: is a folder, not a file to write")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OSError(f"cannot make the folder {path}: {e.strerror or e}") from None
 
 
 def _sweep(args) -> int:
@@ -245,9 +256,9 @@ def _run_sweeps(args) -> int:
         raise _NothingToSweep("nothing to sweep: " + "; ".join(
             f"-{flag} changes nothing in {args.scene} ({why_not_called_for(KNOBS[flag])})"
             for flag in dict.fromkeys(args.knob)))
-    _writable(args.json)
-    _writable(args.plot)
-    _writable(args.images, folder=True)
+    _writable(args.json, "the figures")
+    _writable(args.plot, "the plot")
+    _writable(args.images, "the pictures", folder=True)
     from . import jit
     if args.threads:
         jit.set_threads(args.threads)

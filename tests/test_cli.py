@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -168,6 +169,9 @@ def test_python_attribute_access_is_one_clear_line(tmp_path):
     (["-a", "x"], "argument -a: expected a whole number from 0 to 3, got 'x'"),
     (["--size", "0x5"], "argument --size: width and height must be from 1 to 16384, got '0x5'"),
     (["--size", "abc"], "argument --size: expected WIDTHxHEIGHT such as 512x512, got 'abc'"),
+    (["--size", "\u0668x\u0668"], "argument --size: expected WIDTHxHEIGHT such as 512x512, "
+                                  "got '\u0668x\u0668'"),  # (Arabic-Indic 8s: int() reads them)
+    (["-a", "1_0"], "argument -a: expected a whole number from 0 to 3, got '1_0'"),
     (["--era", "1999"], "argument --era: invalid choice: '1999'"),
 ])
 def test_bad_option_is_a_one_line_usage_error(tmp_path, options, expected):
@@ -221,20 +225,28 @@ def test_failed_scene_leaves_existing_png_untouched(tmp_path, where):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.png", "scene.lua"]
 
 
+LONG = "x" * 300
+
+
 @pytest.mark.parametrize("output, said", [
     ("folder", "cannot write the image to folder: it is a folder, not a file"),
     ("a-file/out.png", "cannot write the image to a-file/out.png: a-file is a file, not a folder"),
+    ("broken/out.png", "cannot write the image to broken/out.png: broken is a link to nothing"),
+    (f"new/{LONG}/out.png", f"cannot write the image to new/{LONG}/out.png: File name too long"),
 ])
 def test_an_image_that_cannot_be_written_fails_before_the_render(tmp_path, output, said):
     """Said at once and plainly: before, after the whole render (with -f), naming the
     temporary file ("[Errno 21] Is a directory: '.folder.x.tmp' -> 'folder'") or the
-    wrong thing ("[Errno 17] File exists: 'a-file'")."""
+    wrong thing ("[Errno 17] File exists: 'a-file'"); and nothing made stays."""
     (tmp_path / "folder").mkdir()
     (tmp_path / "a-file").write_text("not a folder")
+    (tmp_path / "broken").symlink_to(tmp_path / "nothing-here")
     path = write_scene(tmp_path, SPHERE_SCENE)
     code, out, err = run_cli("render", path, "-f", "-o", output)
     assert (code, err) == (1, f"rtpy: error: {said}\n")
     assert "Rendering" not in out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file", "broken", "folder", "scene.lua"]
+    assert not any((tmp_path / "folder").iterdir())
 
 
 def test_a_job_that_cannot_be_written_leaves_no_folder_of_an_earlier_one(tmp_path):
@@ -258,6 +270,43 @@ def test_an_image_in_folders_not_yet_made_is_written_there(tmp_path):
                            "new/deeper/out.png")
     assert (code, err) == (0, "")
     assert (tmp_path / "new/deeper/out.png").read_bytes().startswith(b"\x89PNG")
+
+
+def test_an_image_named_by_a_link_replaces_the_file_it_names_not_the_link(tmp_path):
+    (tmp_path / "real.png").write_bytes(b"old")
+    (tmp_path / "link.png").symlink_to("real.png")
+    code, _, err = run_cli("render", write_scene(tmp_path, SPHERE_SCENE), "-q", "-o", "link.png")
+    assert (code, err) == (0, "")
+    assert (tmp_path / "link.png").is_symlink()
+    assert (tmp_path / "real.png").read_bytes().startswith(b"\x89PNG")
+
+
+@pytest.mark.skipif(not Path("/dev/null").is_char_device(), reason="no /dev/null here")
+def test_an_image_sent_to_a_device_is_written_into_it(tmp_path):
+    """-o to /dev/null (here through a link, so that a regression replaces the link,
+    not the machine's /dev/null): the bytes go into the device, which stays (before,
+    the device was swapped for a PNG file, as root)."""
+    (tmp_path / "null").symlink_to("/dev/null")
+    code, _, err = run_cli("render", write_scene(tmp_path, SPHERE_SCENE), "-q", "-o", "null")
+    assert (code, err) == (0, "")
+    assert (tmp_path / "null").is_symlink() and Path("/dev/null").is_char_device()
+
+
+@pytest.mark.parametrize("output, said", [
+    ("x.jpg", "cannot write the image to x.jpg: rtpy writes PNG images, and .jpg names "
+              "another format (use .png)"),
+    ("newdir/", "cannot write the image to newdir/: it names a folder, not a file"),
+])
+def test_an_image_name_rtpy_cannot_honour_is_refused_before_the_render(tmp_path, output, said):
+    """Before, x.jpg held PNG bytes, and newdir/ wrote a file named newdir."""
+    code, out, err = run_cli("render", write_scene(tmp_path, SPHERE_SCENE), "-f", "-o", output)
+    assert (code, err) == (1, f"rtpy: error: {said}\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.lua"]
+
+
+def test_a_scene_path_that_is_a_folder_is_said_to_be_one(tmp_path):
+    code, _, err = run_cli("render", tmp_path)
+    assert (code, err) == (1, f"rtpy: error: {tmp_path}: a folder, not a scene file\n")
 
 
 @pytest.mark.parametrize("name", ["absolute", "../elsewhere.png"])

@@ -281,17 +281,25 @@ def test_sweep_errors_are_one_line(in_tmp):
     assert code == 1 and err.startswith(f"rtpy: error: {scene}") and "never calls gr.render" in err
 
 
-@pytest.mark.parametrize("option", ["--images", "--json", "--plot"])
-def test_a_path_that_cannot_be_written_fails_before_any_render(in_tmp, monkeypatch, option):
+@pytest.mark.parametrize("option, path, said", [
+    ("--images", "a-file", "a-file: is a file, not a folder to write the pictures in"),
+    ("--json", "a-folder", "cannot write the figures to a-folder: it is a folder, not a file"),
+    ("--plot", "a-folder", "cannot write the plot to a-folder: it is a folder, not a file"),
+    ("--json", "a-file/s.json", "cannot write the figures to a-file/s.json: a-file is a file, "
+                                "not a folder"),
+    ("--plot", "a-file/new/p.png", "cannot write the plot to a-file/new/p.png: a-file is a file, "
+                                   "not a folder"),
+])
+def test_a_path_that_cannot_be_written_fails_before_any_render(in_tmp, monkeypatch, option,
+                                                               path, said):
+    """Before any render, and in words (before, "[Errno 17] File exists: 'a-file'")."""
     (in_tmp / "a-file").write_text("")
     (in_tmp / "a-folder").mkdir()
-    path = "a-file" if option == "--images" else "a-folder"
     monkeypatch.setattr(loop, "render", lambda *a: pytest.fail("rendered"))
     code, out, err = run_cli("sweep", SCENES / "room.lua", option, path)
-    what = ("is a file, not a folder to write the pictures in" if option == "--images" else
-            "is a folder, not a file to write")
-    assert code == 1 and err == f"rtpy: error: {path}: {what}\n"
+    assert code == 1 and err == f"rtpy: error: {said}\n"
     assert (in_tmp / "a-file").read_text() == ""
+    assert sorted(p.name for p in in_tmp.iterdir()) == ["a-file", "a-folder"]
 
 
 @pytest.mark.parametrize("module, package, options", [

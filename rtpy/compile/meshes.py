@@ -68,6 +68,11 @@ def corner_normals(mesh: MeshData) -> np.ndarray:
     if len(mesh.normals):
         n = mesh.normals[mesh.normal_index]
     else:
+        # (in coordinates scaled by a power of two, exactly, so that the products of
+        # a mesh near 1e300 do not overflow nor those of one near 1e-300 underflow)
+        largest = np.abs(v).max(initial=0.0)
+        if 0.0 < largest < np.inf:
+            v = v * 2.0 ** -np.frexp(largest)[1]
         face = np.cross(v[tri[:, 1]] - v[tri[:, 0]], v[tri[:, 2]] - v[tri[:, 0]])  # 2·area·n
         per_vertex = np.zeros_like(v)
         if len(mesh.polygon) and mesh.polygon[-1] + 1 < len(tri):
@@ -82,5 +87,8 @@ def corner_normals(mesh: MeshData) -> np.ndarray:
             for k in range(3):
                 np.add.at(per_vertex, tri[:, k], face)
         n = per_vertex[tri]
+    # each over its largest coordinate first, so that no norm overflows or underflows
+    big = np.abs(n).max(axis=-1, keepdims=True)
+    n = n / np.where(big > 0, big, 1.0)
     length = np.linalg.norm(n, axis=-1, keepdims=True)
     return np.where(length > 0, n / np.where(length > 0, length, 1.0), 0.0)

@@ -299,9 +299,15 @@ class GrApi:
                            f"(world), got {given!r}")
         space = LOCAL if given.lower() == "l" else WORLD
         scale = a.positive(args[k + 1], a.label(k + 2, "scale"))
+        if scale > MAX_TEXTURE_SCALE:  # (a point times it overflowed: NaN colours, black)
+            raise ArgError(f"{a.label(k + 2, 'scale')} must be at most {MAX_TEXTURE_SCALE:g}, "
+                           f"got {scale:g}")
         stripes, octaves = 0.0, 0
         if kind == MARBLE:
             stripes = a.number(args[k + 2], a.label(k + 3, "stripes_per_unit"))
+            if abs(stripes) > MAX_TEXTURE_SCALE:
+                raise ArgError(f"{a.label(k + 3, 'stripes_per_unit')} must be at most "
+                               f"{MAX_TEXTURE_SCALE:g} either way, got {stripes:g}")
             octaves = a.integer(args[k + 3], a.label(k + 4, "octaves"), 0, 16)
         return SolidTexture(kind, colours, space, scale, stripes, octaves)
 
@@ -331,12 +337,17 @@ class GrApi:
         p1, p2, p3 = (a.vec3(args[i], a.label(i + 1, f"p{i + 1}")) for i in range(3))
         colour = a.vec3(args[3], a.label(4, "colour"))
         falloff = self._falloff(args[4], a.label(5, "falloff {c0, c1, c2}"))
-        with np.errstate(over="ignore", invalid="ignore"):
+        with np.errstate(over="ignore", under="ignore", invalid="ignore"):
             e1, e2 = np.subtract(p2, p1), np.subtract(p3, p1)
             area = np.linalg.norm(np.cross(e1, e2))
         if not np.isfinite(area):
             raise ArgError("p1, p2 and p3 are too far apart: the light's area overflows")
         if not area > 0:
+            # (each edge over its largest coordinate: collinear, or only too small?)
+            u, v = (e / max(np.abs(e).max(), 1e-323) for e in (e1, e2))
+            if np.abs(e1).max() > 0 and np.abs(e2).max() > 0 and np.linalg.norm(np.cross(u, v)) > 1e-12:
+                raise ArgError("p1, p2 and p3 are too close together: the light's area "
+                               "underflows to 0")
             raise ArgError("p1, p2 and p3 must span a parallelogram (they are collinear)")
         return "light", PlaneLight(p1, p2, p3, colour, falloff)
 
@@ -432,31 +443,45 @@ class GrApi:
         return self._render(node, args, first=1)
 
 
+MAX_TEXTURE_SCALE = 1e100  # a solid texture's pattern per unit: far beyond any visible one
+
+
 def read_image(path) -> np.ndarray:
     """An image file as (h, w, 3) uint8, top row first (Pillow reads every common
     format; a grey or palette image becomes RGB, alpha is dropped, and a 16-bit or
     floating-point grey one is scaled to 8 bits: Pillow's own conversion would clip
-    it at 255)."""
+    it at 255). Not EPS: Pillow reads it by running Ghostscript, and a scene may not
+    run programs."""
     import warnings
 
     from PIL import Image, ImageOps, UnidentifiedImageError
+    Image.init()
+    readable = [f for f in Image.OPEN if f != "EPS"]
+    size = None
     try:
         with warnings.catch_warnings():
             # (Pillow warns of a 'decompression bomb' from 89 M pixels, as it opens the
-            # file, and refuses one from 179 M, which is reported below)
-            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
-            with Image.open(path) as opened:
+            # file, and refuses one from 179 M, which is reported below; and of a
+            # photo's corrupt EXIF data, which changes nothing read here)
+            warnings.simplefilter("ignore")
+            with Image.open(path, formats=readable) as opened:
+                size = opened.size
                 image = ImageOps.exif_transpose(opened)  # (a photo's camera orientation)
                 image.load()
             if image.mode.startswith("I") or image.mode == "F":
                 full = 1.0 if image.mode == "F" else 65535.0
-                grey = np.clip(np.asarray(image, dtype=np.float64) / full, 0.0, 1.0)
+                grey = np.asarray(image, dtype=np.float64) / full
+                grey = np.clip(np.nan_to_num(grey, nan=0.0), 0.0, 1.0)  # (NaN as black)
                 rgb = np.repeat((255.0 * grey).round().astype(np.uint8)[..., None], 3, axis=2)
             else:
                 rgb = np.asarray(image.convert("RGB"), dtype=np.uint8)
     except (UnidentifiedImageError, OSError, ValueError, Image.DecompressionBombError) as e:
         why = str(e).replace(f" '{path}'", "")  # (Pillow's message repeats the path)
         raise ArgError(f"argument 1 (file): cannot read the image {path} ({why})") from None
+    except MemoryError:
+        pixels = f"{size[0]}×{size[1]} pixels, " if size else ""
+        raise ArgError(f"argument 1 (file): cannot read the image {path} ({pixels}more than "
+                       "the memory left)") from None
     return np.ascontiguousarray(rgb)
 
 

@@ -18,24 +18,31 @@ local function caller(level)
   return info and (source_name(info) .. ":" .. info.currentline) or "?"
 end
 
--- A name for a message on one line: control characters as escapes ("a\nb").
+-- A name for a message on one line, escaped as Python's repr escapes a string (the
+-- Python side's names come that way): a backslash doubled, "\n", "\t", "\r", other
+-- control bytes as "\x01". (Python's one_line escapes what is left, e.g. U+2028.)
+local named_escapes = {["\\"] = "\\\\", ["\n"] = "\\n", ["\t"] = "\\t", ["\r"] = "\\r"}
 local function escaped(value)
-  return (tostring(value):gsub("%c", function(c)
-    local named = {["\n"] = "\\n", ["\t"] = "\\t", ["\r"] = "\\r"}
-    return named[c] or string.format("\\%d", c:byte())
+  return (tostring(value):gsub("[%c\\]", function(c)
+    return named_escapes[c] or string.format("\\x%02x", c:byte())
   end))
 end
 
--- Text Python can read: a byte that is not UTF-8 becomes its escape ("bad \255"), so
+-- Text Python can read: a byte that is not UTF-8 becomes its escape ("bad \xff"), so
 -- that a message keeps its line instead of failing to reach Python at all.
 local function as_text(s)
   local parts, i = {}, 1
   while true do
     local n, bad = utf8.len(s, i)
     if n then parts[#parts + 1] = s:sub(i); return table.concat(parts) end
-    parts[#parts + 1] = s:sub(i, bad - 1) .. "\\" .. s:byte(bad)
+    parts[#parts + 1] = s:sub(i, bad - 1) .. string.format("\\x%02x", s:byte(bad))
     i = bad + 1
   end
+end
+
+-- The line breaks beyond ASCII, which lupa turns into "\n" (Python's splitlines).
+local function unbroken(s)
+  return (as_text(s):gsub("\u{85}", "\\x85"):gsub("\u{2028}", "\\u2028"):gsub("\u{2029}", "\\u2029"))
 end
 
 local function copy(t)
@@ -213,7 +220,7 @@ env.require = function(name)
           .. "require each other, or a module that requires itself)", 2)
   end
   local chunk, message = real_load(source, chunkname, "t", env)
-  if chunk == nil then error(message, 0) end
+  if chunk == nil then error(unbroken(message), 0) end
   local result = chunk(name)
   if result == nil then result = true end
   loaded[name] = result
@@ -233,12 +240,27 @@ local function scene_line(level)
   end
 end
 
--- A message placed in a chunk of loadstring or load ('[string "..."]:2: ...') is
--- prefixed with the scene's line that ran the chunk.
+-- A message raised in a chunk of loadstring or load ('[string "..."]:2: ...', or
+-- '(load):1:' for one made by a function) is prefixed with the scene's line that ran
+-- the chunk. Which frame raised it decides, not the text: the first that is neither C
+-- nor this prelude (whose gr wrappers raise on their caller's behalf).
+local PRELUDE = getinfo(1, "S").source
+local function raised_in_a_file(level)
+  while true do
+    local info = getinfo(level, "S")
+    if info == nil then return true end
+    if info.what ~= "C" and info.source ~= PRELUDE then
+      return info.source:sub(1, 1) == "@"
+    end
+    level = level + 1
+  end
+end
+
 local function in_scene(message)
-  if message:sub(1, 9) ~= '[string "' then return message end
+  if raised_in_a_file(3) then return message end
   local at = scene_line(3)
-  return at and (at .. ": " .. message) or message
+  if at == nil or message:sub(1, #at + 1) == at .. ":" then return message end
+  return at .. ": " .. message
 end
 
 -- An error raised by Python (not by a gr check, which are Lua strings with the
@@ -247,7 +269,7 @@ end
 -- it becomes a message with the line, as Lua's own interpreter words it.
 local function locate(e)
   local kind = type(e)
-  if kind == "string" then return in_scene(as_text(e)) end
+  if kind == "string" then return in_scene(unbroken(e)) end
   if kind == "userdata" and host.is_exception(e) then  -- raised by Python
     host.note_where(scene_line(2))
     return e
@@ -255,13 +277,13 @@ local function locate(e)
   local meta = kind ~= "userdata" and getmetatable(e)
   local text = (kind == "number" or (meta and meta.__tostring)) and tostring(e)
                or ("(error object is a " .. kind .. " value)")
-  return (scene_line(2) or "?") .. ": " .. as_text(text)
+  return (scene_line(2) or "?") .. ": " .. unbroken(text)
 end
 
 -- Run the scene itself: syntax errors come back as (nil, message).
 local function run(source, chunkname)
   local chunk, message = real_load(source, chunkname, "t", env)
-  if chunk == nil then error(message, 0) end
+  if chunk == nil then error(unbroken(message), 0) end
   local ok, e = xpcall(chunk, locate)
   if not ok then error(e, 0) end
 end

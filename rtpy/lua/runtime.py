@@ -23,7 +23,17 @@ from .sandbox import Sandbox
 
 
 class SceneError(Exception):
-    """A scene that cannot be run; the message is one line naming file and line."""
+    """A scene that cannot be run; the message is one line naming file and line (every
+    character that would break or hide it shown as an escape: `one_line`)."""
+    def __init__(self, message: str):
+        super().__init__(one_line(message))
+
+
+def one_line(text: str) -> str:
+    """`text` with its unprintable characters as Python writes them in a string's repr
+    (a newline as \\n, U+2028 as \\u2028), so that a name or a path holding one can
+    neither end the message early nor hide part of it. A space stays a space."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 def _deny_attributes(obj, name, is_setting):
@@ -34,7 +44,9 @@ def load_scene(path: str | Path, era: str | None = None, echo=print) -> list[Ren
     """Run the scene file and return one RenderJob per gr.render call."""
     path = Path(path)
     if not path.is_file():
-        raise SceneError(f"{path}: scene file not found")
+        why = ("a folder, not a scene file" if path.is_dir() else
+               "not a file that can be read as a scene" if path.exists() else "scene file not found")
+        raise SceneError(f"{path}: {why}")
     sandbox = Sandbox(path)
     api = GrApi(sandbox, EraDetector(), era)
     lua = lupa.LuaRuntime(unpack_returned_tuples=True, register_eval=False,
@@ -50,8 +62,10 @@ def load_scene(path: str | Path, era: str | None = None, echo=print) -> list[Ren
         raise SceneError(_full_names(_first_line(e), chunks)) from None
     except Exception as e:  # e.g. the attribute filter, or calling a Python object
         at = where[-1] if where else str(path)
-        said = str(e)
-        if isinstance(e, UnicodeDecodeError):  # a string handed to Python, not UTF-8 text
+        said = str(e) or type(e).__name__
+        if isinstance(e, MemoryError):  # (numpy's says how much it tried; Python's nothing)
+            said = f"out of memory ({e})" if str(e) else "out of memory"
+        elif isinstance(e, UnicodeDecodeError):  # a string handed to Python, not UTF-8 text
             said = (f"a string is not UTF-8 text (byte {e.object[e.start:e.start + 1]!r} at "
                     f"{e.start}); rtpy reads scene strings as UTF-8")
         raise SceneError(f"{at}: {said}") from e
@@ -99,12 +113,14 @@ def stop_if_ctrl_c_is_stuck(grace: float = 1.0):
 
 
 def _host(lua, api: GrApi, sandbox: Sandbox, echo, where: list, chunks: list):
-    """The table of Python callbacks the prelude may use, and nothing else."""
+    """The table of Python callbacks the prelude may use, and nothing else. What they
+    say goes back to Lua as one line (`one_line`): lupa would split a message at a
+    newline, or at U+2028, on its way out again."""
     def call_gr(name, where, *args):
         try:
             kind, obj = getattr(api, name)(where, *args)
         except (ArgError, PermissionError, GraphError) as e:
-            return False, f"gr.{name}: {e}", None
+            return False, one_line(f"gr.{name}: {e}"), None
         return True, kind, obj
 
     def call_method(kind, name, obj, *args):
@@ -112,7 +128,7 @@ def _host(lua, api: GrApi, sandbox: Sandbox, echo, where: list, chunks: list):
             result = getattr(api, f"{kind}_{name}")(obj, *args)
         except (ArgError, PermissionError, GraphError) as e:
             named = f" {obj.name!r}" if hasattr(obj, "name") else ""  # (materials have none)
-            return False, f"{kind}{named}:{name}: {e}", None
+            return False, one_line(f"{kind}{named}:{name}: {e}"), None
         return (True,) + (result or (None, None))
 
     def read_lines(name, mode, where):
@@ -124,11 +140,11 @@ def _host(lua, api: GrApi, sandbox: Sandbox, echo, where: list, chunks: list):
             path = sandbox.resolve(name)
             text = path.read_text(encoding="utf-8", errors="replace")
         except PermissionError as e:
-            return None, str(e)
+            return None, one_line(str(e))
         except IsADirectoryError:
-            return None, f"{name}: a folder, not a file (tried {path})"
+            return None, one_line(f"{name}: a folder, not a file (tried {path})")
         except OSError:
-            return None, f"{name}: no such file beside the scene (tried {path})"
+            return None, one_line(f"{name}: no such file beside the scene (tried {path})")
         return lua.table_from(text.splitlines()), None
 
     def read_module(name):
@@ -136,9 +152,9 @@ def _host(lua, api: GrApi, sandbox: Sandbox, echo, where: list, chunks: list):
         try:
             path = sandbox.resolve(filename)
         except PermissionError as e:
-            return None, f"require({name!r}): {e}"
+            return None, one_line(f"require({name!r}): {e}")
         if not path.is_file():
-            return None, f"require({name!r}): module not found (tried {path})"
+            return None, one_line(f"require({name!r}): module not found (tried {path})")
         chunks.append(sandbox.display(path))
         return _source(path), "@" + sandbox.display(path)
 
@@ -165,8 +181,10 @@ def _source(path: Path) -> str:
 
 
 def _first_line(error: Exception) -> str:
+    """The message of a Lua error without its traceback, up to its first newline (a
+    scene's error('two\\nlines') shows its first; names come escaped already)."""
     message = str(error).split("\nstack traceback:")[0].strip()
-    return message.splitlines()[0] if message else "unknown Lua error"
+    return message.split("\n")[0] if message else "unknown Lua error"
 
 
 LUA_ID_TAIL = 56  # Lua 5.4 shows a file name longer than 59 as "..." + its last 56

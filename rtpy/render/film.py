@@ -18,6 +18,15 @@ def to_8bit(rgb: np.ndarray) -> np.ndarray:
     return (np.clip(rgb, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
 
 
+class ImageNameError(ValueError):
+    """An image name rtpy cannot honour: another format's extension."""
+
+
+# what rtpy writes is PNG: a name that says otherwise would hold PNG bytes under it
+OTHER_IMAGE_SUFFIXES = {".jpg", ".jpeg", ".bmp", ".gif", ".tif", ".tiff", ".webp", ".ppm",
+                        ".pgm", ".tga", ".exr", ".hdr"}
+
+
 def write_png(path: str | Path, rgb: np.ndarray) -> None:
     """Write float RGB (h, w, 3) to `path` atomically."""
     png = PngStream(path, rgb.shape[1], rgb.shape[0])
@@ -91,44 +100,78 @@ def _sub_filtered(rgb8: np.ndarray) -> bytes:
     return lines.tobytes()
 
 
+def is_stream(path: str | Path) -> bool:
+    """Is `path` (through any links) a device or a pipe (-o /dev/null, a FIFO)? Its
+    bytes go straight into it: there is no file to swap."""
+    path = Path(path)
+    return path.exists() and not (path.is_file() or path.is_dir())
+
+
+def _through_link(path: str | Path) -> Path:
+    """The file a link at `path` names (the image replaces that file, not the link)."""
+    path = Path(path)
+    return Path(os.path.realpath(path)) if path.is_symlink() else path
+
+
 def replace_atomically(path: str | Path, write: Callable[[BinaryIO], object]) -> None:
     """Run `write` on a temporary file beside `path`, then swap it in; on failure the
-    old file stays and the temporary is removed."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    old file stays and the temporary is removed. A link is followed (the file it names
+    is replaced, not the link), and a device or pipe is written into (`is_stream`)."""
+    path = _through_link(path)
     try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        if is_stream(path):
+            with open(path, "wb") as f:
+                write(f)
+            return
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                write(f)
+            os.chmod(tmp, 0o666 & ~_umask())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+    except OSError as e:  # (a disk full, a device that refuses: named, not the temporary)
+        raise OSError(f"cannot write {path}: {e.strerror or e}") from None
 
 
-def check_writable(path: str | Path) -> None:
+def check_writable(path: str | Path, what: str = "the image") -> None:
     """Fail now, before a render, with what is wrong (OSError), where
     `replace_atomically` would fail only after it, naming its temporary file: a name
-    that is a folder, a folder on the way that is a file, a folder where no file can be
-    made. Makes nothing that stays: the folders on the way are made by the first write,
-    so a render that fails first leaves none behind."""
-    path = Path(path)
-    if path.name in ("", ".", "..") or path.is_dir():
-        raise IsADirectoryError(f"cannot write the image to {path}: it is a folder, not a file")
-    nearest = next(f for f in (path.parent, *path.parent.parents) if f.exists())
-    if not nearest.is_dir():
-        raise NotADirectoryError(f"cannot write the image to {path}: {nearest} is a "
-                                 f"file, not a folder")
-    try:  # (a file beside the image, or the first folder to make, made and taken back)
-        if nearest == path.parent:
-            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=nearest)
-            os.close(fd)
-            os.unlink(tmp)
-        else:
-            os.rmdir(tempfile.mkdtemp(prefix=".rtpy-check.", dir=nearest))
+    that is a folder, a folder on the way that is a file or a broken link, a name too
+    long, a folder where no file can be made. It makes the folders on the way and the
+    temporary file as the write will, then takes them all back: a render that fails
+    before its first write leaves nothing behind."""
+    said, path = path, _through_link(path)
+    if str(said).endswith(("/", os.sep)) or path.name in ("", ".", "..") or path.is_dir():
+        raise IsADirectoryError(f"cannot write {what} to {said}: it is a folder, not a file")
+    if is_stream(path):
+        if not os.access(path, os.W_OK):
+            raise PermissionError(f"cannot write {what} to {said}: Permission denied")
+        return
+    missing = []
+    for folder in (path.parent, *path.parent.parents):  # up to the nearest that is there
+        if os.path.lexists(folder):
+            break
+        missing.append(folder)
+    if not folder.is_dir():
+        kind = "a link to nothing" if not folder.exists() else "a file, not a folder"
+        raise NotADirectoryError(f"cannot write {what} to {said}: {folder} is {kind}")
+    made = []
+    try:
+        for folder in reversed(missing):
+            folder.mkdir()
+            made.append(folder)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        os.close(fd)
+        os.unlink(tmp)
     except OSError as e:
-        raise OSError(f"cannot write the image to {path}: {e.strerror or e}") from None
+        raise OSError(f"cannot write {what} to {said}: {e.strerror or e}") from None
+    finally:
+        for folder in reversed(made):
+            folder.rmdir()
 
 
 def _umask() -> int:

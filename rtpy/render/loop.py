@@ -28,7 +28,7 @@ from ..shading.surface import surface_frames
 from ..shading.textures import apply_textures
 from .camera_rays import generate_camera_rays
 from .accumulate import accumulate
-from .film import PngStream
+from .film import OTHER_IMAGE_SUFFIXES, ImageNameError, PngStream, is_stream
 from .intersect import intersect_closest
 from .options import RenderOptions
 from .progress import Progress
@@ -42,7 +42,15 @@ BANDS = 20
 def output_path(job: RenderJob, options: RenderOptions, index: int = 0) -> Path:
     """Where job's image goes: -o (with _2, _3 ... for a scene's later renders), else
     the name the scene gave gr.render, which must stay inside the current folder (a
-    scene writes no file elsewhere: docs/lua-api.md). PermissionError if it does not."""
+    scene writes no file elsewhere: docs/lua-api.md). PermissionError if it does not;
+    IsADirectoryError for a name that ends in a slash (Path would drop it), and
+    ImageNameError for another format's extension."""
+    raw = job.output if options.output is None else options.output
+    if raw.endswith(("/", os.sep)):
+        raise IsADirectoryError(f"cannot write the image to {raw}: it names a folder, not a file")
+    if Path(raw).suffix.lower() in OTHER_IMAGE_SUFFIXES:
+        raise ImageNameError(f"cannot write the image to {raw}: rtpy writes PNG images, and "
+                             f"{Path(raw).suffix} names another format (use .png)")
     if options.output is None:
         path = Path(job.output)
         # by the name alone: the folders and links inside the current one are the user's
@@ -74,6 +82,7 @@ def render(job: RenderJob, options: RenderOptions = RenderOptions(), path: Path 
     image = np.zeros((height, width, 3))
     bands = np.linspace(0, height, min(BANDS, height) + 1).round().astype(int)
     png = PngStream(path, width, height) if path is not None else None
+    partial = options.partial_writes and path is not None and not is_stream(path)  # (one image into a pipe)
     reported = 0
     for k in range(len(bands) - 1):
         for row0, rows in wave_rows(bands[k], bands[k + 1], width * side * side):
@@ -90,7 +99,7 @@ def render(job: RenderJob, options: RenderOptions = RenderOptions(), path: Path 
             reported = percent
             if progress is not None:
                 progress.update(percent)
-            if png is not None and options.partial_writes and percent < 100:
+            if png is not None and partial and percent < 100:
                 with stats.stage("write_partial_png"):
                     png.write()
     stats.render_seconds = time.perf_counter() - start

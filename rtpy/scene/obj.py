@@ -28,8 +28,9 @@ def polygon_of(polygons: list[list[int]]) -> np.ndarray:
 
 
 def read_obj(path: Path) -> MeshData:
-    # (text mode: "\r\n" and "\r" end lines as "\n" does, as in iterating the file)
-    text = Path(path).read_text(encoding="utf-8", errors="replace")
+    # (text mode: "\r\n" and "\r" end lines as "\n" does, as in iterating the file; a
+    # byte-order mark would have made the first line's "v" another word)
+    text = Path(path).read_text(encoding="utf-8", errors="replace").removeprefix("\ufeff")
     mesh = _read_plain(text)
     return mesh if mesh is not None else _read_lines(path, text)
 

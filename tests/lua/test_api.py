@@ -1,5 +1,6 @@
 """The gr functions and node methods: what each call puts into the render job."""
 import math
+import os
 
 import numpy as np
 import pytest
@@ -193,6 +194,8 @@ def test_render_view_directions_near_the_ends_of_the_doubles(tmp_path, view):
      "1: gr.planelight: p1, p2 and p3 are too far apart: the light's area overflows"),
     ("l = gr.planelight({0, 5, 0}, {1, 5, 0}, {2, 5, 0}, {1, 1, 1}, {1, 0, 0})\n",
      "1: gr.planelight: p1, p2 and p3 must span a parallelogram (they are collinear)"),
+    ("l = gr.planelight({0, 0, 0}, {1e-160, 0, 0}, {0, 1e-160, 0}, {1, 1, 1}, {1, 0, 0})\n",
+     "1: gr.planelight: p1, p2 and p3 are too close together: the light's area underflows to 0"),
     ("root = gr.node('root')\ns = gr.nh_sphere('s', {0, 0, 0}, 1)\nroot:add_child(s)\n"
      "s:scale(1e200, 1e200, 1e200)\ns:scale(1e200, 1e200, 1e200)\n"
      "gr.render(root, 'o.png', 8, 8, {0, 0, 5}, {0, 0, -1}, {0, 1, 0}, 50, {0, 0, 0}, {})\n",
@@ -626,6 +629,58 @@ def test_bitmap_file_that_is_not_an_image_is_refused(tmp_path, data, detail):
     assert message.startswith("2: gr.bitmap_texture: argument 1 (file): cannot read the image "
                               f"{tmp_path.resolve() / 'notes.png'} ("), message
     assert detail in message and message.endswith(")")
+
+
+@pytest.mark.parametrize("call, said", [
+    ("gr.checkerboard_texture({1, 0, 0}, {0, 0, 1}, 'w', 1e308)",
+     "gr.checkerboard_texture: argument 4 (scale) must be at most 1e+100, got 1e+308"),
+    ("gr.marble_texture({1, 0, 0}, {0, 0, 1}, {0, 1, 0}, 'l', 1, -1e200, 4)",
+     "gr.marble_texture: argument 6 (stripes_per_unit) must be at most 1e+100 either way, "
+     "got -1e+200"),
+])
+def test_a_solid_texture_scale_that_would_overflow_is_refused(tmp_path, call, said):
+    """Before, a point times the scale overflowed: NaN colours, drawn black, and a
+    numpy warning on stderr."""
+    assert error(tmp_path, f"t = {call}\n") == f"1: {said}"
+
+
+def test_an_eps_file_is_not_read_as_an_image(tmp_path, monkeypatch):
+    """Pillow reads EPS by running Ghostscript, and a scene may not run programs: a
+    `gs` first on the PATH is never run (before, twice)."""
+    ran = tmp_path / "gs-ran"
+    fake = tmp_path / "bin" / "gs"
+    fake.parent.mkdir()
+    fake.write_text(f"#!/bin/sh\ntouch {ran}\nexit 1\n")
+    fake.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{fake.parent}{os.pathsep}{os.environ['PATH']}")
+    (tmp_path / "eps.png").write_bytes(b"%!PS-Adobe-3.0 EPSF-3.0\n%%BoundingBox: 0 0 8 8\nshowpage\n")
+    message = error(tmp_path, "t = gr.bitmap_texture('eps.png')\n")
+    assert message.startswith("1: gr.bitmap_texture: argument 1 (file): cannot read the image ")
+    assert not ran.exists()
+
+
+def test_an_image_too_big_for_the_memory_left_is_refused_in_words(tmp_path, monkeypatch):
+    """Before, a MemoryError's empty message: 'scene.lua:2: ' and nothing else."""
+    from PIL import ImageFile
+
+    def no_memory(self):
+        raise MemoryError()
+    monkeypatch.setattr(ImageFile.ImageFile, "load", no_memory)
+    _png(tmp_path, np.zeros((3, 5, 3), np.uint8), "t.png")
+    message = error(tmp_path, "m = 1\nt = gr.bitmap_texture('t.png')\n")
+    assert message == ("2: gr.bitmap_texture: argument 1 (file): cannot read the image "
+                       f"{tmp_path.resolve() / 't.png'} (5×3 pixels, more than the memory left)")
+
+
+def test_a_float_image_holding_nan_reads_as_black_without_a_warning(tmp_path):
+    import warnings
+
+    from PIL import Image
+    Image.fromarray(np.array([[np.nan, 0.5]], np.float32), mode="F").save(tmp_path / "f.tif")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        (s,) = instances(tmp_path, PLAIN + "m:set_texture(gr.bitmap_texture('f.tif'))\n" + TEXTURED)
+    assert s.material.texture.pixels[0, :, 0].tolist() == [0, 128]
 
 
 def test_bitmap_file_whose_pixel_data_is_cut_short_is_refused(tmp_path):

@@ -71,9 +71,10 @@ def test_scene_error_of_a_value_that_is_not_a_string_names_the_line(tmp_path, va
 
 
 @pytest.mark.parametrize("value, said", [
-    ("'bad \\255 byte'", "bad \\255 byte"),  # (an invalid UTF-8 byte, as Lua escapes it)
-    ("'caf\\195\\169 \\200'", "caf\u00e9 \\200"),  # (a valid é kept)
-    ("setmetatable({}, {__tostring = function() return 'x\\255' end})", "x\\255"),
+    ("'bad \\255 byte'", "bad \\xff byte"),  # (an invalid UTF-8 byte, as Python escapes it)
+    ("'caf\\195\\169 \\200'", "caf\u00e9 \\xc8"),  # (a valid é kept)
+    ("setmetatable({}, {__tostring = function() return 'x\\255' end})", "x\\xff"),
+    ("'one\\u{2028}line'", "one\\u2028line"),  # (lupa would split the message there)
 ])
 def test_an_error_that_is_not_utf8_keeps_its_line(tmp_path, value, said):
     """Before, the message itself could not reach Python: 'scene.lua: a string is not
@@ -82,11 +83,19 @@ def test_an_error_that_is_not_utf8_keeps_its_line(tmp_path, value, said):
     assert message == f"{tmp_path / 'scene.lua'}:2: {said}"
 
 
+def test_a_syntax_error_at_a_byte_that_is_not_utf8_keeps_its_line(tmp_path):
+    message = scene_error(tmp_path, 'local a = 1\nx = "abc\\255\n')
+    assert message == f"""{tmp_path / 'scene.lua'}:2: unfinished string near '"abc\\xff'"""
+
+
 @pytest.mark.parametrize("body, said", [
     ("local f = loadstring('local a = 1\\n gr.sphere(3, 4)')\n\nf()\n",
      "3: [string \"local a = 1...\"]:2: gr.sphere: expects 1 argument (name), got 2"),
     ("local g = load(\"error('inner')\")\npcall(print)\ng()\n",
      "3: [string \"error('inner')\"]:1: inner"),
+    ("local n = 0\nlocal f = load(function() n = n + 1; if n == 1 then return 'z = nil + 1' end end)\nf()\n",
+     "3: (load):1: attempt to perform arithmetic on a nil value"),
+    ("local f = load(\"error('named one')\", '=mine')\n\nf()\n", "3: mine:1: named one"),
 ])
 def test_an_error_in_a_loaded_chunk_names_the_scene_line_that_ran_it(tmp_path, body, said):
     """A chunk of loadstring or load has no file: its own position alone ('[string
@@ -98,7 +107,10 @@ def test_an_error_in_a_loaded_chunk_names_the_scene_line_that_ran_it(tmp_path, b
     ("s = gr.sphere('a\\nb')\ns:set_material(3)\n",
      "2: node 'a\\nb':set_material: argument 1 (material) must be a material, got 3"),
     ("s = gr.sphere('s')\ns['x\\ty'](s)\n", "2: node has no method 'x\\ty'"),
+    ("s = gr.sphere('s')\ns['x\\u{2028}y'](s)\n", "2: node has no method 'x\\u2028y'"),
+    ("s = gr.sphere('a\\\\nb')\ns:set_material(3)\n", "2: node 'a\\\\nb':set_material:"),
     ("require('a\\0b')\n", "1: require('a\\x00b'): 'a\\x00b.lua' holds a NUL character"),
+    ("require('a\\nb')\n", "1: require('a\\nb'): module not found (tried "),
     ("x = os['a\\nb']\n", "1: os.a\\nb is not available to scenes"),
 ])
 def test_a_name_with_control_characters_stays_on_one_line(tmp_path, body, said):
@@ -106,7 +118,7 @@ def test_a_name_with_control_characters_stays_on_one_line(tmp_path, body, said):
     a NUL was printed as it was."""
     message = scene_error(tmp_path, body)
     assert message.startswith(f"{tmp_path / 'scene.lua'}:{said}"), message
-    assert "\n" not in message and "\0" not in message
+    assert message.isprintable(), message
 
 
 def test_a_module_that_failed_loads_again(tmp_path):

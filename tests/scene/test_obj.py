@@ -136,6 +136,15 @@ def test_crlf_line_endings(tmp_path):
     assert read_obj(path).triangles.tolist() == [[0, 1, 2], [0, 2, 3]]
 
 
+def test_a_byte_order_mark_is_skipped(tmp_path):
+    """Before, the mark made the first line's 'v' another word: that vertex was lost,
+    and the face was said to refer to one the file did not have."""
+    path = tmp_path / "bom.obj"
+    path.write_bytes(b"\xef\xbb\xbf" + (SQUARE + "f 1 2 3 4\n").encode())
+    m = read_obj(path)
+    assert len(m.vertices) == 4 and m.triangles.tolist() == [[0, 1, 2], [0, 2, 3]]
+
+
 @needs_corpus
 @pytest.mark.parametrize("name", ["buckyball", "cow", "cube", "cylinder", "dodeca", "icosa",
                                   "mickey", "plane", "smstdodeca"])

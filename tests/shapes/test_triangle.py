@@ -20,6 +20,12 @@ def _hit(o, d, a, b, c, t_max=math.inf):
 
 U = 2.0 ** -53
 scaled_vec = st.tuples(vec, st.floats(-2, 2)).map(lambda v: np.array(v[0]) * 10.0 ** v[1])
+unit_coord = st.floats(-1, 1, allow_nan=False)
+# two edges from a corner, 0.1 to 1.7 long before the triangle's scale: seldom slivers,
+# where three free vertices repeat or line up
+edge = st.tuples(unit_coord, unit_coord, unit_coord).filter(lambda e: math.hypot(*e) > 0.1)
+edges = st.tuples(edge, edge).filter(  # (not along one line, as equal draws would be)
+    lambda e: np.linalg.norm(np.cross(*e)) > 1e-3 * np.linalg.norm(e[0]) * np.linalg.norm(e[1]))
 
 
 def mp_hit(o, d, a, b, c):
@@ -33,18 +39,19 @@ def mp_hit(o, d, a, b, c):
 
 
 @settings(max_examples=300, deadline=None)
-@given(a=scaled_vec, b=scaled_vec, c=scaled_vec,
+@given(a=scaled_vec, ab_ac=edges, log_size=st.floats(-2, 2),
        w=st.tuples(st.floats(0.02, 1), st.floats(0.02, 1), st.floats(0.02, 1)),
        log_cos=st.floats(-6, 0), phi=st.floats(0, 2 * math.pi), back=st.booleans(),
        log_d=st.floats(-2, 2), log_t=st.floats(-3, 6))
-def test_ray_through_interior_point_hits_with_its_barycentrics(a, b, c, w, log_cos, phi, back,
-                                                              log_d, log_t):
+def test_ray_through_interior_point_hits_with_its_barycentrics(a, ab_ac, log_size, w, log_cos,
+                                                              phi, back, log_d, log_t):
     """Against mpmath on the same doubles, for rays aimed at an interior point at
     cosines down to 1e-6, from either side, with directions of any length: t to
     16u·S/cos (S the largest vertex offset from o) times the triangle's aspect
     size²/|n| (a sliver's plane is ill-conditioned), the barycentrics to 16u·S·size /
     (|n| cos) (measured: 1.2 and 1.3 of those units at worst). A ray that starts within
     1e-6·S of the plane may be refused (pbrt's conservative t > δt), no other."""
+    b, c = (a + np.array(e) * 10.0 ** log_size for e in ab_ac)
     n = np.cross(b - a, c - a)
     size = max(np.linalg.norm(b - a), np.linalg.norm(c - a), np.linalg.norm(c - b))
     if not np.linalg.norm(n) > 1e-4 * size ** 2:
