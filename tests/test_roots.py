@@ -265,8 +265,8 @@ def test_double_root_is_returned_twice():
     assert solve_quadratic(2.0, 0.0, 0.0) == (2, 0.0, 0.0)
     n, *r = solve_cubic(1.0, -4.0, 5.0, -2.0)            # (x-1)^2 (x-2)
     assert n == 3 and r[0] == pytest.approx(1.0, abs=1e-7) and r[1] == pytest.approx(1.0, abs=1e-7)
-    # fourfold roots with exact coefficients: all four, within u^(1/4) of the root
-    # (before, n = 0 passed too)
+    # fourfold roots with exact coefficients: all four, within 2^-13 (about u^(1/4))
+    # of the root (before, n = 0 passed too)
     for coeffs, root in (((1.0, -4.0, 6.0, -4.0, 1.0), 1.0),         # (x-1)^4
                          ((1.0, -8.0, 24.0, -32.0, 16.0), 2.0),      # (x-2)^4
                          ((16.0, -32.0, 24.0, -8.0, 1.0), 0.5)):     # (2x-1)^4

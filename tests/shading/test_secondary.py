@@ -27,16 +27,17 @@ def incoming(cos_i, phi):
 
 def check_refraction(d, eta):
     """refract(d, +z, η) against mpmath on the exact doubles d: the TIR decision wherever
-    k = 1 − η²(1 − cos²θi) is farther from 0 than its rounding, u(1 + η²) (twice
-    that); the direction to 32u·|t|, plus the conditioning of √k near the critical
-    angle, k's rounding over 2√k (8 u(1 + η²)/√k: measured 1.1 of a quarter of it);
-    Snell's sin θt = η sin θi to 16u·max(1, η) (measured 3u·max(1, η))."""
+    k = 1 − η²(1 − cos²θi) is farther from 0 than four times its rounding (measured up
+    to 1.03 u(1 + η²) at η = 2.42; to first order at most about 5u(1 + η²)); the
+    direction to 32u·|t|, plus the conditioning of √k near the critical angle, k's
+    rounding over 2√k (8 u(1 + η²)/√k: measured 1.1 of a quarter of it); Snell's
+    sin θt = η sin θi to 16u·max(1, η) (measured 3u·max(1, η))."""
     ok, tx, ty, tz = refract(*d, 0.0, 0.0, 1.0, eta)
     dm = [mpmath.mpf(x) for x in d]
     c = -dm[2]
     k = 1 - mpmath.mpf(eta) ** 2 * (1 - c * c)
     band = U * (1 + eta * eta)
-    if abs(k) <= 2 * band:
+    if abs(k) <= 4 * band:
         return  # at the critical angle to rounding: either answer
     assert ok == (k > 0)
     if not ok:

@@ -217,7 +217,7 @@ def test_grazing_rays_give_two_hits_or_none(ab, u, v, log_eps, s, tilt, k):
     slack = float(mpmath.sqrt((32 * U * scale + 16 * U) / A) + 16 * U * scale / A)
     exact = mp_interval(o, d, a, b)
     if exact is None:
-        if B * B - A * C < -16 * U * scale ** 2 * A:  # F > 16u·S² all along the line
+        if B * B - A * C < -2 * (32 * U * scale + 16 * U) * A:  # F > twice its δF all along
             assert n == 0
         return
     if exact[1] - exact[0] > 2 * slack:
