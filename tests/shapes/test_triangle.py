@@ -4,7 +4,7 @@ import math
 
 import mpmath
 import numpy as np
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 
 from rtpy.shapes.triangle import intersect_triangle
 
@@ -43,6 +43,10 @@ def mp_hit(o, d, a, b, c):
        w=st.tuples(st.floats(0.02, 1), st.floats(0.02, 1), st.floats(0.02, 1)),
        log_cos=st.floats(-6, 0), phi=st.floats(0, 2 * math.pi), back=st.booleans(),
        log_d=st.floats(-2, 2), log_t=st.floats(-3, 6))
+# (from 3e7 away at cos 1e-6, o's rounding moves the point by a third of the triangle:
+# a miss is right there, and the first tolerance for misses refused it)
+@example(a=np.zeros(3), ab_ac=((0.125, 0.0, 0.25), (0.0, 1.0, 0.0)), log_size=-2.0,
+         w=(0.5, 0.5, 1.0), log_cos=-6.0, phi=2.0, back=False, log_d=2.0, log_t=5.5)
 def test_ray_through_interior_point_hits_with_its_barycentrics(a, ab_ac, log_size, w, log_cos,
                                                               phi, back, log_d, log_t):
     """Against mpmath on the same doubles, for rays aimed at an interior point at
@@ -50,7 +54,8 @@ def test_ray_through_interior_point_hits_with_its_barycentrics(a, ab_ac, log_siz
     16u·S/cos (S the largest vertex offset from o) times the triangle's aspect
     size²/|n| (a sliver's plane is ill-conditioned), the barycentrics to 16u·S·size /
     (|n| cos) (measured: 1.2 and 1.3 of those units at worst). A ray that starts within
-    1e-6·S of the plane may be refused (pbrt's conservative t > δt), no other."""
+    1e-6·S of the plane may be refused (pbrt's conservative t > δt), and one whose
+    point lies nearer an edge than the barycentrics' rounding; no other."""
     b, c = (a + np.array(e) * 10.0 ** log_size for e in ab_ac)
     n = np.cross(b - a, c - a)
     size = max(np.linalg.norm(b - a), np.linalg.norm(c - a), np.linalg.norm(c - b))
@@ -71,12 +76,12 @@ def test_ray_through_interior_point_hits_with_its_barycentrics(a, ab_ac, log_siz
         return  # o's rounding put the line at an edge: the edge tests' business
     th, b1, b2 = _hit(o, d, a, b, c)
     scale = np.abs(np.array([a, b, c]) - o).max()
-    if not math.isfinite(th):
-        assert t * np.linalg.norm(d) * cos <= 1e-6 * scale
+    tol_b = 16 * U * scale * size / (np.linalg.norm(n) * cos)
+    if not math.isfinite(th):  # near the plane, or an edge nearer than the rounding
+        assert t * np.linalg.norm(d) * cos <= 1e-6 * scale or min(be, ge, 1 - be - ge) <= tol_b
         return
     aspect = max(1.0, size ** 2 / np.linalg.norm(n))
     assert abs(mpmath.mpf(th) - te) * np.linalg.norm(d) <= 16 * U * scale / cos * aspect
-    tol_b = 16 * U * scale * size / (np.linalg.norm(n) * cos)
     assert abs(mpmath.mpf(b1) - be) <= tol_b and abs(mpmath.mpf(b2) - ge) <= tol_b
 
 
