@@ -446,6 +446,18 @@ class GrApi:
 MAX_TEXTURE_SCALE = 1e100  # a solid texture's pattern per unit: far beyond any visible one
 
 
+def _grey_to_8bit(values: np.ndarray, mode: str, rows: int = 1024) -> np.ndarray:
+    """A 16-bit, 32-bit or float grey image as bytes (0-65535 or 0.0-1.0 to 0-255,
+    NaN as black), `rows` at a time: the whole image in float64 at once took 8 bytes
+    a pixel several times over (a 330 KB file of 169 M pixels: 5 GB)."""
+    full = 1.0 if mode == "F" else 65535.0
+    out = np.empty(values.shape, np.uint8)
+    for r in range(0, len(values), rows):
+        grey = np.nan_to_num(values[r:r + rows].astype(np.float64) / full, nan=0.0)
+        out[r:r + rows] = np.rint(255.0 * np.clip(grey, 0.0, 1.0))
+    return out
+
+
 def read_image(path) -> np.ndarray:
     """An image file as (h, w, 3) uint8, top row first (Pillow reads every common
     format; a grey or palette image becomes RGB, alpha is dropped, and a 16-bit or
@@ -469,10 +481,7 @@ def read_image(path) -> np.ndarray:
                 image = ImageOps.exif_transpose(opened)  # (a photo's camera orientation)
                 image.load()
             if image.mode.startswith("I") or image.mode == "F":
-                full = 1.0 if image.mode == "F" else 65535.0
-                grey = np.asarray(image, dtype=np.float64) / full
-                grey = np.clip(np.nan_to_num(grey, nan=0.0), 0.0, 1.0)  # (NaN as black)
-                rgb = np.repeat((255.0 * grey).round().astype(np.uint8)[..., None], 3, axis=2)
+                rgb = np.repeat(_grey_to_8bit(np.asarray(image), image.mode)[..., None], 3, axis=2)
             else:
                 rgb = np.asarray(image.convert("RGB"), dtype=np.uint8)
     except (UnidentifiedImageError, OSError, ValueError, Image.DecompressionBombError) as e:

@@ -644,6 +644,22 @@ def test_a_solid_texture_scale_that_would_overflow_is_refused(tmp_path, call, sa
     assert error(tmp_path, f"t = {call}\n") == f"1: {said}"
 
 
+def test_grey_images_convert_to_bytes_a_block_of_rows_at_a_time():
+    """The blocks give what the whole image at once gives (rounded to nearest, NaN
+    black, the ends clipped)."""
+    from rtpy.lua.api import _grey_to_8bit
+    rng = np.random.default_rng(3)
+    ints = rng.integers(0, 65536, (37, 5)).astype(np.int32)
+    ints[0, :3] = (0, 32768, 65535)
+    floats = rng.uniform(-0.2, 1.2, (37, 5)).astype(np.float32)
+    floats[0, 0] = np.nan
+    for values, mode, full in ((ints, "I", 65535.0), (floats, "F", 1.0)):
+        whole = np.rint(255 * np.clip(np.nan_to_num(values / full, nan=0.0), 0, 1)).astype(np.uint8)
+        np.testing.assert_array_equal(_grey_to_8bit(values, mode, rows=4), whole)
+    assert _grey_to_8bit(ints, "I")[0, :3].tolist() == [0, 128, 255]
+    assert _grey_to_8bit(floats, "F")[0, 0] == 0
+
+
 def test_an_eps_file_is_not_read_as_an_image(tmp_path, monkeypatch):
     """Pillow reads EPS by running Ghostscript, and a scene may not run programs: a
     `gs` first on the PATH is never run (before, twice)."""
