@@ -257,6 +257,9 @@ def _run_sweeps(args) -> int:
             f"-{flag} changes nothing in {args.scene} ({why_not_called_for(KNOBS[flag])})"
             for flag in dict.fromkeys(args.knob)))
     _writable(args.json, "the figures")
+    if args.plot is not None:
+        from .render.film import check_png_name
+        check_png_name(args.plot, "the plot")
     _writable(args.plot, "the plot")
     _writable(args.images, "the pictures", folder=True)
     from . import jit

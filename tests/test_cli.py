@@ -8,7 +8,6 @@ import os
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
@@ -281,21 +280,36 @@ def test_an_image_named_by_a_link_replaces_the_file_it_names_not_the_link(tmp_pa
     assert (tmp_path / "real.png").read_bytes().startswith(b"\x89PNG")
 
 
-@pytest.mark.skipif(not Path("/dev/null").is_char_device(), reason="no /dev/null here")
-def test_an_image_sent_to_a_device_is_written_into_it(tmp_path):
-    """-o to /dev/null (here through a link, so that a regression replaces the link,
-    not the machine's /dev/null): the bytes go into the device, which stays (before,
-    the device was swapped for a PNG file, as root)."""
-    (tmp_path / "null").symlink_to("/dev/null")
-    code, _, err = run_cli("render", write_scene(tmp_path, SPHERE_SCENE), "-q", "-o", "null")
+def test_every_image_of_a_scene_sent_to_a_pipe_goes_into_it(tmp_path):
+    """-o at a FIFO (what -o /dev/stdout is in a pipe): each gr.render's image is
+    written into it, in turn, by its own name (before, the second went to a new file
+    'pipe_2', and with a device as root the device was swapped for a PNG file). A
+    FIFO in tmp_path, so that a regression can harm nothing outside it."""
+    import threading
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    got = []
+
+    def read_two():  # (each image opens the pipe, writes and closes it)
+        for _ in range(2):
+            with open(fifo, "rb") as f:
+                got.append(f.read())
+    reader = threading.Thread(target=read_two, daemon=True)
+    reader.start()
+    scene = SPHERE_SCENE + SPHERE_SCENE.splitlines(keepends=True)[-1]  # two gr.render calls
+    code, _, err = run_cli("render", write_scene(tmp_path, scene), "-q", "-o", "pipe")
+    reader.join(10)
     assert (code, err) == (0, "")
-    assert (tmp_path / "null").is_symlink() and Path("/dev/null").is_char_device()
+    assert fifo.is_fifo() and [g[:8] for g in got] == [b"\x89PNG\r\n\x1a\n"] * 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe", "scene.lua"]
 
 
 @pytest.mark.parametrize("output, said", [
     ("x.jpg", "cannot write the image to x.jpg: rtpy writes PNG images, and .jpg names "
               "another format (use .png)"),
     ("newdir/", "cannot write the image to newdir/: it names a folder, not a file"),
+    ("x.png/.", "cannot write the image to x.png/.: it names a folder, not a file"),
+    ("", "cannot write the image to an empty name"),
 ])
 def test_an_image_name_rtpy_cannot_honour_is_refused_before_the_render(tmp_path, output, said):
     """Before, x.jpg held PNG bytes, and newdir/ wrote a file named newdir."""

@@ -72,7 +72,7 @@ def corner_normals(mesh: MeshData) -> np.ndarray:
         # a mesh near 1e300 do not overflow nor those of one near 1e-300 underflow)
         largest = np.abs(v).max(initial=0.0)
         if 0.0 < largest < np.inf:
-            v = v * 2.0 ** -np.frexp(largest)[1]
+            v = np.ldexp(v, -np.frexp(largest)[1])  # (2.0 ** 1074 would overflow)
         face = np.cross(v[tri[:, 1]] - v[tri[:, 0]], v[tri[:, 2]] - v[tri[:, 0]])  # 2·area·n
         per_vertex = np.zeros_like(v)
         if len(mesh.polygon) and mesh.polygon[-1] + 1 < len(tri):

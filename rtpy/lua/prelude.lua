@@ -40,9 +40,14 @@ local function as_text(s)
   end
 end
 
--- The line breaks beyond ASCII, which lupa turns into "\n" (Python's splitlines).
+-- What Python's splitlines breaks a line at (lupa turns each into "\n"), but "\n"
+-- itself, which ends the message's first line as a scene means it to.
+local line_breaks = {["\r"] = "\\r", ["\v"] = "\\x0b", ["\f"] = "\\x0c", ["\x1c"] = "\\x1c",
+                     ["\x1d"] = "\\x1d", ["\x1e"] = "\\x1e", ["\u{85}"] = "\\x85",
+                     ["\u{2028}"] = "\\u2028", ["\u{2029}"] = "\\u2029"}
 local function unbroken(s)
-  return (as_text(s):gsub("\u{85}", "\\x85"):gsub("\u{2028}", "\\u2028"):gsub("\u{2029}", "\\u2029"))
+  return (as_text(s):gsub("[\r\v\f\x1c-\x1e]", line_breaks):gsub("\u{85}", line_breaks)
+                    :gsub("\u{2028}", line_breaks):gsub("\u{2029}", line_breaks))
 end
 
 local function copy(t)

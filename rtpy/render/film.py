@@ -5,6 +5,7 @@ Every write goes to a temporary file beside the target and then replaces it
 complete image: the last good one, or the new one.
 """
 import os
+import shutil
 import struct
 import tempfile
 import zlib
@@ -23,8 +24,18 @@ class ImageNameError(ValueError):
 
 
 # what rtpy writes is PNG: a name that says otherwise would hold PNG bytes under it
-OTHER_IMAGE_SUFFIXES = {".jpg", ".jpeg", ".bmp", ".gif", ".tif", ".tiff", ".webp", ".ppm",
-                        ".pgm", ".tga", ".exr", ".hdr"}
+OTHER_IMAGE_SUFFIXES = {".jpg", ".jpeg", ".jpe", ".jfif", ".bmp", ".gif", ".tif", ".tiff",
+                        ".webp", ".avif", ".heic", ".heif", ".jp2", ".jxl", ".ico", ".ppm",
+                        ".pgm", ".pbm", ".pnm", ".tga", ".exr", ".hdr", ".psd", ".dds",
+                        ".qoi", ".pdf", ".svg", ".eps", ".ps"}
+
+
+def check_png_name(name: str, what: str) -> None:
+    """ImageNameError if `name` ends in another image format's extension."""
+    suffix = Path(name).suffix
+    if suffix.lower() in OTHER_IMAGE_SUFFIXES:
+        raise ImageNameError(f"cannot write {what} to {name}: rtpy writes PNG images, and "
+                             f"{suffix} names another format (use .png)")
 
 
 def write_png(path: str | Path, rgb: np.ndarray) -> None:
@@ -101,28 +112,35 @@ def _sub_filtered(rgb8: np.ndarray) -> bytes:
 
 
 def is_stream(path: str | Path) -> bool:
-    """Is `path` (through any links) a device or a pipe (-o /dev/null, a FIFO)? Its
-    bytes go straight into it: there is no file to swap."""
+    """Is `path` (through any links) a device or a pipe (-o /dev/null, /dev/stdout, a
+    FIFO)? Its bytes go straight into it, by the name given: there is no file to swap
+    (and /dev/stdout's link resolves to no name at all when it is a pipe)."""
     path = Path(path)
     return path.exists() and not (path.is_file() or path.is_dir())
 
 
 def _through_link(path: str | Path) -> Path:
-    """The file a link at `path` names (the image replaces that file, not the link)."""
+    """The file a link at `path` names (the image replaces that file, not the link).
+    OSError for a loop of links, whose last link the swap would replace."""
     path = Path(path)
-    return Path(os.path.realpath(path)) if path.is_symlink() else path
+    if not path.is_symlink():
+        return path
+    target = Path(os.path.realpath(path))
+    if target.is_symlink():
+        raise OSError(f"{path}: a loop of links")
+    return target
 
 
 def replace_atomically(path: str | Path, write: Callable[[BinaryIO], object]) -> None:
     """Run `write` on a temporary file beside `path`, then swap it in; on failure the
     old file stays and the temporary is removed. A link is followed (the file it names
     is replaced, not the link), and a device or pipe is written into (`is_stream`)."""
-    path = _through_link(path)
     try:
         if is_stream(path):
             with open(path, "wb") as f:
                 write(f)
             return
+        path = _through_link(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
         try:
@@ -141,37 +159,43 @@ def check_writable(path: str | Path, what: str = "the image") -> None:
     """Fail now, before a render, with what is wrong (OSError), where
     `replace_atomically` would fail only after it, naming its temporary file: a name
     that is a folder, a folder on the way that is a file or a broken link, a name too
-    long, a folder where no file can be made. It makes the folders on the way and the
-    temporary file as the write will, then takes them all back: a render that fails
-    before its first write leaves nothing behind."""
-    said, path = path, _through_link(path)
-    if str(said).endswith(("/", os.sep)) or path.name in ("", ".", "..") or path.is_dir():
-        raise IsADirectoryError(f"cannot write {what} to {said}: it is a folder, not a file")
+    long, a folder where no file can be made. The folders still to make and the
+    temporary file are tried inside a scratch folder made in the nearest folder that
+    is there, and it is removed: nothing is left behind, and two renders checking
+    the same new folder at once do not trip over each other's checks."""
+    said = str(path)
+    if said.endswith(("/", os.sep)) or os.path.basename(said) in ("", ".", ".."):
+        raise IsADirectoryError(f"cannot write {what} to {said}: it names a folder, not a file")
     if is_stream(path):
         if not os.access(path, os.W_OK):
             raise PermissionError(f"cannot write {what} to {said}: Permission denied")
         return
+    try:
+        path = _through_link(path)
+    except OSError as e:
+        raise OSError(f"cannot write {what} to {said}: {e}") from None
+    if path.is_dir():
+        raise IsADirectoryError(f"cannot write {what} to {said}: it is a folder, not a file")
     missing = []
     for folder in (path.parent, *path.parent.parents):  # up to the nearest that is there
         if os.path.lexists(folder):
             break
-        missing.append(folder)
+        missing.append(folder.name)
     if not folder.is_dir():
         kind = "a link to nothing" if not folder.exists() else "a file, not a folder"
         raise NotADirectoryError(f"cannot write {what} to {said}: {folder} is {kind}")
-    made = []
+    scratch = None
     try:
-        for folder in reversed(missing):
-            folder.mkdir()
-            made.append(folder)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        scratch = tempfile.mkdtemp(prefix=".rtpy-check.", dir=folder)
+        inner = Path(scratch, *reversed(missing))
+        inner.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=inner)
         os.close(fd)
-        os.unlink(tmp)
     except OSError as e:
         raise OSError(f"cannot write {what} to {said}: {e.strerror or e}") from None
     finally:
-        for folder in reversed(made):
-            folder.rmdir()
+        if scratch is not None:
+            shutil.rmtree(scratch, ignore_errors=True)
 
 
 def _umask() -> int:

@@ -28,7 +28,7 @@ from ..shading.surface import surface_frames
 from ..shading.textures import apply_textures
 from .camera_rays import generate_camera_rays
 from .accumulate import accumulate
-from .film import OTHER_IMAGE_SUFFIXES, ImageNameError, PngStream, is_stream
+from .film import ImageNameError, PngStream, check_png_name, is_stream
 from .intersect import intersect_closest
 from .options import RenderOptions
 from .progress import Progress
@@ -46,11 +46,11 @@ def output_path(job: RenderJob, options: RenderOptions, index: int = 0) -> Path:
     IsADirectoryError for a name that ends in a slash (Path would drop it), and
     ImageNameError for another format's extension."""
     raw = job.output if options.output is None else options.output
-    if raw.endswith(("/", os.sep)):
+    if not raw:
+        raise ImageNameError("cannot write the image to an empty name")
+    if raw.endswith(("/", os.sep)) or os.path.basename(raw) in (".", ".."):
         raise IsADirectoryError(f"cannot write the image to {raw}: it names a folder, not a file")
-    if Path(raw).suffix.lower() in OTHER_IMAGE_SUFFIXES:
-        raise ImageNameError(f"cannot write the image to {raw}: rtpy writes PNG images, and "
-                             f"{Path(raw).suffix} names another format (use .png)")
+    check_png_name(raw, "the image")
     if options.output is None:
         path = Path(job.output)
         # by the name alone: the folders and links inside the current one are the user's
@@ -60,7 +60,9 @@ def output_path(job: RenderJob, options: RenderOptions, index: int = 0) -> Path:
                                   f"to write it there")
         return path
     path = Path(options.output)
-    return path if index == 0 else path.with_name(f"{path.stem}_{index + 1}{path.suffix}")
+    if index == 0 or is_stream(path):  # (a device or pipe takes every image, in turn)
+        return path
+    return path.with_name(f"{path.stem}_{index + 1}{path.suffix}")
 
 
 def render(job: RenderJob, options: RenderOptions = RenderOptions(), path: Path | None = None,

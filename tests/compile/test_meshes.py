@@ -11,7 +11,7 @@ TETRA = np.array([(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1)], float)
 FACES = np.array([(0, 2, 1), (0, 1, 3), (0, 3, 2), (1, 2, 3)], np.int32)
 
 
-@pytest.mark.parametrize("scale", [1e-300, 1e-160, 1.0, 1e160, 1e300])
+@pytest.mark.parametrize("scale", [1e-309, 1e-300, 1e-160, 1.0, 1e160, 1e300])
 def test_corner_normals_do_not_depend_on_the_mesh_size(scale):
     """The area-weighted normals of a mesh and of the same mesh scaled are the same
     unit vectors, near either end of the doubles too, with no warning (before, the cross

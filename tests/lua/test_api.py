@@ -669,6 +669,8 @@ def test_an_eps_file_is_not_read_as_an_image(tmp_path, monkeypatch):
     fake.write_text(f"#!/bin/sh\ntouch {ran}\nexit 1\n")
     fake.chmod(0o755)
     monkeypatch.setenv("PATH", f"{fake.parent}{os.pathsep}{os.environ['PATH']}")
+    from PIL import EpsImagePlugin
+    monkeypatch.setattr(EpsImagePlugin, "gs_binary", None)  # (Pillow looks for gs once)
     (tmp_path / "eps.png").write_bytes(b"%!PS-Adobe-3.0 EPSF-3.0\n%%BoundingBox: 0 0 8 8\nshowpage\n")
     message = error(tmp_path, "t = gr.bitmap_texture('eps.png')\n")
     assert message.startswith("1: gr.bitmap_texture: argument 1 (file): cannot read the image ")

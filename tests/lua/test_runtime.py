@@ -75,6 +75,7 @@ def test_scene_error_of_a_value_that_is_not_a_string_names_the_line(tmp_path, va
     ("'caf\\195\\169 \\200'", "caf\u00e9 \\xc8"),  # (a valid é kept)
     ("setmetatable({}, {__tostring = function() return 'x\\255' end})", "x\\xff"),
     ("'one\\u{2028}line'", "one\\u2028line"),  # (lupa would split the message there)
+    ("'a\\vb\\rc\\29d'", "a\\x0bb\\rc\\x1dd"),  # (and at these, as splitlines does)
 ])
 def test_an_error_that_is_not_utf8_keeps_its_line(tmp_path, value, said):
     """Before, the message itself could not reach Python: 'scene.lua: a string is not

@@ -102,3 +102,41 @@ def test_partial_images_every_five_percent_unless_f(tmp_path, monkeypatch):
     writes.clear()
     loop.render(job, RenderOptions(partial_writes=False), out)
     assert len(writes) == 1
+
+
+def test_two_checks_of_the_same_new_folder_at_once_do_not_trip_each_other(tmp_path):
+    """check_writable tries the folders to make inside a scratch folder of its own:
+    before, it made the real ones and took them back, and eight renders into one new
+    folder at once failed with 'File exists', 'No such file' or 'Directory not empty'."""
+    from concurrent.futures import ThreadPoolExecutor
+    target = tmp_path / "fresh" / "sub"
+
+    def check(i):
+        for _ in range(20):
+            film.check_writable(target / f"{i}.png")
+    with ThreadPoolExecutor(8) as pool:
+        list(pool.map(check, range(8)))  # (raises the first failure)
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_a_loop_of_links_is_refused(tmp_path):
+    (tmp_path / "l1").symlink_to("l2")
+    (tmp_path / "l2").symlink_to("l1")
+    with pytest.raises(OSError, match="a loop of links"):
+        film.check_writable(tmp_path / "l1")
+    assert (tmp_path / "l1").is_symlink()
+
+
+def test_an_image_written_into_a_pipe_arrives_whole(tmp_path):
+    """A FIFO (as /dev/stdout piped, or a device) is written into by its own name, every
+    image in turn, with no partial writes and no file swapped in for it."""
+    import threading
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(open(fifo, "rb").read()), daemon=True)
+    reader.start()
+    assert film.is_stream(fifo)
+    film.write_png(fifo, np.full((2, 3, 3), 0.5))
+    reader.join(10)
+    assert fifo.is_fifo() and Image.open(io.BytesIO(got[0])).size == (3, 2)
