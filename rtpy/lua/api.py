@@ -344,8 +344,8 @@ class GrApi:
             raise ArgError("p1, p2 and p3 are too far apart: the light's area overflows")
         if not area > 0:
             # (each edge over its largest coordinate: collinear, or only too small?)
-            u, v = (e / max(np.abs(e).max(), 1e-323) for e in (e1, e2))
-            if np.abs(e1).max() > 0 and np.abs(e2).max() > 0 and np.linalg.norm(np.cross(u, v)) > 1e-12:
+            scaled = [e / np.abs(e).max() for e in (e1, e2) if np.abs(e).max() > 0]
+            if len(scaled) == 2 and np.linalg.norm(np.cross(*scaled)) > 1e-12:
                 raise ArgError("p1, p2 and p3 are too close together: the light's area "
                                "underflows to 0")
             raise ArgError("p1, p2 and p3 must span a parallelogram (they are collinear)")

@@ -2,7 +2,8 @@
 
 Every write goes to a temporary file beside the target and then replaces it
 (os.replace is atomic on one file system), so the PNG on disk is always a
-complete image: the last good one, or the new one.
+complete image: the last good one, or the new one. (A link's target is replaced,
+not the link; a device or pipe, which has no file to swap, is written into.)
 """
 import os
 import shutil
