@@ -10,12 +10,17 @@ from .scene.transforms import MODERN_ERA, OLD_ERA
 from .sweep import KNOBS
 
 
+def _whole(text: str) -> int:
+    """int(text) for ASCII digits only (int() reads '٢' and '1_6' too): ValueError."""
+    if not text.isascii() or "_" in text:
+        raise ValueError(text)
+    return int(text)
+
+
 def _ranged(lo: int, hi: int):
     def parse(text: str) -> int:
         try:
-            if not text.isascii() or "_" in text:  # (int() reads '٢' and '1_6' too)
-                raise ValueError
-            value = int(text)
+            value = _whole(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected a whole number from {lo} to {hi}, got {text!r}")
         if not lo <= value <= hi:
@@ -26,9 +31,7 @@ def _ranged(lo: int, hi: int):
 
 def _size(text: str) -> tuple[int, int]:
     try:
-        if not text.isascii() or "_" in text:  # (int() reads '٨' and '1_6' too)
-            raise ValueError
-        w, h = (int(x) for x in text.lower().split("x"))
+        w, h = (_whole(x) for x in text.lower().split("x"))
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 512x512, got {text!r}")
     if not (1 <= w <= 16384 and 1 <= h <= 16384):
@@ -258,8 +261,8 @@ def _run_sweeps(args) -> int:
             for flag in dict.fromkeys(args.knob)))
     _writable(args.json, "the figures")
     if args.plot is not None:
-        from .render.film import check_png_name
-        check_png_name(args.plot, "the plot")
+        from .render.film import check_name
+        check_name(args.plot, "the plot", png=True)
     _writable(args.plot, "the plot")
     _writable(args.images, "the pictures", folder=True)
     from . import jit

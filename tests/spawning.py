@@ -1,5 +1,8 @@
 """Where the renderer starts a spawned ray (shading/surface.py: `spawn_point`), for the
-shape tests' primitives in their own object space (no instance transform)."""
+shape tests' primitives in their own object space (no instance transform), and the
+directions those tests aim at a surface."""
+import math
+
 import numpy as np
 
 from rtpy.shading.surface import spawn_point
@@ -7,6 +10,17 @@ from rtpy.shading.surface import spawn_point
 IDENTITY = np.eye(4)[None, :3].copy()  # one instance's 3×4 matrix
 NO_VERTICES = np.zeros((1, 3))
 NO_TRIANGLES = np.zeros((1, 3), np.int32)
+
+
+def incoming(n, cos_theta, phi):
+    """A unit direction with d·n = -cos_theta (entering through a surface with unit
+    normal n), turned by phi about n."""
+    t1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    t1 /= np.linalg.norm(t1)
+    t2 = np.cross(n, t1)
+    sin_theta = math.sqrt(max(0.0, 1.0 - cos_theta * cos_theta))
+    d = -cos_theta * n + sin_theta * (math.cos(phi) * t1 + math.sin(phi) * t2)
+    return d / np.linalg.norm(d)
 
 
 def spawned(kind, p, n, params=(0.0, 0.0), part=0):

@@ -21,7 +21,7 @@ def to_8bit(rgb: np.ndarray) -> np.ndarray:
 
 
 class ImageNameError(ValueError):
-    """An image name rtpy cannot honour: another format's extension."""
+    """A file name rtpy cannot honour: an empty one, another image format's extension."""
 
 
 # what rtpy writes is PNG: a name that says otherwise would hold PNG bytes under it
@@ -31,10 +31,16 @@ OTHER_IMAGE_SUFFIXES = {".jpg", ".jpeg", ".jpe", ".jfif", ".bmp", ".gif", ".tif"
                         ".qoi", ".pdf", ".svg", ".eps", ".ps"}
 
 
-def check_png_name(name: str, what: str) -> None:
-    """ImageNameError if `name` ends in another image format's extension."""
+def check_name(name: str, what: str, png: bool = False) -> None:
+    """Refuse, by the name as given (Path drops a trailing '/' and '/.'), an empty
+    name (ImageNameError), one that names a folder (IsADirectoryError), and with `png`
+    one that ends in another image format's extension (ImageNameError)."""
+    if not name:
+        raise ImageNameError(f"cannot write {what} to an empty name")
+    if name.endswith(("/", os.sep)) or os.path.basename(name) in (".", ".."):
+        raise IsADirectoryError(f"cannot write {what} to {name}: it names a folder, not a file")
     suffix = Path(name).suffix
-    if suffix.lower() in OTHER_IMAGE_SUFFIXES:
+    if png and suffix.lower() in OTHER_IMAGE_SUFFIXES:
         raise ImageNameError(f"cannot write {what} to {name}: rtpy writes PNG images, and "
                              f"{suffix} names another format (use .png)")
 
@@ -165,8 +171,7 @@ def check_writable(path: str | Path, what: str = "the image") -> None:
     is there, and it is removed: nothing is left behind, and two renders checking
     the same new folder at once do not trip over each other's checks."""
     said = str(path)
-    if said.endswith(("/", os.sep)) or os.path.basename(said) in ("", ".", ".."):
-        raise IsADirectoryError(f"cannot write {what} to {said}: it names a folder, not a file")
+    check_name(said, what)
     if is_stream(path):
         if not os.access(path, os.W_OK):
             raise PermissionError(f"cannot write {what} to {said}: Permission denied")

@@ -28,7 +28,7 @@ from ..shading.surface import surface_frames
 from ..shading.textures import apply_textures
 from .camera_rays import generate_camera_rays
 from .accumulate import accumulate
-from .film import ImageNameError, PngStream, check_png_name, is_stream
+from .film import PngStream, check_name, is_stream
 from .intersect import intersect_closest
 from .options import RenderOptions
 from .progress import Progress
@@ -42,15 +42,9 @@ BANDS = 20
 def output_path(job: RenderJob, options: RenderOptions, index: int = 0) -> Path:
     """Where job's image goes: -o (with _2, _3 ... for a scene's later renders), else
     the name the scene gave gr.render, which must stay inside the current folder (a
-    scene writes no file elsewhere: docs/lua-api.md). PermissionError if it does not;
-    IsADirectoryError for a name that ends in a slash (Path would drop it), and
-    ImageNameError for another format's extension."""
-    raw = job.output if options.output is None else options.output
-    if not raw:
-        raise ImageNameError("cannot write the image to an empty name")
-    if raw.endswith(("/", os.sep)) or os.path.basename(raw) in (".", ".."):
-        raise IsADirectoryError(f"cannot write the image to {raw}: it names a folder, not a file")
-    check_png_name(raw, "the image")
+    scene writes no file elsewhere: docs/lua-api.md). PermissionError if it does not,
+    and what `film.check_name` refuses (an empty name, a folder's, a .jpg)."""
+    check_name(job.output if options.output is None else options.output, "the image", png=True)
     if options.output is None:
         path = Path(job.output)
         # by the name alone: the folders and links inside the current one are the user's

@@ -8,7 +8,7 @@ from hypothesis import example, given, settings, strategies as st
 
 from rtpy.scene.nodes import BOX
 from rtpy.shapes.box import box_hits, box_normal, box_tangents, box_uv, intersect_box
-from tests.spawning import spawned
+from tests.spawning import incoming, spawned
 
 SETTINGS = settings(max_examples=300, deadline=None)
 coord = st.floats(-5, 5)
@@ -121,14 +121,6 @@ def test_entry_and_exit_are_the_exact_slab_interval_rounded(o, d):
         assert math.isinf(t_in) and math.isinf(t_out)
 
 
-def tilted(n, cos_theta, phi):
-    """A unit direction at d·n = cos_theta to the axis n, turned by phi about it."""
-    t1 = np.roll(n, 1)
-    t2 = np.cross(n, t1)
-    s = math.sqrt(max(0.0, 1.0 - cos_theta * cos_theta))
-    return cos_theta * n + s * (math.cos(phi) * t1 + math.sin(phi) * t2)
-
-
 def test_spawned_rays_never_rehit_their_surface():
     """1e4 hits from random rays, as the sphere's and the cylinder's tests: from each a
     ray leaves with the renderer's offset (`spawn_point`), outward at cosines down to
@@ -144,9 +136,9 @@ def test_spawned_rays_never_rehit_their_surface():
             continue
         nrm = np.array(box_normal(face))
         p, off = spawned(BOX, o + t * d, nrm, part=face)
-        out = tilted(nrm, 10.0 ** rng.uniform(-9, 0), rng.uniform(0, 2 * math.pi))
+        out = incoming(-nrm, 10.0 ** rng.uniform(-9, 0), rng.uniform(0, 2 * math.pi))
         self_hits += math.isfinite(intersect_box(*(p + off * nrm), *out, math.inf)[0])
-        into = tilted(-nrm, 10.0 ** rng.uniform(-6, 0), rng.uniform(0, 2 * math.pi))
+        into = incoming(nrm, 10.0 ** rng.uniform(-6, 0), rng.uniform(0, 2 * math.pi))
         self_hits += intersect_box(*(p - off * nrm), *into, math.inf)[0] < 10 * off
         cases += 1
     assert self_hits == 0

@@ -9,7 +9,7 @@ from hypothesis import assume, given, settings, strategies as st
 from rtpy.shapes.cone import (SIDE, TOP, cone_hits, cone_normal, cone_tangents, cone_uv,
                               intersect_cone)
 from rtpy.scene.nodes import CONE
-from tests.spawning import spawned
+from tests.spawning import incoming, spawned
 
 mpmath.mp.dps = 50
 U = 2.0 ** -53
@@ -29,15 +29,6 @@ def parametric(part, u, v):
 def unit_normal(part, p):
     n = np.array(cone_normal(part, *p))
     return n / np.linalg.norm(n)
-
-
-def incoming(n, cos_theta, phi):
-    t1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
-    t1 /= np.linalg.norm(t1)
-    t2 = np.cross(n, t1)
-    s = math.sqrt(max(0.0, 1.0 - cos_theta ** 2))
-    d = -cos_theta * n + s * (math.cos(phi) * t1 + math.sin(phi) * t2)
-    return d / np.linalg.norm(d)
 
 
 @SETTINGS

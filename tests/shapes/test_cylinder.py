@@ -12,7 +12,7 @@ from hypothesis import assume, example, given, settings, strategies as st
 from rtpy.shapes.cylinder import (BOTTOM, SIDE, TOP, cylinder_hits, cylinder_normal,
                                   cylinder_tangents, cylinder_uv, intersect_cylinder)
 from rtpy.scene.nodes import CYLINDER
-from tests.spawning import spawned
+from tests.spawning import incoming, spawned
 
 mpmath.mp.dps = 50
 U = 2.0 ** -53
@@ -107,16 +107,6 @@ def unit_normal(part, p, a, b):
     return n / np.linalg.norm(n)
 
 
-def incoming(n, cos_theta, phi):
-    """A unit direction with d·n = -cos_theta (entering through a surface with normal n)."""
-    t1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
-    t1 /= np.linalg.norm(t1)
-    t2 = np.cross(n, t1)
-    sin_theta = math.sqrt(max(0.0, 1.0 - cos_theta * cos_theta))
-    d = -cos_theta * n + sin_theta * (math.cos(phi) * t1 + math.sin(phi) * t2)
-    return d / np.linalg.norm(d)
-
-
 # ------------------------------------------------------------------ random rays
 
 @SETTINGS
@@ -163,15 +153,9 @@ def test_ray_aimed_at_a_surface_point_hits_it(ab, part, u, v, log_cos, phi, k):
     o = p - t_nom * d
     # reference: the exact line of the doubles o, d against the part's surface
     if part == SIDE:
-        A, B, C = mp_line_f(o, d, a, b)
-        disc = B * B - A * C
-        if A == 0:
-            roots = [-C / (2 * B)]
-        elif disc <= 0:
+        roots = mp_roots(*mp_line_f(o, d, a, b))
+        if not roots:
             return  # the rounded line misses: don't care
-        else:  # the stable form in mpmath too (A can be 1e-50 here)
-            q = -(B + mpmath.sign(B) * mpmath.sqrt(disc)) if B != 0 else mpmath.sqrt(disc)
-            roots = sorted([q / A, C / q])
     else:
         zc = 0 if part == BOTTOM else 1
         roots = [(zc - mpmath.mpf(o[2])) / mpmath.mpf(d[2])]

@@ -9,7 +9,7 @@ from hypothesis import example, given, settings, strategies as st
 from rtpy.shapes.sphere import (intersect_sphere, sphere_hits, sphere_normal, sphere_tangents,
                                 sphere_uv)
 from rtpy.scene.nodes import SPHERE
-from tests.spawning import spawned
+from tests.spawning import incoming, spawned
 
 mpmath.mp.dps = 50
 U = 2.0 ** -53
@@ -19,14 +19,6 @@ SETTINGS = settings(max_examples=300, deadline=None)
 def parametric(u, v):
     th, ph = math.pi * (1 - v), 2 * math.pi * u
     return np.array([math.sin(th) * math.cos(ph), math.sin(th) * math.sin(ph), math.cos(th)])
-
-
-def incoming(n, c, phi):
-    t1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
-    t1 /= np.linalg.norm(t1)
-    t2 = np.cross(n, t1)
-    d = -c * n + math.sqrt(max(0.0, 1 - c * c)) * (math.cos(phi) * t1 + math.sin(phi) * t2)
-    return d / np.linalg.norm(d)
 
 
 @SETTINGS

@@ -10,7 +10,7 @@ from hypothesis import assume, example, given, settings, strategies as st
 from rtpy.shapes.torus import (intersect_torus, torus_hits, torus_normal, torus_tangents,
                                torus_uv)
 from rtpy.scene.nodes import TORUS
-from tests.spawning import meets_only_real_crossings, spawned
+from tests.spawning import incoming, meets_only_real_crossings, spawned
 
 mpmath.mp.dps = 50
 U = 2.0 ** -53
@@ -50,15 +50,6 @@ def mp_roots(o, d, r):
 def unit_normal(p):
     n = np.array(torus_normal(*p))
     return n / np.linalg.norm(n)
-
-
-def incoming(n, cos_theta, phi):
-    t1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
-    t1 /= np.linalg.norm(t1)
-    t2 = np.cross(n, t1)
-    s = math.sqrt(max(0.0, 1.0 - cos_theta ** 2))
-    d = -cos_theta * n + s * (math.cos(phi) * t1 + math.sin(phi) * t2)
-    return d / np.linalg.norm(d)
 
 
 @SETTINGS

@@ -7,6 +7,7 @@ import numpy as np
 from hypothesis import example, given, settings, strategies as st
 
 from rtpy.shapes.triangle import intersect_triangle
+from tests.spawning import incoming
 
 FAST = settings(max_examples=60, deadline=None)
 
@@ -63,12 +64,8 @@ def test_ray_through_interior_point_hits_with_its_barycentrics(a, ab_ac, log_siz
         return  # a sliver beyond the aspect this test covers (degenerate: its own tests)
     w = np.array(w) / sum(w)
     p = w[0] * a + w[1] * b + w[2] * c
-    un = n / np.linalg.norm(n) * (-1.0 if back else 1.0)
-    t1 = np.cross(un, [1.0, 0.0, 0.0] if abs(un[0]) < 0.9 else [0.0, 1.0, 0.0])
-    t1 /= np.linalg.norm(t1)
     cos = 10.0 ** log_cos
-    d = (-cos * un + math.sqrt(1 - cos * cos) * (math.cos(phi) * t1 + math.sin(phi) * np.cross(un, t1)))
-    d *= 10.0 ** log_d
+    d = incoming(n / np.linalg.norm(n) * (-1.0 if back else 1.0), cos, phi) * 10.0 ** log_d
     t = 10.0 ** log_t
     o = p - t * d
     te, be, ge = mp_hit(o, d, a, b, c)
