@@ -23,6 +23,18 @@ def incoming(n, cos_theta, phi):
     return d / np.linalg.norm(d)
 
 
+def self_hits(nearest, p, n, offset, rng) -> int:
+    """How many of two rays spawned at a convex solid's surface point p (unit outward
+    normal n), `offset` off it on their side as the renderer starts them, meet it where
+    they should not: one leaving at a cosine of 10^U(-9, 0) must meet nothing, one
+    entering at 10^U(-6, 0) must not meet it within 10 offsets. nearest(o, d): the
+    nearest t > 0, or inf."""
+    out = incoming(-n, 10.0 ** rng.uniform(-9, 0), rng.uniform(0, 2 * math.pi))
+    into = incoming(n, 10.0 ** rng.uniform(-6, 0), rng.uniform(0, 2 * math.pi))
+    return (int(math.isfinite(nearest(p + offset * n, out)))
+            + int(nearest(p - offset * n, into) < 10 * offset))
+
+
 def spawned(kind, p, n, params=(0.0, 0.0), part=0):
     """(p re-projected onto the surface, the offset along the unit normal n) as
     `surface_frames` computes them for an untransformed primitive of `kind`."""

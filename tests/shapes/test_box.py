@@ -8,7 +8,7 @@ from hypothesis import example, given, settings, strategies as st
 
 from rtpy.scene.nodes import BOX
 from rtpy.shapes.box import box_hits, box_normal, box_tangents, box_uv, intersect_box
-from tests.spawning import incoming, spawned
+from tests.spawning import self_hits, spawned
 
 SETTINGS = settings(max_examples=300, deadline=None)
 coord = st.floats(-5, 5)
@@ -127,7 +127,7 @@ def test_spawned_rays_never_rehit_their_surface():
     1e-9 (it meets nothing: a convex solid) and inward down to 1e-6 (its first hit is
     not the point it left)."""
     rng = np.random.default_rng(6)
-    self_hits = cases = 0
+    hits = cases = 0
     while cases < 10000:
         o = rng.normal(size=3) * 10.0 ** rng.uniform(0, 4)
         d = rng.uniform(0, 1, size=3) - o
@@ -136,9 +136,6 @@ def test_spawned_rays_never_rehit_their_surface():
             continue
         nrm = np.array(box_normal(face))
         p, off = spawned(BOX, o + t * d, nrm, part=face)
-        out = incoming(-nrm, 10.0 ** rng.uniform(-9, 0), rng.uniform(0, 2 * math.pi))
-        self_hits += math.isfinite(intersect_box(*(p + off * nrm), *out, math.inf)[0])
-        into = incoming(nrm, 10.0 ** rng.uniform(-6, 0), rng.uniform(0, 2 * math.pi))
-        self_hits += intersect_box(*(p - off * nrm), *into, math.inf)[0] < 10 * off
+        hits += self_hits(lambda o, d: intersect_box(*o, *d, math.inf)[0], p, nrm, off, rng)
         cases += 1
-    assert self_hits == 0
+    assert hits == 0

@@ -9,7 +9,7 @@ from hypothesis import assume, given, settings, strategies as st
 from rtpy.shapes.cone import (SIDE, TOP, cone_hits, cone_normal, cone_tangents, cone_uv,
                               intersect_cone)
 from rtpy.scene.nodes import CONE
-from tests.spawning import incoming, spawned
+from tests.spawning import incoming, self_hits, spawned
 
 mpmath.mp.dps = 50
 U = 2.0 ** -53
@@ -151,7 +151,7 @@ def test_rim_is_counted_once():
 
 def test_spawned_rays_never_rehit_their_surface():
     rng = np.random.default_rng(5)
-    self_hits = cases = 0
+    hits = cases = 0
     while cases < 10000:
         o = rng.normal(size=3) * 10.0 ** rng.uniform(0, 4)
         d = rng.uniform([-1, -1, 0], [1, 1, 1]) - o
@@ -161,12 +161,9 @@ def test_spawned_rays_never_rehit_their_surface():
         p = o + t * d
         nrm = unit_normal(part, p)
         p, off = spawned(CONE, p, nrm, part=part)
-        out = incoming(-nrm, 10.0 ** rng.uniform(-9, 0), rng.uniform(0, 2 * math.pi))
-        self_hits += math.isfinite(intersect_cone(*(p + off * nrm), *out, math.inf)[0])
-        into = incoming(nrm, 10.0 ** rng.uniform(-6, 0), rng.uniform(0, 2 * math.pi))
-        self_hits += intersect_cone(*(p - off * nrm), *into, math.inf)[0] < 10 * off
+        hits += self_hits(lambda o, d: intersect_cone(*o, *d, math.inf)[0], p, nrm, off, rng)
         cases += 1
-    assert self_hits == 0
+    assert hits == 0
 
 
 @SETTINGS

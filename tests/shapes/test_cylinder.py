@@ -12,7 +12,7 @@ from hypothesis import assume, example, given, settings, strategies as st
 from rtpy.shapes.cylinder import (BOTTOM, SIDE, TOP, cylinder_hits, cylinder_normal,
                                   cylinder_tangents, cylinder_uv, intersect_cylinder)
 from rtpy.scene.nodes import CYLINDER
-from tests.spawning import incoming, spawned
+from tests.spawning import incoming, self_hits, spawned
 
 mpmath.mp.dps = 50
 U = 2.0 ** -53
@@ -311,7 +311,7 @@ def test_spawned_rays_never_rehit_their_surface():
     outgoing side): outward it meets nothing (a
     convex solid), inward its first hit is not the point it left."""
     rng = np.random.default_rng(4)
-    self_hits = cases = 0
+    hits = cases = 0
     for j, (a, b) in enumerate([(1.0, 1.0), (1.0, 0.3), (0.0, 1.0)]):
         while cases < 3400 * (j + 1):
             o = rng.normal(size=3) * 10.0 ** rng.uniform(0, 4)
@@ -322,17 +322,11 @@ def test_spawned_rays_never_rehit_their_surface():
             p = o + t * d
             nrm = unit_normal(part, p, a, b)
             p, off = spawned(CYLINDER, p, nrm, (a, b), part)
-            cos_theta = 10.0 ** rng.uniform(-9, 0)
-            out = incoming(-nrm, cos_theta, rng.uniform(0, 2 * math.pi))  # d·n = +cos
-            t2, _ = intersect_cylinder(*(p + off * nrm), *out, a, b, math.inf)
-            self_hits += math.isfinite(t2)
-            cos_in = 10.0 ** rng.uniform(-6, 0)
-            into = incoming(nrm, cos_in, rng.uniform(0, 2 * math.pi))
-            t3, _ = intersect_cylinder(*(p - off * nrm), *into, a, b, math.inf)
-            self_hits += t3 < 10 * off
+            hits += self_hits(lambda o, d: intersect_cylinder(*o, *d, a, b, math.inf)[0],
+                              p, nrm, off, rng)
             cases += 1
     assert cases >= 10000
-    assert self_hits == 0
+    assert hits == 0
 
 
 # ------------------------------------------------------------------ uv, tangents, normals

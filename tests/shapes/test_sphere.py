@@ -9,7 +9,7 @@ from hypothesis import example, given, settings, strategies as st
 from rtpy.shapes.sphere import (intersect_sphere, sphere_hits, sphere_normal, sphere_tangents,
                                 sphere_uv)
 from rtpy.scene.nodes import SPHERE
-from tests.spawning import incoming, spawned
+from tests.spawning import incoming, self_hits, spawned
 
 mpmath.mp.dps = 50
 U = 2.0 ** -53
@@ -76,7 +76,7 @@ def test_a_line_from_the_surface_within_rounding_of_tangent_meets_it_only_there(
 
 def test_spawned_rays_never_rehit():
     rng = np.random.default_rng(10)
-    self_hits = cases = 0
+    hits = cases = 0
     while cases < 10000:
         o = rng.normal(size=3) * 10.0 ** rng.uniform(0, 6)
         d = rng.uniform(-1, 1, size=3) - o
@@ -87,12 +87,9 @@ def test_spawned_rays_never_rehit():
         nrm = np.array(sphere_normal(*p))
         nrm /= np.linalg.norm(nrm)
         p, off = spawned(SPHERE, p, nrm)
-        out = incoming(-nrm, 10.0 ** rng.uniform(-9, 0), rng.uniform(0, 2 * math.pi))
-        self_hits += math.isfinite(intersect_sphere(*(p + off * nrm), *out, math.inf))
-        into = incoming(nrm, 10.0 ** rng.uniform(-6, 0), rng.uniform(0, 2 * math.pi))
-        self_hits += intersect_sphere(*(p - off * nrm), *into, math.inf) < 10 * off
+        hits += self_hits(lambda o, d: intersect_sphere(*o, *d, math.inf), p, nrm, off, rng)
         cases += 1
-    assert self_hits == 0
+    assert hits == 0
 
 
 @SETTINGS
