@@ -2,6 +2,7 @@
 shape tests' primitives in their own object space (no instance transform), and the
 directions those tests aim at a surface."""
 import math
+from fractions import Fraction
 
 import numpy as np
 
@@ -44,10 +45,24 @@ def spawned(kind, p, n, params=(0.0, 0.0), part=0):
     return np.array([x, y, z]), offset
 
 
+def crossing_bound(t, offset):
+    """A spawned ray's hit at t is one of the exact line's crossings if the first one
+    ahead of its origin lies in (0, crossing_bound]: grazing roots are good to about √u,
+    not to the digit, so t may be as low as half that crossing (and 10 offsets below),
+    but a self-hit comes at a t that has no crossing near it. Exact (a Fraction)."""
+    return 2 * (Fraction(t) + 10 * Fraction(offset))
+
+
 def meets_only_real_crossings(t, roots, offset):
     """Is a spawned ray's hit at t one of the exact line's crossings ahead of its origin
-    (roots: the exact line's, e.g. mpmath's)? Not if there is none ahead, or t is below
-    half the first: grazing roots are good to about √u, not to the digit, but a self-hit
-    comes at a t that has no crossing near it."""
-    ahead = [float(x) for x in roots if x > 0]
-    return bool(ahead) and t >= 0.5 * ahead[0] - 10 * offset
+    (roots: the exact line's, e.g. mpmath's; `crossing_bound`)?"""
+    ahead = [x for x in roots if x > 0]
+    return bool(ahead) and exactly(min(ahead)) <= crossing_bound(t, offset)
+
+
+def exactly(x) -> Fraction:
+    """A float or an mpmath number as the rational it is."""
+    if hasattr(x, "man_exp"):
+        man, exp = x.man_exp
+        return Fraction(man) * Fraction(2) ** exp
+    return Fraction(x)

@@ -2,6 +2,7 @@
 radius folded into the instance matrix), against mpmath on the exact doubles
 (NUMERICS.md §2, §9: shifted-origin t within 1e-12·S, √u·S near tangency)."""
 import math
+from fractions import Fraction
 
 import mpmath
 import numpy as np
@@ -10,7 +11,8 @@ from hypothesis import assume, example, given, settings, strategies as st
 from rtpy.shapes.torus import (intersect_torus, torus_hits, torus_normal, torus_tangents,
                                torus_uv)
 from rtpy.scene.nodes import TORUS
-from tests.spawning import incoming, meets_only_real_crossings, spawned
+from tests.exact_roots import real_roots_in
+from tests.spawning import crossing_bound, incoming, spawned
 
 mpmath.mp.dps = 50
 U = 2.0 ** -53
@@ -30,16 +32,22 @@ def distance(p, r):
     return abs(mpmath.sqrt((mpmath.sqrt(x * x + y * y) - 1) ** 2 + z * z) - r)
 
 
-def mp_roots(o, d, r):
-    """Real roots of the torus quartic of the exact line (mpmath polyroots)."""
-    o = [mpmath.mpf(x) for x in o]
-    d = [mpmath.mpf(x) for x in d]
-    r = mpmath.mpf(r)
+def quartic(o, d, r, number):
+    """The torus quartic of the exact line o + t d, coefficients highest degree first,
+    computed in `number` (Fraction: exact; mpmath.mpf)."""
+    o = [number(x) for x in o]
+    d = [number(x) for x in d]
+    r = number(r)
     w = sum(x * x for x in d)
     od = sum(o[i] * d[i] for i in range(3))
     g0 = sum(x * x for x in o) + 1 - r * r
-    c = [w * w, 4 * w * od, 4 * od * od + 2 * w * g0 - 4 * (d[0] ** 2 + d[1] ** 2),
-         4 * od * g0 - 8 * (o[0] * d[0] + o[1] * d[1]), g0 * g0 - 4 * (o[0] ** 2 + o[1] ** 2)]
+    return [w * w, 4 * w * od, 4 * od * od + 2 * w * g0 - 4 * (d[0] ** 2 + d[1] ** 2),
+            4 * od * g0 - 8 * (o[0] * d[0] + o[1] * d[1]), g0 * g0 - 4 * (o[0] ** 2 + o[1] ** 2)]
+
+
+def mp_roots(o, d, r):
+    """Real roots of the torus quartic of the exact line (mpmath polyroots)."""
+    c = quartic(o, d, r, mpmath.mpf)
     try:
         roots = mpmath.polyroots(c[::-1], maxsteps=400, extraprec=400, asc=True)
     except mpmath.libmp.NoConvergence:  # a root of multiplicity 4, e.g. (t - 1)^4 exactly
@@ -142,12 +150,13 @@ def test_torus_seen_from_1e5_units_is_hit_where_mpmath_says(r, u, v, log_cos, ph
 
 
 def self_hit(o, d, r, off):
-    """Does the ray from o meet the torus where the exact line does not (mpmath's roots;
-    only hits within 1e-3 are looked at, the others are far beyond any rounding)?"""
+    """Does the ray from o meet the torus where the exact line does not (no exact
+    crossing within `crossing_bound`, counted by Sturm's theorem; only hits within 1e-3
+    are looked at, the others are far beyond any rounding)?"""
     t, _ = intersect_torus(*o, *d, r, math.inf)
     if not t < 1e-3:
         return False
-    return not meets_only_real_crossings(t, mp_roots(o, d, r), off)
+    return real_roots_in(quartic(o, d, r, Fraction), 0, crossing_bound(t, off)) == 0
 
 
 def test_spawned_rays_never_rehit_their_surface():
