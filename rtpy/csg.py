@@ -42,9 +42,6 @@ ENTERS, LEAVES, SHEET = 1, -1, 0  # which way a crossing goes
 CSG_OPCODE = {"u": UNION, "i": INTERSECTION, "d": DIFFERENCE}
 # a hit on a CSG solid names the primitive hit and its part: prim = instance·8 + part
 PART_SLOTS = 8
-# crossings of one tree are kept on the stack (bvh's 128-entry arrays), at most 4 per
-# primitive (a torus), and the inside-mask is one int64
-MAX_CSG_PRIMITIVES = 32
 # crossings closer than this, relative to the size of o + t d, are one point: some
 # thousands of times their rounding error (NUMERICS.md §6.1: above ~1e3 u), so that
 # walls of 1e-6 stay walls when seen from 1e4 away

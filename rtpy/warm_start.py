@@ -12,6 +12,7 @@ import contextlib
 import hashlib
 import os
 import pickle
+import re
 import struct
 import sys
 import tempfile
@@ -228,26 +229,62 @@ def initialize_runtime(target_context) -> None:
 
 
 _PACKAGE = os.path.dirname(os.path.abspath(__file__))
-_NUMBA_CODE = (b"import numba", b"from numba", b"jit import")
+# a line that imports numba or rtpy.jit (at any indent; words in a docstring do not
+# count), and one that imports from another module of rtpy (`from ..scene.nodes import
+# BOX`). Each begins with a newline, which re finds faster than a `^` (the texts are
+# read with one in front): the digest takes about 5 ms instead of 10.
+_NUMBA_CODE = re.compile(rb"\n[ \t]*(?:import numba|from numba[ .]|from (?:rtpy|\.*)\.?jit import)")
+_RTPY_IMPORT = re.compile(rb"\n[ \t]*from (\.+|rtpy\.)([\w.]*) import \(?([\w, ]*)")
+
+
+def _package_files():
+    """{path relative to the package: contents} of every .py file of rtpy."""
+    files = {}
+    for folder, dirs, names in os.walk(_PACKAGE):
+        dirs[:] = sorted(d for d in dirs if not d.startswith((".", "__")))
+        for name in names:
+            if name.endswith(".py") and not name.startswith("."):
+                try:
+                    with open(os.path.join(folder, name), "rb") as f:
+                        text = b"\n" + f.read()
+                except OSError:  # (a file that went away during the walk)
+                    continue
+                files[os.path.relpath(os.path.join(folder, name), _PACKAGE).replace(os.sep, "/")] = text
+    return files
+
+
+def _imported_files(relative, text, files):
+    """The files of rtpy (among `files`) that the module at `relative` imports from."""
+    here = relative.split("/")[:-1]
+    found = []
+    for dots, name, names in _RTPY_IMPORT.findall(text):
+        base = here[:len(here) - (len(dots) - 1)] if dots.startswith(b".") else []
+        base = base + [p for p in name.decode().split(".") if p]
+        # `from . import records`: the modules named; `from .nodes import BOX`: that one
+        modules = [base + [n.strip()] for n in names.decode().split(",")] if not name else [base]
+        for parts in modules:
+            for candidate in ("/".join(parts) + ".py", "/".join(parts + ["__init__.py"])):
+                if candidate in files:
+                    found.append(candidate)
+                    break
+    return found
 
 
 def _numba_sources():
-    """(path relative to the package, contents) of each file of rtpy that holds numba
-    code: that imports numba or `rtpy.jit`'s decorators."""
-    found = []
-    for folder, dirs, files in os.walk(_PACKAGE):
-        dirs[:] = sorted(d for d in dirs if not d.startswith((".", "__")))
-        for name in sorted(files):
-            if name.endswith(".py") and not name.startswith("."):
-                path = os.path.join(folder, name)
-                try:
-                    with open(path, "rb") as f:
-                        text = f.read()
-                except OSError:  # (a file that went away during the walk)
-                    continue
-                if any(mark in text for mark in _NUMBA_CODE):
-                    found.append((os.path.relpath(path, _PACKAGE).replace(os.sep, "/"), text))
-    return found
+    """(path relative to the package, contents) of each file of rtpy whose contents a
+    kernel can see: those that import numba or `rtpy.jit`'s decorators, and the files
+    they import from, transitively (a kernel freezes the constants it reads, such as
+    scene/nodes.py's primitive kinds, into its machine code)."""
+    files = _package_files()
+    todo = [relative for relative, text in files.items() if _NUMBA_CODE.search(text)]
+    found = set(todo)
+    while todo:
+        relative = todo.pop()
+        for other in _imported_files(relative, files[relative], files):
+            if other not in found:
+                found.add(other)
+                todo.append(other)
+    return [(relative, files[relative][1:]) for relative in sorted(found)]
 
 
 def _kernel_sources():
@@ -255,10 +292,11 @@ def _kernel_sources():
 
     numba stamps a function's cache with its own file only, so a kernel that inlines a
     helper from another module (the renderer's walks inline `bvh.mesh_closest`) would
-    load stale machine code after an edit of that helper. Every cache of rtpy's
-    decorators is stamped with this as well: an edit of any module with numba code
-    recompiles them all, an edit elsewhere (the Lua API, the scene graph) none. Taken
-    when this module is imported, before any kernel is compiled: about 2 ms."""
+    load stale machine code after an edit of that helper, or of a constant it reads.
+    Every cache of rtpy's decorators is stamped with this as well: an edit of any of
+    those files recompiles them all, an edit elsewhere (the Lua API, the command line)
+    none. Taken
+    when this module is imported, before any kernel is compiled: about 5 ms."""
     digest = hashlib.sha256()
     for relative, text in _numba_sources():
         digest.update(relative.encode() + b"\0" + text + b"\0")

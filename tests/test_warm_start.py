@@ -268,7 +268,12 @@ def test_an_edit_of_any_module_with_numba_code_makes_every_cached_kernel_compile
     # machine code of the helper as it was before an edit
     names = {name for name, _ in warm_start._numba_sources()}
     assert {"bvh.py", "render/intersect.py", "shapes/triangle.py", "jit.py"} <= names
-    assert not names & {"lua/api.py", "scene/nodes.py", "cli.py"}  # no numba code there
+    # kernels read the primitive kinds of scene/nodes.py and the texture kinds of
+    # scene/textures.py as constants
+    assert {"scene/nodes.py", "scene/textures.py"} <= names
+    # no numba code there, and none that a kernel reads (__init__.py's docstring says
+    # "import numba", which is not an import)
+    assert not names & {"lua/api.py", "cli.py", "__init__.py", "compile/world.py"}
     (tmp_path / "cached_kernels.py").write_text(MODULE)
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), PYTHONPATH=str(ROOT))
     env.pop("NUMBA_DISABLE_JIT", None)

@@ -10,9 +10,10 @@ from functools import cached_property
 import numpy as np
 
 from ..bvh import BVH, build_bvh
-from ..csg import CSG_OPCODE, MAX_CSG_PRIMITIVES
+from ..csg import CSG_OPCODE
 from ..scene.job import Instance, RenderJob
-from ..scene.nodes import BOX, CONE, CSG, CYLINDER, MESH, PLANE, SPHERE, TORUS, PlaneLight
+from ..scene.nodes import (BOX, CONE, CSG, CYLINDER, MAX_CSG_PRIMITIVES, MESH, PLANE, SPHERE,
+                           TORUS, PlaneLight)
 from ..shapes.box import BOX_BOUNDS
 from ..shapes.cone import CONE_BOUNDS
 from ..shapes.cylinder import CYLINDER_BOUNDS

@@ -9,12 +9,11 @@ from pathlib import Path
 import numpy as np
 
 from ..compile.flatten import flatten
-from ..csg import MAX_CSG_PRIMITIVES
 from ..scene import transforms
 from ..scene.camera import Camera, CameraError
 from ..scene.job import RenderJob
-from ..scene.nodes import (BOX, CONE, CSG, CSG_OPS, CYLINDER, MESH, PLANE, SPHERE, TORUS,
-                           Material, MeshData, Node, PlaneLight, PointLight)
+from ..scene.nodes import (BOX, CONE, CSG, CSG_OPS, CYLINDER, MAX_CSG_PRIMITIVES, MESH, PLANE,
+                           SPHERE, TORUS, Material, MeshData, Node, PlaneLight, PointLight)
 from ..scene.obj import ObjError, polygon_of, read_obj, triangulate
 from ..scene.textures import (CHECKERBOARD, LOCAL, MARBLE, SIMPLENOISE, WOODGRAIN, WORLD,
                               BitmapTexture, SolidTexture)

@@ -10,6 +10,10 @@ import numpy as np
 
 SPHERE, BOX, MESH, CYLINDER, CONE, TORUS, PLANE, CSG = 0, 1, 2, 3, 4, 5, 6, 7
 CSG_OPS = {"u": "union", "i": "intersection", "d": "difference"}
+# the most primitives one CSG tree may hold: csg.py's `csg_hit` keeps a tree's crossings on
+# the stack (bvh's 128-entry arrays), at most 4 per primitive (a torus), and the
+# inside-mask is one int64 (here, not in csg.py, so that loading a scene imports no numba)
+MAX_CSG_PRIMITIVES = 32
 NO_PARAMS = (0.0, 0.0, 0.0, 0.0)
 
 
