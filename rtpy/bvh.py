@@ -28,7 +28,7 @@ from llvmlite import binding as llvmlite_binding
 from llvmlite import ir
 from numba.extending import intrinsic
 
-from rtpy.jit import inline_scalar, kernel, scalar
+from rtpy.jit import allocating_scalar, inline_scalar, kernel, scalar, stack_array
 
 from rtpy.shapes.triangle import _SPLIT, INF, gamma, triangle_is_degenerate, watertight_core
 from rtpy.shapes.triangle import _pick as _pick3
@@ -128,7 +128,7 @@ def _half_area(x0, y0, z0, x1, y1, z1):
     return ex * ey + ey * ez + ez * ex
 
 
-@scalar
+@allocating_scalar
 def _build_binary(lo, hi, max_leaf, n_bins, c_trav, c_isect, block, max_depth):
     """Binned-SAH binary BVH. Node i: box (b_lo[i], b_hi[i]); count[i] > 0 is a leaf over
     order[first[i] : first[i] + count[i]], else children first[i], second[i].
@@ -397,7 +397,7 @@ def _median_split(lo, hi, cen, order, s, e, c_ext):
 
 # ---------------------------------------------------------------- build: collapse to wide
 
-@scalar
+@allocating_scalar
 def _collapse(b_lo, b_hi, first, second, count, n_nodes, width):
     """Collapse the binary tree into `width`-wide nodes (largest-area child opened first)."""
     cap = max((n_nodes + 1) // 2, 1)
@@ -463,7 +463,7 @@ def _collapse(b_lo, b_hi, first, second, count, n_nodes, width):
     return bounds[:n_wide].copy(), child[:n_wide].copy(), max_depth
 
 
-@scalar
+@allocating_scalar
 def _round_outward(bounds):
     """float32 copy of the boxes, lo rounded down and hi up, so they only grow."""
     m, six, w = bounds.shape
@@ -541,7 +541,7 @@ def _fill_empty_slots(bounds, child):
     return np.where(empty, leaves[0], child).astype(np.int32)
 
 
-@scalar
+@allocating_scalar
 def _triangle_boxes(vertices, triangles):
     f = triangles.shape[0]
     lo = np.empty((f, 3))
@@ -564,7 +564,7 @@ def _triangle_boxes(vertices, triangles):
     return lo, hi, ok
 
 
-@scalar
+@allocating_scalar
 def _packetize(child, empty, faces, vertices, triangles, lanes):
     """Triangles in leaf order as SoA packets of `lanes` (docs/bvh.md, "Leaves").
 
@@ -668,44 +668,11 @@ def pack_meshes(meshes):
 
 # ---------------------------------------------------------------- traversal
 
-def _alloca_intrinsic(nbty):
-    @intrinsic
-    def _alloca(typingctx, size):
-        if not isinstance(size, numba.types.IntegerLiteral):
-            return None
-        n = size.literal_value
-
-        def codegen(context, builder, signature, args):
-            elt = context.get_value_type(nbty)
-            # in the entry block and not zero-filled (cgutils.alloca_once would clear
-            # it on every call): the traversal writes before it reads
-            with builder.goto_entry_block():
-                ptr = builder.alloca(ir.ArrayType(elt, n))
-            return builder.bitcast(ptr, elt.as_pointer())
-        return numba.types.CPointer(nbty)(size), codegen
-    return _alloca
-
-
-def _stack_constructor(nbty, n):
-    """A function that returns n uninitialised entries of type nbty. With the JIT they
-    live in the caller's stack frame (inline='always' puts the alloca there): a
-    traversal stack without malloc. Without it, np.empty."""
-    if numba.config.DISABLE_JIT:
-        dtype = np.dtype(str(nbty))
-        return lambda: np.empty(n, dtype)
-    alloca = _alloca_intrinsic(nbty)
-
-    @numba.njit(inline="always")
-    def new_stack():
-        return numba.carray(alloca(n), n)
-    return new_stack
-
-
-_new_stack_i32 = _stack_constructor(numba.types.int32, STACK_SIZE)
-_new_stack_f64 = _stack_constructor(numba.types.float64, STACK_SIZE)
-_new_lane_list = _stack_constructor(numba.types.int32, LANE_CHUNK)
-_new_key_stack = _stack_constructor(numba.types.int64, STACK_SIZE)
-_new_lane_key_stacks = _stack_constructor(numba.types.int64, LANE_STACKS)
+_new_stack_i32 = stack_array(numba.types.int32, STACK_SIZE)
+_new_stack_f64 = stack_array(numba.types.float64, STACK_SIZE)
+_new_lane_list = stack_array(numba.types.int32, LANE_CHUNK)
+_new_key_stack = stack_array(numba.types.int64, STACK_SIZE)
+_new_lane_key_stacks = stack_array(numba.types.int64, LANE_STACKS)
 
 
 @scalar
@@ -1998,12 +1965,12 @@ STREAM = 64  # rays traced as one stream (`_closest_stream`)
 # a stream's ray lists: one region of 4 lists (one per child) of up to STREAM rays for
 # each level of the path being walked, and a tree is at most this deep (`_fits_stack`)
 STREAM_LISTS = 4 * STREAM * ((STACK_SIZE - 2) // (WIDTH - 1) + 1)
-_new_stream_records_f64 = _stack_constructor(numba.types.float64, 16 * STREAM)
-_new_stream_records_i32 = _stack_constructor(numba.types.int32, 16 * STREAM)
-_new_stream_lists_i32 = _stack_constructor(numba.types.int32, STREAM_LISTS)
-_new_stream_lists_f64 = _stack_constructor(numba.types.float64, STREAM_LISTS)
-_new_stream_stack = _stack_constructor(numba.types.int32, 4 * STACK_SIZE)
-_new_planes = _stack_constructor(numba.types.float64, 24)
+_new_stream_records_f64 = stack_array(numba.types.float64, 16 * STREAM)
+_new_stream_records_i32 = stack_array(numba.types.int32, 16 * STREAM)
+_new_stream_lists_i32 = stack_array(numba.types.int32, STREAM_LISTS)
+_new_stream_lists_f64 = stack_array(numba.types.float64, STREAM_LISTS)
+_new_stream_stack = stack_array(numba.types.int32, 4 * STACK_SIZE)
+_new_planes = stack_array(numba.types.float64, 24)
 
 
 @inline_scalar
@@ -2387,7 +2354,7 @@ def _even_bits(m):
     return m
 
 
-@scalar
+@allocating_scalar
 def image_order(width, height):
     """The pixels y·width + x of a width × height image in Z (Morton) order within square
     tiles of side s, the largest power of two that fits both sides, the tiles in scanline
@@ -2446,7 +2413,7 @@ def ray_sort_keys(origins, directions, lo, hi):
     return keys
 
 
-@scalar
+@allocating_scalar
 def radix_argsort(keys):
     """Stable argsort of uint32 keys: LSD radix sort, 3 passes of 11 bits."""
     n = keys.shape[0]

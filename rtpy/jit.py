@@ -1,4 +1,4 @@
-"""The two numba decorators every kernel in rtpy uses.
+"""The numba decorators every kernel in rtpy uses, and stack arrays.
 
 `scalar` compiles a small pure helper (one ray, one primitive); `kernel` compiles a
 stage that loops over a batch with `prange`. Both cache to disk so a warm start
@@ -6,6 +6,15 @@ skips compilation (loading through `rtpy/warm_start.py`), and both use numpy's e
 model so x/0 gives inf, not an exception (numba #1256). fastmath stays off: it deletes
 NaN/inf checks that the geometry relies on (NUMERICS.md §8). With NUMBA_DISABLE_JIT=1
 everything runs as plain Python, so a reader can step through a kernel in a debugger.
+
+A `scalar` keeps no reference counts (numba's NRT off): numba's calling convention has
+a function take a reference to each array argument as it starts and drop it as it
+returns, two atomic operations per array per call, and a per-ray helper such as
+`render/intersect.py: trace_packet` takes 23 arrays. Two threads that count on the
+same arrays (the scene's) also pass their cache lines back and forth. So a `scalar`
+may not make arrays; its scratch comes from `stack_array`, and the few helpers that
+do make arrays (the BVH build, the sorts) are `allocating_scalar`s
+(docs/architecture.md, "Reference counts").
 """
 import os
 
@@ -16,7 +25,12 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numba  # noqa: E402  (after the environment it reads)
 
+import numpy as np  # noqa: E402
+from llvmlite import ir  # noqa: E402
+from numba.core.cpu import CPUTargetOptions  # noqa: E402
 from numba.core.dispatcher import Dispatcher  # noqa: E402
+from numba.extending import intrinsic  # noqa: E402
+from numba.np.arrayobj import populate_array  # noqa: E402
 
 from . import warm_start  # noqa: E402
 
@@ -34,7 +48,10 @@ def _njit(**options):
     return decorate
 
 
-scalar = _njit(error_model="numpy", nogil=True)
+# numba's own option for a function without NRT (where this numba has it)
+_NO_REFERENCE_COUNTS = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
+scalar = _njit(error_model="numpy", nogil=True, **_NO_REFERENCE_COUNTS)
+allocating_scalar = _njit(error_model="numpy", nogil=True)
 # `scalar` inlined at numba-IR level, for small hot helpers that take arrays: inside
 # the caller's loop numba's refcount pruning then drops the per-call reference-count
 # increments and decrements of the array arguments (atomic operations that cost as
@@ -54,3 +71,32 @@ def set_threads(n: int) -> None:
 def threads() -> int:
     """The number of threads kernels run on."""
     return numba.get_num_threads()
+
+
+def stack_array(nbty, n):
+    """A function that returns an array of n uninitialised entries of type nbty. With
+    the JIT they live in the caller's stack frame (the intrinsic puts an alloca in its
+    entry block): a traversal stack without malloc, and an array with no reference
+    count (no NRT meminfo), which a `scalar` may make. Without the JIT, np.empty."""
+    if numba.config.DISABLE_JIT:
+        dtype = np.dtype(str(nbty))
+        return lambda: np.empty(n, dtype)
+    array_type = numba.types.Array(nbty, 1, "C")
+
+    @intrinsic
+    def new_stack(typingctx):
+        def codegen(context, builder, signature, args):
+            elt = context.get_value_type(nbty)
+            # in the entry block and not zero-filled (cgutils.alloca_once would clear
+            # it on every call): the traversal writes before it reads
+            with builder.goto_entry_block():
+                ptr = builder.alloca(ir.ArrayType(elt, n))
+            i64 = ir.IntType(64)
+            size = context.get_abi_sizeof(elt)
+            stack = context.make_array(array_type)(context, builder)
+            populate_array(stack, data=builder.bitcast(ptr, elt.as_pointer()),
+                           shape=[ir.Constant(i64, n)], strides=[ir.Constant(i64, size)],
+                           itemsize=ir.Constant(i64, size), meminfo=None)
+            return stack._getvalue()
+        return array_type(), codegen
+    return new_stack

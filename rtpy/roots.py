@@ -38,9 +38,10 @@ is guarded (plain Python raises on 1/0 and sqrt(-1), numba returns inf/nan).
 """
 import math
 
+import numba
 import numpy as np
 
-from rtpy.jit import scalar
+from rtpy.jit import scalar, stack_array
 
 INF = np.inf
 U = 2.0 ** -53                 # unit roundoff
@@ -547,13 +548,17 @@ def _put(n, out0, out1, out2, out3, out4, out5, x):
     return min(n + 1, 6), out0, out1, out2, out3, out4, out5
 
 
+_new_six = stack_array(numba.types.float64, 6)  # `_trim`'s roots (a scalar makes no arrays)
+
+
 @scalar
 def _trim(n, r0, r1, r2, r3, r4, r5, deg):
     """At most deg of the n ascending roots: a polynomial of degree deg has no more,
     so any extra is a cluster's root listed twice by the noise rules of
     `_roots_between`; drop one of the closest pair each time, which keeps every
     isolated root."""
-    r = np.array([r0, r1, r2, r3, r4, r5])
+    r = _new_six()
+    r[0], r[1], r[2], r[3], r[4], r[5] = r0, r1, r2, r3, r4, r5
     while n > deg:
         k = 1
         for i in range(2, n):

@@ -29,3 +29,53 @@ def test_without_the_jit_every_module_imports():
     done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                           text=True, timeout=120)
     assert done.returncode == 0, done.stderr
+
+
+COUNTING = '''
+import numpy as np
+from rtpy.jit import allocating_scalar, kernel, scalar, stack_array
+import numba
+
+new_scratch = stack_array(numba.types.float64, 8)
+
+
+@scalar
+def helper(a, b, c, i):
+    scratch = new_scratch()
+    scratch[0] = a[i] + b[i]
+    return scratch[0] * c[i]
+
+
+@allocating_scalar
+def making(n):
+    return np.arange(n) * 2.0
+
+
+@kernel
+def loop(a, b, c, out):
+    for i in numba.prange(a.shape[0]):
+        out[i] = helper(a, b, c, i)
+'''
+
+
+def test_a_scalar_keeps_no_reference_counts_and_an_allocating_one_makes_arrays(tmp_path):
+    """A `scalar` call takes no references to its array arguments (two atomic operations
+    per array per call otherwise; docs/architecture.md, "Reference counts"), so it
+    cannot make an array but from `stack_array`; an `allocating_scalar` can."""
+    (tmp_path / "counting.py").write_text(COUNTING)
+    code = ("import re, numpy as np, counting as c\n"
+            "a = np.arange(5.0); out = np.empty(5)\n"
+            "c.loop(a, a, a, out)\n"
+            "assert (out == 2 * a * a).all(), out\n"
+            "assert (c.making(3) == [0.0, 2.0, 4.0]).all()\n"
+            "ir = c.helper.inspect_llvm(c.helper.signatures[0])\n"
+            "print(len(re.findall(r'call [^\\n]*@NRT_(incref|decref)', ir)))\n"
+            "ir = c.making.inspect_llvm(c.making.signatures[0])\n"
+            "print(len(re.findall(r'@NRT_MemInfo_alloc', ir)) > 0)\n")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"),
+               PYTHONPATH=os.pathsep.join([str(ROOT), str(tmp_path)]))
+    env.pop("NUMBA_DISABLE_JIT", None)
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["0", "True"]
