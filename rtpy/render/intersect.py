@@ -176,16 +176,6 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
     return best_t, best_i, best_prim, best_b1, best_b2, box_tests, prim_tests
 
 
-# The same walk, inlined where it is called: the shadow kernel's (`shading/lights.py`),
-# whose rays it takes one at a time with first_hit a constant True. Inlined, the shadow
-# stage took about a third less time on room.lua than with a call per ray, 10-15% less
-# on nonhier and at -s 4, and the same where shadow rays go as packets (macho-cows), for
-# about 30 s more compile time (docs/bvh-measurements.md, twentieth session).
-# `_trace_kernel` keeps the call: inlined there too, the kernels took twice as long to
-# compile. (Without the JIT, trace_ray is the plain function.)
-trace_ray_inlined = inline_scalar(getattr(trace_ray, "py_func", trace_ray))
-
-
 @scalar
 def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, prim, b1, b2,
                  box_tests, prim_tests):

@@ -17,7 +17,7 @@ from numba import prange
 
 from ..bvh import PACKET, _coherent
 from ..jit import inline_scalar, kernel
-from ..render.intersect import packets_apply, trace_packet, trace_ray_inlined
+from ..render.intersect import packets_apply, trace_packet, trace_ray
 from ..render.records import SurfaceBatch
 from ..render.sampling import uniform
 
@@ -75,7 +75,7 @@ def _trace_queued(geometry, packets, use_bounds, m, origin, direction, t_max, ow
             n_prim += prims[q]
     else:
         for q in range(m):
-            _, inst[q], _, _, _, nb, npr = trace_ray_inlined(
+            _, inst[q], _, _, _, nb, npr = trace_ray(
                 geometry, use_bounds, True, origin[q, 0], origin[q, 1], origin[q, 2],
                 direction[q, 0], direction[q, 1], direction[q, 2], t_max[q])
             n_box += nb
