@@ -52,10 +52,9 @@ def _njit(**options):
 _NO_REFERENCE_COUNTS = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
 scalar = _njit(error_model="numpy", nogil=True, **_NO_REFERENCE_COUNTS)
 allocating_scalar = _njit(error_model="numpy", nogil=True)
-# `scalar` inlined at numba-IR level, for small hot helpers that take arrays: inside
-# the caller's loop numba's refcount pruning then drops the per-call reference-count
-# increments and decrements of the array arguments (atomic operations that cost as
-# much as a whole BVH node visit).
+# `scalar` inlined at numba-IR level, for small hot helpers whose body should become
+# part of the caller's loop (a kernel's, which keeps NRT: there numba's refcount
+# pruning drops the inlined helper's counts as well).
 inline_scalar = _njit(error_model="numpy", nogil=True, inline="always")
 kernel = _njit(error_model="numpy", parallel=True, nogil=True)
 

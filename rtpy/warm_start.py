@@ -295,8 +295,8 @@ def _kernel_sources():
     load stale machine code after an edit of that helper, or of a constant it reads.
     Every cache of rtpy's decorators is stamped with this as well: an edit of any of
     those files recompiles them all, an edit elsewhere (the Lua API, the command line)
-    none. Taken
-    when this module is imported, before any kernel is compiled: about 5 ms."""
+    none. Taken when this module is imported, before any kernel is compiled: about
+    5 ms."""
     digest = hashlib.sha256()
     for relative, text in _numba_sources():
         digest.update(relative.encode() + b"\0" + text + b"\0")

@@ -194,21 +194,20 @@ def test_usage_error_comes_before_the_scene_runs(tmp_path):
     assert "argument -d" in err and "unexpected symbol" not in err
 
 
-
 def test_a_broken_scene_fails_before_numba_is_imported(tmp_path):
     """Loading a scene (the Lua, the graph, its meshes and images) needs no numba, so a
     broken one is reported without the 0.2-0.6 s that importing numba takes."""
     broken = write_scene(tmp_path, "gr.render(gr.sphere('s'))\n")
     script = ("import sys\nfrom rtpy.lua.runtime import SceneError, load_scene\n"
               "for scene in sys.argv[2:]:\n    load_scene(scene)\n"
-              "try:\n    load_scene(sys.argv[1])\nexcept SceneError:\n    pass\n"
+              "try:\n    load_scene(sys.argv[1])\nexcept SceneError:\n    print('refused')\n"
               "print('numba' in sys.modules)\n")
     done = subprocess.run([sys.executable, "-c", script, str(broken), "scenes/csg.lua",
                            "scenes/textures.lua", "scenes/room.lua"],
                           capture_output=True, text=True, timeout=120,
                           cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     assert done.returncode == 0, done.stderr
-    assert done.stdout.split() == ["False"]
+    assert done.stdout.split() == ["refused", "False"]
 
 
 # -- output files ----------------------------------------------------------------
