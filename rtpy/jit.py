@@ -36,16 +36,30 @@ from . import warm_start  # noqa: E402
 
 
 def _njit(**options):
-    """numba.njit(cache=True, **options), with a `WarmStartCache` where numba has one."""
-    if not warm_start.WARM_START:
-        return numba.njit(cache=True, **options)
-
+    """numba.njit(cache=True, **options), with a `WarmStartCache` where numba has one,
+    compiled once per argument types (`_typed_without_literals`)."""
     def decorate(function):
-        compiled = numba.njit(**options)(function)
+        compiled = numba.njit(cache=not warm_start.WARM_START, **options)(function)
         if isinstance(compiled, Dispatcher):  # not under NUMBA_DISABLE_JIT=1
-            compiled._cache = warm_start.WarmStartCache(compiled.py_func)
+            if warm_start.WARM_START:
+                compiled._cache = warm_start.WarmStartCache(compiled.py_func)
+            _typed_without_literals(compiled)
         return compiled
     return decorate
+
+
+def _typed_without_literals(compiled):
+    """Have calls from compiled code type their arguments as plain types. numba types
+    a constant argument as a literal (`Literal[bool](True)`, `Literal[int](0)`) and
+    compiles the callee once more for it: `trace_ray(..., True, ...)` in the shadow
+    kernel beside `trace_ray(..., first_hit, ...)` in `_trace_kernel` had cost a first
+    render 12 s of compiling."""
+    get_call_template = compiled.get_call_template
+
+    def get_plain_call_template(args, kws):
+        return get_call_template(tuple(numba.types.unliteral(a) for a in args),
+                                 {k: numba.types.unliteral(v) for k, v in kws.items()})
+    compiled.get_call_template = get_plain_call_template
 
 
 # numba's own option for a function without NRT (where this numba has it)

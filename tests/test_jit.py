@@ -79,3 +79,47 @@ def test_a_scalar_keeps_no_reference_counts_and_an_allocating_one_makes_arrays(t
                           text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["0", "True"]
+
+
+CONSTANTS = '''
+import numba
+from rtpy.jit import kernel, scalar
+
+
+@scalar
+def scaled(x, k, negate):
+    return -x * k if negate else x * k
+
+
+@kernel
+def by_variables(a, k, negate, out):
+    for i in numba.prange(a.shape[0]):
+        out[i] = scaled(a[i], k, negate)
+
+
+@kernel
+def by_constants(a, out):
+    for i in numba.prange(a.shape[0]):
+        out[i] = scaled(a[i], 2, True) + scaled(a[i], 3, False)
+'''
+
+
+def test_a_scalar_called_with_constants_is_compiled_once_per_argument_types(tmp_path):
+    """numba types a constant argument as a literal and would compile the callee once
+    more per literal value (the shadow kernel's trace_ray(..., True, ...) beside
+    _trace_kernel's trace_ray(..., first_hit, ...)); rtpy's decorators type it plainly."""
+    (tmp_path / "constants.py").write_text(CONSTANTS)
+    code = ("import numpy as np, constants as c\n"
+            "a = np.arange(4.0); out = np.empty(4)\n"
+            "c.by_variables(a, 2, True, out)\n"
+            "assert (out == -2 * a).all(), out\n"
+            "c.by_constants(a, out)\n"
+            "assert (out == a).all(), out\n"
+            "print(len(c.scaled.signatures), *c.scaled.signatures[0])\n")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"),
+               PYTHONPATH=os.pathsep.join([str(ROOT), str(tmp_path)]))
+    env.pop("NUMBA_DISABLE_JIT", None)
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["1", "float64", "int64", "bool"]

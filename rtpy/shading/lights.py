@@ -66,10 +66,8 @@ def _trace_queued(geometry, packets, use_bounds, m, origin, direction, t_max, ow
     n_box = 0
     n_prim = 0
     if packets and m == PACKET and _coherent(origin, direction, t_max, 0):
-        # bool(True) and int(0), not the literals: a literal argument would compile
-        # trace_packet once more, for its literal type, beside `_trace_kernel`'s copy
-        trace_packet(geometry, bool(True), origin, direction, t_max, int(0), t, inst, prim,
-                     b1, b2, boxes, prims)
+        trace_packet(geometry, True, origin, direction, t_max, 0, t, inst, prim, b1, b2,
+                     boxes, prims)
         for q in range(PACKET):
             n_box += boxes[q]
             n_prim += prims[q]
