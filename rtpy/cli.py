@@ -154,6 +154,11 @@ def main(argv: list[str] | None = None) -> int:
         return 1
 
 
+# told once, as numba starts compiling: a first render waits for it without progress
+COMPILING = ("Compiling the kernels for this machine: a minute or two, once (numba caches "
+             "them for later renders)")
+
+
 def _render(args) -> int:
     started = time.perf_counter()
     from .lua.era import describe
@@ -181,7 +186,8 @@ def _render(args) -> int:
         echo(f"Transform order: {describe(job.era)}: {job.era_reason}")
         progress = Progress(path.name, quiet=args.quiet)
         try:
-            _, stats = render(job, options, path, progress)
+            with jit.noticing_compiles(lambda: progress.note(COMPILING)):
+                _, stats = render(job, options, path, progress)
         finally:
             progress.close()
         echo(stats.report())

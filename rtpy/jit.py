@@ -1,4 +1,5 @@
-"""The numba decorators every kernel in rtpy uses, and stack arrays.
+"""The numba decorators every kernel in rtpy uses, stack arrays, and the clock of the
+seconds numba spends compiling (which a render reports apart from its stages).
 
 `scalar` compiles a small pure helper (one ray, one primitive); `kernel` compiles a
 stage that loops over a batch with `prange`. Both cache to disk so a warm start
@@ -17,6 +18,8 @@ do make arrays (the BVH build, the sorts) are `allocating_scalar`s
 (docs/architecture.md, "Reference counts").
 """
 import os
+import time
+from contextlib import contextmanager
 
 # OpenMP threads that spin between parallel regions steal the core the other
 # thread needs whenever the machine has any other load: measured 2.6 s instead of
@@ -27,6 +30,7 @@ import numba  # noqa: E402  (after the environment it reads)
 
 import numpy as np  # noqa: E402
 from llvmlite import ir  # noqa: E402
+from numba.core import event  # noqa: E402
 from numba.core.cpu import CPUTargetOptions  # noqa: E402
 from numba.core.dispatcher import Dispatcher  # noqa: E402
 from numba.extending import intrinsic  # noqa: E402
@@ -71,6 +75,50 @@ allocating_scalar = _njit(error_model="numpy", nogil=True)
 # pruning drops the inlined helper's counts as well).
 inline_scalar = _njit(error_model="numpy", nogil=True, inline="always")
 kernel = _njit(error_model="numpy", parallel=True, nogil=True)
+
+
+class _CompileClock(event.Listener):
+    """The seconds numba has spent compiling in this process: the outermost of its
+    "numba:compile" events, which a function loaded from the cache does not raise."""
+    def __init__(self):
+        self.seconds = 0.0
+        self.depth = 0
+        self.started = 0.0
+        self.on_first = None  # called as the next outermost compilation starts
+
+    def on_start(self, ev):
+        if self.depth == 0:
+            self.started = time.perf_counter()
+            if self.on_first is not None:
+                notify, self.on_first = self.on_first, None
+                notify()
+        self.depth += 1
+
+    def on_end(self, ev):
+        self.depth -= 1
+        if self.depth == 0:
+            self.seconds += time.perf_counter() - self.started
+
+
+_clock = _CompileClock()
+event.register("numba:compile", _clock)
+
+
+def compile_seconds() -> float:
+    """Seconds spent compiling kernels so far in this process (0 while every kernel
+    comes from numba's cache)."""
+    return _clock.seconds
+
+
+@contextmanager
+def noticing_compiles(notify):
+    """Within the block, call notify() once, as the first compilation starts (a first
+    render waits a minute or more for the kernels: the user should know why)."""
+    _clock.on_first = notify
+    try:
+        yield
+    finally:
+        _clock.on_first = None
 
 
 def set_threads(n: int) -> None:

@@ -384,6 +384,38 @@ def test_good_scene_renders_and_reports_the_era(tmp_path):
     assert "Traceback" not in err
 
 
+
+def test_a_render_that_compiles_says_so_once_and_keeps_it_out_of_the_stages(tmp_path,
+                                                                            monkeypatch):
+    """A first render waits a minute or more for numba: stderr says why once, as the
+    first compilation starts, and the statistics report those seconds apart from every
+    stage's. Here building the World raises numba's own "numba:compile" events (nested,
+    as numba's are) around pauses, as a compilation of the BVH build would."""
+    from numba.core import event
+    from rtpy import cli
+    from rtpy.render import loop
+    build = loop.build_world
+
+    def build_compiling(job):
+        with event.trigger_event("numba:compile"):
+            with event.trigger_event("numba:compile"):
+                time.sleep(0.2)
+        with event.trigger_event("numba:compile"):
+            time.sleep(0.1)
+        return build(job)
+    path = write_scene(tmp_path, SPHERE_SCENE)
+    monkeypatch.setattr(loop, "build_world", build_compiling)
+    code, out, err = run_cli("render", path, "--size", "8x6", "-f")
+    assert code == 0, err
+    assert err.count(cli.COMPILING) == 1 and err.index(cli.COMPILING) < err.index("%"), err
+    compiling = float(out.split("compiling kernels:")[1].split()[0])
+    stage = float(out.split("compile_world")[1].split()[0])
+    # (at least 0.3 s: with an empty cache the render's own kernels compile too)
+    assert compiling >= 0.3 and stage < 0.2, out
+    monkeypatch.setattr(loop, "build_world", build)
+    code, out, err = run_cli("render", path, "--size", "8x6", "-f")
+    assert code == 0 and cli.COMPILING not in err and "compiling kernels" not in out, (out, err)
+
 def test_era_option_is_reported(tmp_path):
     path = write_scene(tmp_path, SPHERE_SCENE)
     code, out, err = run_cli("render", path, "--size", "4x4", "-f", "--era", "2005", "-o",

@@ -123,3 +123,26 @@ def test_a_scalar_called_with_constants_is_compiled_once_per_argument_types(tmp_
                           text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["1", "float64", "int64", "bool"]
+
+
+def test_the_compile_clock_counts_compiling_and_not_loading_from_the_cache(tmp_path):
+    """`compile_seconds` grows while numba compiles, and `noticing_compiles` tells of it
+    once; a second process loads the kernel from numba's cache, and neither happens."""
+    (tmp_path / "counting.py").write_text(COUNTING)
+    code = ("import numpy as np, counting as c\n"
+            "from rtpy import jit\n"
+            "told = []\n"
+            "a = np.arange(5.0); out = np.empty(5)\n"
+            "before = jit.compile_seconds()\n"
+            "with jit.noticing_compiles(lambda: told.append(1)):\n"
+            "    c.loop(a, a, a, out)\n"
+            "    c.loop(a, a, a, out)\n"
+            "print(before, jit.compile_seconds() > 0.05, len(told))\n")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"),
+               PYTHONPATH=os.pathsep.join([str(ROOT), str(tmp_path)]))
+    env.pop("NUMBA_DISABLE_JIT", None)
+    runs = [subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                           text=True, timeout=300) for _ in range(2)]
+    assert all(done.returncode == 0 for done in runs), [done.stderr for done in runs]
+    assert runs[0].stdout.split() == ["0.0", "True", "1"]
+    assert runs[1].stdout.split() == ["0.0", "False", "0"]

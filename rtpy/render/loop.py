@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import jit  # its compile clock (a file that imports the decorators stamps caches)
 from ..compile.world import World, build_world
 from ..scene.job import RenderJob
 from ..shading.background import add_background
@@ -65,7 +66,7 @@ def render(job: RenderJob, options: RenderOptions = RenderOptions(), path: Path 
 
     With a `path`, the PNG is written there (partially every 5% unless
     options.partial_writes is off, completely at the end)."""
-    stats = RenderStats()
+    stats = RenderStats(compile_clock=jit.compile_seconds)
     start = time.perf_counter()
     width, height = options.size or (job.width, job.height)
     with stats.stage("compile_world"):

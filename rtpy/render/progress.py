@@ -22,6 +22,15 @@ class Progress:
             print(f"{percent:3d}%", file=self.stream, flush=True)
         self.percent = percent
 
+    def note(self, text: str) -> None:
+        """A line of its own (above the bar on a terminal)."""
+        if self.quiet:
+            return
+        if self.bar is not None:
+            self.bar.write(text, file=self.stream)
+        else:
+            print(text, file=self.stream, flush=True)
+
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()

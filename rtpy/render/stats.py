@@ -8,6 +8,7 @@ the intersection stages sweep, csg.py) and the textures when the scene has any.
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import Callable
 
 
 @dataclass
@@ -23,6 +24,10 @@ class RenderStats:
     wave_rays: list = field(default_factory=list)  # rays traced at bounce 0, 1, 2 ... (all bands)
     csg_solids: int = 0  # CSG solids, whose operands' crossings intersection sweeps (csg.py)
     textures: str = ""  # the scene's textures in words, when it has any (apply_textures)
+    # seconds of render_seconds spent compiling kernels (a first render), which no
+    # stage's seconds include; measured by compile_clock (`jit.compile_seconds`)
+    compile_seconds: float = 0.0
+    compile_clock: Callable[[], float] = field(default=lambda: 0.0, repr=False, compare=False)
 
     @property
     def total_rays(self) -> int:
@@ -34,12 +39,17 @@ class RenderStats:
 
     @contextmanager
     def stage(self, name: str):
-        """Time a stage; its seconds add up over the waves."""
+        """Time a stage; its seconds add up over the waves. Compiling a kernel on the
+        way (a first render) counts as compile_seconds, not as the stage's."""
         start = time.perf_counter()
+        compiled = self.compile_clock()
         try:
             yield
         finally:
-            self.stage_seconds[name] = self.stage_seconds.get(name, 0.0) + time.perf_counter() - start
+            compiling = self.compile_clock() - compiled
+            self.compile_seconds += compiling
+            self.stage_seconds[name] = (self.stage_seconds.get(name, 0.0)
+                                        + time.perf_counter() - start - compiling)
 
     def count_wave(self, bounce: int, rays: int) -> None:
         if bounce == len(self.wave_rays):
@@ -54,6 +64,11 @@ class RenderStats:
         per_ray = max(self.total_rays, 1)
         lines = [
             f"Render time:                 {self.render_seconds:.3f} s",
+        ]
+        if self.compile_seconds:
+            lines.append(f"  compiling kernels:         {self.compile_seconds:.3f} s "
+                         "(once: numba caches them for later renders)")
+        lines += [
             f"Primary rays:                {self.primary_rays:,}",
             f"Shadow rays:                 {self.shadow_rays:,}",
             f"Reflected rays:              {self.reflected_rays:,}",

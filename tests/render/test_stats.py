@@ -1,0 +1,24 @@
+"""render/stats.py: stage seconds, and compile seconds kept apart from them."""
+import time
+
+from rtpy.render.stats import RenderStats
+
+
+def test_a_stage_counts_its_time_but_not_the_compiling_within_it():
+    compiled = [0.0]
+    stats = RenderStats(compile_clock=lambda: compiled[0])
+    with stats.stage("intersect_closest"):
+        time.sleep(0.05)
+        compiled[0] += 0.04  # of those 0.05 s, 0.04 were a compilation
+    with stats.stage("intersect_closest"):
+        time.sleep(0.02)
+    assert stats.compile_seconds == 0.04
+    assert 0.02 <= stats.stage_seconds["intersect_closest"] < 0.05
+    assert "compiling kernels:" in stats.report()
+
+
+def test_without_compiling_the_report_says_nothing_of_it():
+    stats = RenderStats()
+    with stats.stage("shade_direct"):
+        pass
+    assert stats.compile_seconds == 0.0 and "compiling" not in stats.report()
