@@ -15,7 +15,7 @@ from numba import prange
 
 from ..jit import kernel
 from ..scene.camera import Camera
-from .records import RayBatch
+from .records import RayBatch, nothing_left
 from .sampling import uniform
 
 
@@ -55,4 +55,4 @@ def generate_camera_rays(camera: Camera, width: int, height: int, row0: int, row
                    width, height, row0, rows, side, origin, direction)
     first = row0 * width * side * side
     return RayBatch(origin, direction, np.full(n, np.inf), np.arange(n, dtype=np.int64),
-                    np.ones((n, 3)), np.arange(first, first + n, dtype=np.int64))
+                    np.ones((n, 3)), np.arange(first, first + n, dtype=np.int64), nothing_left(n))

@@ -87,6 +87,32 @@ def intersect_instance(geometry, use_bounds, first_hit, i, ox, oy, oz, dx, dy, d
                               tri_offset, mesh, px, py, pz, qx, qy, qz, t_max, ties_win, t_cull)
 
 
+def instances_left(inst: np.ndarray, inst_type: np.ndarray, outward: np.ndarray) -> np.ndarray:
+    """For rays spawned at hits on instances `inst` (int32), going to the outside of the
+    solid where `outward`: the instance each cannot meet again, -1 where it may. A
+    plane's line crosses it once, whichever the side; a convex solid (a sphere, box,
+    capped cylinder or cone, under any affine map) lies behind the plane tangent at the
+    point, which a ray that leaves outward (from its offset origin) never crosses again.
+    The tracer need not test that instance (`trace_ray`'s `leaves`): no test that could
+    only confirm a miss, and no self-hit (docs/rendering.md, "Intersection")."""
+    left = np.empty(inst.size, np.int32)
+    _instances_left(inst, inst_type, outward, left)
+    return left
+
+
+@inline_scalar
+def instance_left(i, kind, outward):
+    """`instances_left` for one ray: i, of that kind, or -1."""
+    convex = kind == SPHERE or kind == BOX or kind == CYLINDER or kind == CONE
+    return i if kind == PLANE or (outward and convex) else -1
+
+
+@kernel
+def _instances_left(inst, inst_type, outward, left):
+    for s in prange(inst.shape[0]):
+        left[s] = instance_left(inst[s], inst_type[inst[s]], outward[s])
+
+
 @inline_scalar
 def _takes(t, i, best_t, best_i):
     """Does a hit at t on instance i replace the closest so far (best_t, best_i)? The
@@ -116,10 +142,12 @@ def _push_children(bounds, child, node, nx, ny, nz, ox, oy, oz, ix, iy, iz, t_ma
 
 
 @scalar
-def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
+def trace_ray(geometry, use_bounds, first_hit, leaves, ox, oy, oz, dx, dy, dz, t_max):
     """(t, instance, prim, b1, b2, box tests, primitive tests) of the closest hit
     in (0, t_max), or with `first_hit` of any hit (shadow rays: t is then only
-    known to be below t_max). instance = -1 on a miss.
+    known to be below t_max). instance = -1 on a miss. The instance `leaves` (-1:
+    none) is not tested: the ray left it where it cannot meet it again
+    (`instances_left`).
 
     With bounds, the ray walks the top-level BVH over the instances' world
     bounds (near child first, subtrees beyond the closest hit skipped); with -n
@@ -141,6 +169,8 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
     while True:
         for k in range(first, first + count):
             i = top_order[k] if use_bounds else k
+            if i == leaves:
+                continue
             if inst_type[i] == CSG:  # here, not in intersect_instance: docs/csg.md, "Cost"
                 t, prim, _, tests = csg_hit(inst_type, ofw, params, inst_mesh, inst_mesh[i],
                                             inst_mesh[i] + int(params[i, 0]), ox, oy, oz,
@@ -177,8 +207,8 @@ def trace_ray(geometry, use_bounds, first_hit, ox, oy, oz, dx, dy, dz, t_max):
 
 
 @scalar
-def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, prim, b1, b2,
-                 box_tests, prim_tests):
+def trace_packet(geometry, first_hit, origin, direction, t_max, leaves, r0, t, inst, prim,
+                 b1, b2, box_tests, prim_tests):
     """`trace_ray` for the PACKET rays r0.. of a batch at once, when they leave one
     point or nearby points in nearly one direction (`bvh._coherent`; camera rays: the
     samples of one pixel, or neighbouring pixels; shadow rays: the samples of one
@@ -190,7 +220,8 @@ def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, pri
     `first_hit`, a ray leaves the packet at its first hit (t = 0 then stands for
     "somewhere before t_max", as in `trace_ray`), and the walk ends when all have hit.
     Box tests count for every ray of the packet (all four are tested at each node it
-    visits); primitive tests only for the rays that met the primitive."""
+    visits); primitive tests only for the rays that met the primitive. Ray r does not
+    test the shape leaves[r] (-1: none; never a mesh: `instances_left`)."""
     inst_type, inst_mesh, ofw, top_bounds, top_child, top_order = geometry[:6]
     node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset = geometry[6:12]
     params = geometry[12]
@@ -260,9 +291,9 @@ def trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, pri
                     active &= ~hit
                     continue
                 for q in range(PACKET):
-                    if not (active >> q) & 1:
-                        continue
                     r = r0 + q
+                    if not (active >> q) & 1 or i == leaves[r]:
+                        continue
                     b = 16 * q
                     if inst_type[i] == CSG:
                         tq, pq, _, tests = csg_hit(inst_type, ofw, params, inst_mesh, inst_mesh[i],
@@ -306,7 +337,7 @@ def packets_apply(geometry, use_bounds):
 
 
 @kernel
-def _trace_kernel(origin, direction, t_max, geometry, use_bounds, first_hit,
+def _trace_kernel(origin, direction, t_max, leaves, geometry, use_bounds, first_hit,
                   t, inst, prim, b1, b2, box_tests, prim_tests):
     """The closest hit of every ray, or with `first_hit` any hit (shadow rays)."""
     n = origin.shape[0]
@@ -314,12 +345,12 @@ def _trace_kernel(origin, direction, t_max, geometry, use_bounds, first_hit,
     for grp in prange((n + PACKET - 1) // PACKET):
         r0 = grp * PACKET
         if packets and r0 + PACKET <= n and _coherent(origin, direction, t_max, r0):
-            trace_packet(geometry, first_hit, origin, direction, t_max, r0, t, inst, prim,
-                         b1, b2, box_tests, prim_tests)
+            trace_packet(geometry, first_hit, origin, direction, t_max, leaves, r0, t, inst,
+                         prim, b1, b2, box_tests, prim_tests)
             continue
         for r in range(r0, min(r0 + PACKET, n)):
             (t[r], inst[r], prim[r], b1[r], b2[r], box_tests[r], prim_tests[r]) = trace_ray(
-                geometry, use_bounds, first_hit, origin[r, 0], origin[r, 1], origin[r, 2],
+                geometry, use_bounds, first_hit, leaves[r], origin[r, 0], origin[r, 1], origin[r, 2],
                 direction[r, 0], direction[r, 1], direction[r, 2], t_max[r])
 
 
@@ -341,6 +372,6 @@ def _trace(rays: RayBatch, geometry: tuple, use_bounds: bool, first_hit: bool):
     n = rays.size
     hits = HitBatch.empty(n)
     box_tests, prim_tests = np.zeros(n, np.int64), np.zeros(n, np.int64)
-    _trace_kernel(rays.origin, rays.direction, rays.t_max, geometry, use_bounds, first_hit,
-                  hits.t, hits.inst, hits.prim, hits.b1, hits.b2, box_tests, prim_tests)
+    _trace_kernel(rays.origin, rays.direction, rays.t_max, rays.leaves, geometry, use_bounds,
+                  first_hit, hits.t, hits.inst, hits.prim, hits.b1, hits.b2, box_tests, prim_tests)
     return hits, int(box_tests.sum()), int(prim_tests.sum())

@@ -11,17 +11,25 @@ class RayBatch:
     slot (n,) int64: the wave radiance slot its light adds to; weight (n, 3): the
     colour its radiance is multiplied by before it reaches the film;
     path (n,) int64: an id unique to the ray's path from the camera, which seeds
-    the jitter of everything sampled along it."""
+    the jitter of everything sampled along it; leaves (n,) int32: the instance the
+    ray left where it cannot meet it again, which the tracer skips
+    (`intersect.instances_left`), -1 for none."""
     origin: np.ndarray
     direction: np.ndarray
     t_max: np.ndarray
     slot: np.ndarray
     weight: np.ndarray
     path: np.ndarray
+    leaves: np.ndarray
 
     @property
     def size(self) -> int:
         return self.origin.shape[0]
+
+
+def nothing_left(n: int) -> np.ndarray:
+    """RayBatch.leaves of n rays that left no instance (camera rays)."""
+    return np.full(n, -1, np.int32)
 
 
 @dataclass(frozen=True)
@@ -48,7 +56,8 @@ class SurfaceBatch:
     incoming ray; ng (n, 3) unit geometric normal, same side; wo (n, 3) unit
     direction back to the ray's origin; material (n,) int32; scale (n,) size of
     the rounding error bound to offset spawned rays by; entering (n,) bool: the
-    ray arrives from the outside (decided with the geometric normal)."""
+    ray arrives from the outside (decided with the geometric normal); inst (n,)
+    int32: the instance hit."""
     ray: np.ndarray
     p: np.ndarray
     n: np.ndarray
@@ -57,6 +66,7 @@ class SurfaceBatch:
     material: np.ndarray
     scale: np.ndarray
     entering: np.ndarray
+    inst: np.ndarray
 
     @property
     def size(self) -> int:
@@ -68,4 +78,5 @@ def concatenate(batches: list[RayBatch]) -> RayBatch:
     if len(batches) == 1:
         return batches[0]
     return RayBatch(*(np.concatenate([getattr(b, f) for b in batches])
-                      for f in ("origin", "direction", "t_max", "slot", "weight", "path")))
+                      for f in ("origin", "direction", "t_max", "slot", "weight", "path",
+                                "leaves")))

@@ -17,7 +17,7 @@ from numba import prange
 
 from ..bvh import PACKET, _coherent
 from ..jit import inline_scalar, kernel
-from ..render.intersect import packets_apply, trace_packet, trace_ray
+from ..render.intersect import instance_left, packets_apply, trace_packet, trace_ray
 from ..render.records import SurfaceBatch
 from ..render.sampling import uniform
 
@@ -57,8 +57,8 @@ def _faces(n, ng, s, lx, ly, lz):
 
 
 @inline_scalar
-def _trace_queued(geometry, packets, use_bounds, m, origin, direction, t_max, owner, k,
-                  reached, t, inst, prim, b1, b2, boxes, prims):
+def _trace_queued(geometry, packets, use_bounds, m, origin, direction, t_max, leaves, owner,
+                  k, reached, t, inst, prim, b1, b2, boxes, prims):
     """Trace the m <= PACKET shadow rays queued in origin, direction, t_max (owner: the
     surface point of each) to light k, as one packet when there are PACKET of them and
     they may share a walk (`bvh._coherent`), else one by one; reached[owner, k] += 1 for
@@ -66,15 +66,15 @@ def _trace_queued(geometry, packets, use_bounds, m, origin, direction, t_max, ow
     n_box = 0
     n_prim = 0
     if packets and m == PACKET and _coherent(origin, direction, t_max, 0):
-        trace_packet(geometry, True, origin, direction, t_max, 0, t, inst, prim, b1, b2,
-                     boxes, prims)
+        trace_packet(geometry, True, origin, direction, t_max, leaves, 0, t, inst, prim, b1,
+                     b2, boxes, prims)
         for q in range(PACKET):
             n_box += boxes[q]
             n_prim += prims[q]
     else:
         for q in range(m):
             _, inst[q], _, _, _, nb, npr = trace_ray(
-                geometry, use_bounds, True, origin[q, 0], origin[q, 1], origin[q, 2],
+                geometry, use_bounds, True, leaves[q], origin[q, 0], origin[q, 1], origin[q, 2],
                 direction[q, 0], direction[q, 1], direction[q, 2], t_max[q])
             n_box += nb
             n_prim += npr
@@ -85,8 +85,9 @@ def _trace_queued(geometry, packets, use_bounds, m, origin, direction, t_max, ow
 
 
 @kernel
-def _shadow_kernel(p, n, ng, scale, path, bounce, corner, edge1, edge2, is_area, grid,
-                   first_sample, geometry, use_bounds, reached, cast, box_tests, prim_tests):
+def _shadow_kernel(p, n, ng, scale, hit, entering, path, bounce, corner, edge1, edge2,
+                   is_area, grid, first_sample, geometry, use_bounds, reached, cast, box_tests,
+                   prim_tests):
     """For each light k and each surface point s of a chunk of CHUNK points, the shadow
     rays of the samples s faces, queued in that order and traced four at a time
     (`_trace_queued`): consecutive rays leave one point for one plane light, or
@@ -98,6 +99,7 @@ def _shadow_kernel(p, n, ng, scale, path, bounce, corner, edge1, edge2, is_area,
         origin = np.empty((PACKET, 3))
         direction = np.empty((PACKET, 3))
         t_max = np.empty(PACKET)
+        leaves = np.empty(PACKET, np.int32)
         owner = np.empty(PACKET, np.int64)
         t = np.empty(PACKET)
         inst = np.empty(PACKET, np.int32)
@@ -128,14 +130,16 @@ def _shadow_kernel(p, n, ng, scale, path, bounce, corner, edge1, edge2, is_area,
                     origin[m, 0], origin[m, 1], origin[m, 2] = ox, oy, oz
                     direction[m, 0], direction[m, 1], direction[m, 2] = lx / d, ly / d, lz / d
                     t_max[m] = d * (1.0 - 1e-9)  # stop short of the light itself
+                    # (it leaves on the side n_g faces: the outside where the point was entered)
+                    leaves[m] = instance_left(hit[s], geometry[0][hit[s]], entering[s])
                     owner[m] = s
                     m += 1
                     if m < PACKET:
                         continue
                 if m > 0:
                     nb, npr = _trace_queued(geometry, packets, use_bounds, m, origin,
-                                            direction, t_max, owner, k, reached, t, inst,
-                                            prim, b1, b2, boxes, prims)
+                                            direction, t_max, leaves, owner, k, reached, t,
+                                            inst, prim, b1, b2, boxes, prims)
                     n_cast += m
                     n_box += nb
                     n_prim += npr
@@ -160,7 +164,8 @@ def cast_shadow_rays(surfaces: SurfaceBatch, paths: np.ndarray, bounce: int, wor
     cast = np.zeros(n_chunks, np.int64)
     box_tests = np.zeros(n_chunks, np.int64)
     prim_tests = np.zeros(n_chunks, np.int64)
-    _shadow_kernel(surfaces.p, surfaces.n, surfaces.ng, surfaces.scale, paths, bounce,
+    _shadow_kernel(surfaces.p, surfaces.n, surfaces.ng, surfaces.scale, surfaces.inst,
+                   surfaces.entering, paths, bounce,
                    world.light_corner, world.light_edge1, world.light_edge2,
                    world.light_is_area, grid, first, world.geometry, use_bounds, reached,
                    cast, box_tests, prim_tests)

@@ -24,6 +24,7 @@ import numpy as np
 from numba import prange
 
 from ..jit import kernel, scalar
+from ..render.intersect import instances_left
 from ..render.records import RayBatch, SurfaceBatch
 from .surface import keep_reflection_above
 
@@ -102,11 +103,14 @@ def _reflect_kernel(ray, direction, weight, n, ng, p, scale, material, tir,
         direction_out[s, 0], direction_out[s, 1], direction_out[s, 2] = rx / norm, ry / norm, rz / norm
 
 
-def _spawned(rays: RayBatch, surfaces: SurfaceBatch, origin, direction, weight, ok, branch: int):
+def _spawned(rays: RayBatch, surfaces: SurfaceBatch, world, origin, direction, weight, ok,
+             branch: int, outward: np.ndarray):
+    """The rays kept (ok); `outward`: each goes to the outside of the solid it leaves."""
     keep = np.flatnonzero(ok)
     parent = surfaces.ray[keep]
     return RayBatch(origin[keep], direction[keep], np.full(keep.size, np.inf),
-                    rays.slot[parent], weight[keep], 3 * rays.path[parent] + branch)
+                    rays.slot[parent], weight[keep], 3 * rays.path[parent] + branch,
+                    instances_left(surfaces.inst[keep], world.inst_type, outward[keep]))
 
 
 def _buffers(k: int):
@@ -121,7 +125,9 @@ def spawn_refracted_rays(rays: RayBatch, surfaces: SurfaceBatch, world) -> tuple
                     surfaces.p, surfaces.scale, surfaces.entering, surfaces.material,
                     world.mat_ks, world.mat_refractive, world.mat_ior,
                     origin, direction, weight, ok, tir)
-    return _spawned(rays, surfaces, origin, direction, weight, ok, 2), tir
+    # (a transmitted ray crosses the surface: outward where the incoming ray was inside)
+    return _spawned(rays, surfaces, world, origin, direction, weight, ok, 2,
+                    ~surfaces.entering), tir
 
 
 def spawn_reflected_rays(rays: RayBatch, surfaces: SurfaceBatch, world, tir: np.ndarray) -> RayBatch:
@@ -129,4 +135,4 @@ def spawn_reflected_rays(rays: RayBatch, surfaces: SurfaceBatch, world, tir: np.
     _reflect_kernel(surfaces.ray, rays.direction, rays.weight, surfaces.n, surfaces.ng,
                     surfaces.p, surfaces.scale, surfaces.material, tir, world.mat_ks,
                     world.mat_reflective, world.mat_refractive, origin, direction, weight, ok)
-    return _spawned(rays, surfaces, origin, direction, weight, ok, 1)
+    return _spawned(rays, surfaces, world, origin, direction, weight, ok, 1, surfaces.entering)

@@ -270,7 +270,7 @@ def surface_frames(rays: RayBatch, hits: HitBatch, world, smooth: bool) -> Surfa
     k = index.size
     frames = SurfaceBatch(index, np.empty((k, 3)), np.empty((k, 3)), np.empty((k, 3)),
                           np.empty((k, 3)), np.empty(k, np.int32), np.empty(k),
-                          np.empty(k, np.bool_))
+                          np.empty(k, np.bool_), hits.inst[index])
     mt = world.meshes
     _frame_kernel(index, rays.origin, rays.direction, hits.t, hits.inst, hits.prim,
                   hits.b1, hits.b2, world.inst_type, world.inst_mesh, world.inst_material,

@@ -7,7 +7,7 @@ from rtpy.bvh import PACKET, _coherent
 from rtpy.compile.world import build_world
 from rtpy.lua.runtime import load_scene
 from rtpy.render.intersect import intersect_any, intersect_closest
-from rtpy.render.records import RayBatch
+from rtpy.render.records import RayBatch, nothing_left
 
 from ..test_bvh import flat_grid
 
@@ -79,7 +79,8 @@ def walk_as_every_instance(rays, world):
 def ray_batch(origin, direction, t_max):
     """Rays with the slots, weights and path ids the intersection stages ignore."""
     z = np.zeros(len(origin), np.int64)
-    return RayBatch(origin, direction, t_max, z, np.ones((len(origin), 3)), z)
+    return RayBatch(origin, direction, t_max, z, np.ones((len(origin), 3)), z,
+                    nothing_left(len(origin)))
 
 
 @settings(max_examples=8, deadline=None)

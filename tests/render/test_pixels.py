@@ -156,7 +156,10 @@ def test_statistics_count_rays_and_tests(tmp_path):
     # one instance: every ray tests the top-level root node's WIDTH child boxes once
     assert stats.box_tests == WIDTH * stats.total_rays
     _, brute = render_text(tmp_path, ONE_SPHERE, use_bounds=False)
-    assert brute.box_tests == 0 and brute.primitive_tests == brute.total_rays
+    # -n: every camera ray tests the sphere; a shadow ray leaves it outward, where it
+    # cannot meet it again, and tests nothing (`instances_left`)
+    assert brute.box_tests == 0 and brute.primitive_tests == brute.primary_rays
+    assert stats.primitive_tests < stats.primary_rays
 
 
 def test_antialiasing_is_deterministic_and_smooths_edges(tmp_path):

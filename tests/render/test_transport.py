@@ -9,11 +9,11 @@ import pytest
 from rtpy.lua.runtime import load_scene
 from rtpy.render.loop import render
 from rtpy.render.options import RenderOptions
-from rtpy.render.records import RayBatch
+from rtpy.render.records import RayBatch, nothing_left
 from rtpy.compile.world import build_world
 from rtpy.render.intersect import intersect_closest
 from rtpy.shading.lights import cast_shadow_rays
-from rtpy.shading.secondary import spawn_refracted_rays
+from rtpy.shading.secondary import spawn_reflected_rays, spawn_refracted_rays
 from rtpy.shading.surface import surface_frames
 
 
@@ -118,7 +118,7 @@ def test_flat_slab_displaces_a_ray_as_snell_says(tmp_path):
     world = build_world(job)
     d = np.array([[math.sin(theta), 0.0, -math.cos(theta)]])
     rays = RayBatch(np.array([[0.0, 0.0, 2.0]]), d, np.array([np.inf]), np.zeros(1, np.int64),
-                    np.ones((1, 3)), np.zeros(1, np.int64))
+                    np.ones((1, 3)), np.zeros(1, np.int64), nothing_left(1))
     for _ in range(2):  # in through the top face, out through the bottom
         hits, *_ = intersect_closest(rays, world.geometry, True)
         surfaces = surface_frames(rays, hits, world, False)
@@ -147,13 +147,43 @@ def test_beyond_the_critical_angle_no_refracted_ray_is_spawned(tmp_path):
     # the surface at 60° from its normal, beyond asin(1/1.5) = 41.8°
     b = math.sin(math.radians(60))
     rays = RayBatch(np.array([[0.0, b, -0.4]]), np.array([[0.0, 0.0, 1.0]]), np.array([np.inf]),
-                    np.zeros(1, np.int64), np.ones((1, 3)), np.zeros(1, np.int64))
+                    np.zeros(1, np.int64), np.ones((1, 3)), np.zeros(1, np.int64), nothing_left(1))
     hits, *_ = intersect_closest(rays, world.geometry, True)
     surfaces = surface_frames(rays, hits, world, False)
     assert not surfaces.entering[0]
     refracted, tir = spawn_refracted_rays(rays, surfaces, world)
     assert refracted.size == 0 and tir[0]
 
+
+
+def test_a_spawned_ray_skips_the_sphere_it_leaves_only_when_it_leaves_outward(tmp_path):
+    """Through a glass sphere: at the entry, the mirror ray leaves outward and cannot
+    meet the sphere again (`RayBatch.leaves` names it), the transmitted ray goes in and
+    must meet it; at the exit, the other way round. Each ray then meets the sphere, or
+    misses everything, as it should."""
+    job = job_of(tmp_path, f"""
+    root = gr.node('root')
+    b = gr.nh_sphere('b', {{0, 0, 0}}, 1)
+    b:set_material(gr.rr_material({{0, 0, 0}}, {{1, 1, 1}}, 10, 0.5, 0.5, 1.5))
+    root:add_child(b)
+    gr.render(root, 'out.png', 1, 1, {CAMERA}, {{0, 0, 0}}, {{}})
+    """)
+    world = build_world(job)
+    rays = RayBatch(np.array([[0.0, 0.3, 3.0]]), np.array([[0.0, 0.0, -1.0]]), np.array([np.inf]),
+                    np.zeros(1, np.int64), np.ones((1, 3)), np.zeros(1, np.int64), nothing_left(1))
+    for entering in (True, False):
+        hits, *_ = intersect_closest(rays, world.geometry, True)
+        assert hits.inst[0] == 0
+        surfaces = surface_frames(rays, hits, world, False)
+        assert surfaces.entering[0] == entering
+        refracted, tir = spawn_refracted_rays(rays, surfaces, world)
+        reflected = spawn_reflected_rays(rays, surfaces, world, tir)
+        assert refracted.size == reflected.size == 1
+        out, inside = (reflected, refracted) if entering else (refracted, reflected)
+        assert out.leaves[0] == 0 and inside.leaves[0] == -1
+        assert intersect_closest(inside, world.geometry, True)[0].inst[0] == 0
+        assert intersect_closest(out, world.geometry, True)[0].inst[0] == -1
+        rays = refracted
 
 LAMP_H, EDGE_H, HALF = 4.0, 1.0, 0.5  # light height, occluder edge height, light half-size
 
@@ -187,10 +217,11 @@ def floor_visibility(tmp_path, xs, grid):
     origin = np.stack([xs, np.full(n, 5.0), np.zeros(n)], axis=1)
     down = np.tile([0.0, -1.0, 0.0], (n, 1))
     rays = RayBatch(origin + np.array([0, 0, 0.0]), down, np.full(n, np.inf),
-                    np.arange(n, dtype=np.int64), np.ones((n, 3)), np.arange(n, dtype=np.int64))
+                    np.arange(n, dtype=np.int64), np.ones((n, 3)), np.arange(n, dtype=np.int64),
+                    nothing_left(n))
     # start below the occluder so the camera rays reach the floor
     rays = RayBatch(np.stack([xs, np.full(n, 0.5), np.zeros(n)], axis=1), down,
-                    rays.t_max, rays.slot, rays.weight, rays.path)
+                    rays.t_max, rays.slot, rays.weight, rays.path, rays.leaves)
     hits, *_ = intersect_closest(rays, world.geometry, True)
     surfaces = surface_frames(rays, hits, world, False)
     np.testing.assert_allclose(surfaces.p[:, 1], 0.0, atol=1e-12)

@@ -1,13 +1,16 @@
 """Shadow rays: cast_shadow_rays against each sample's ray built here and traced alone
 by brute force (-n)."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from rtpy.compile.world import build_world
 from rtpy.lua.runtime import load_scene
-from rtpy.render.intersect import intersect_any, intersect_closest
-from rtpy.render.records import RayBatch
+from rtpy.render.intersect import instances_left, intersect_any, intersect_closest
+from rtpy.render.records import RayBatch, nothing_left
 from rtpy.render.sampling import uniform
+from rtpy.scene.nodes import MESH
 from rtpy.shading.lights import CHUNK, cast_shadow_rays, samples_per_light
 from rtpy.shading.surface import surface_frames
 
@@ -49,7 +52,7 @@ def world_and_surfaces(tmp_path, n=700, seed=3):
     origin = np.stack([xz[:, 0], np.full(n, 6.0), xz[:, 1]], axis=1)
     down = np.tile([0.0, -1.0, 0.0], (n, 1))
     rays = RayBatch(origin, down, np.full(n, np.inf), np.arange(n, dtype=np.int64),
-                    np.ones((n, 3)), rng.integers(0, 2 ** 40, n))
+                    np.ones((n, 3)), rng.integers(0, 2 ** 40, n), nothing_left(n))
     hits, *_ = intersect_closest(rays, world.geometry, True)
     surfaces = surface_frames(rays, hits, world, False)
     assert surfaces.size == n
@@ -63,6 +66,7 @@ def reference(world, surfaces, paths, bounce, grid, use_bounds):
     their packets and box tests are the same. Returns V, the rays, box and primitive tests."""
     counts = samples_per_light(world, grid)
     p, n, ng, scale = surfaces.p, surfaces.n, surfaces.ng, surfaces.scale
+    left = instances_left(surfaces.inst, world.inst_type, surfaces.entering)
     o = p + scale[:, None] * ng
     visible = np.ones((surfaces.size, counts.size))
     cast = boxes = prims = 0
@@ -92,8 +96,13 @@ def reference(world, surfaces, paths, bounce, grid, use_bounds):
             vec = np.array([r[2:] for r in batch])
             d = np.sqrt(vec[:, 0] * vec[:, 0] + vec[:, 1] * vec[:, 1] + vec[:, 2] * vec[:, 2])
             stored = RayBatch(o[idx], vec / d[:, None], d * (1.0 - 1e-9), idx, np.ones((idx.size, 3)),
-                              idx)
+                              idx, left[idx])
             blocked, b, q = intersect_any(stored, world.geometry, use_bounds)
+            # skipping the instance each leaves changes no answer, only the tests made
+            every, _, q_every = intersect_any(replace(stored, leaves=nothing_left(idx.size)),
+                                              world.geometry, use_bounds)
+            np.testing.assert_array_equal(blocked, every)
+            assert q <= q_every
             np.add.at(reached, idx[~blocked], 1)
             cast += idx.size
             boxes += b
@@ -120,3 +129,52 @@ def test_visible_fractions_are_those_of_every_samples_ray_traced_alone(tmp_path,
         assert (visible[:, k] == 0).any() and (visible[:, k] == 1).any()
     if grid >= 3:
         assert ((visible[:, 0] > 0) & (visible[:, 0] < 1)).any()
+
+
+def test_shadow_rays_skip_the_convex_solid_they_leave_outward_only(tmp_path):
+    """A shadow ray leaving a sphere or box outward cannot meet it again, so it is not
+    tested (`instances_left`): with the floor and spheres of SCENE, the floor's and
+    spheres' own tests are gone. A ray leaving inward still meets it: from inside a
+    closed box, under a light outside it, the box's floor sees no light."""
+    world, surfaces, paths = world_and_surfaces(tmp_path)
+    visible, cast, _, prims = cast_shadow_rays(surfaces, paths, 2, world, 1, True)
+    # the same rays, testing every instance: as if every point were on the mesh
+    mesh = np.flatnonzero(world.inst_type == MESH)[0]
+    every, _, _, prims_every = cast_shadow_rays(
+        replace(surfaces, inst=np.full_like(surfaces.inst, mesh)), paths, 2, world, 1, True)
+    np.testing.assert_array_equal(visible, every)
+    on_mesh = (world.inst_type[surfaces.inst] == MESH).sum()
+    assert prims_every - prims >= cast - 2 * on_mesh  # (two lights: a ray per point to each)
+    inside = """
+box = gr.cube('box')
+box:scale(4, 4, 4)
+box:translate(-2, -2, -2)
+box:set_material(gr.material({0.5, 0.5, 0.5}, {0, 0, 0}, 0))
+bulb = gr.light({0, 10, 0}, {1, 1, 1}, {1, 0, 0})
+gr.render(box, 'out.png', 8, 8, {0, 0, 0}, {0, -1, 0}, {0, 0, -1}, 30, {0, 0, 0}, {bulb})
+"""
+    (tmp_path / "inside.lua").write_text(inside)
+    world = build_world(load_scene(tmp_path / "inside.lua", echo=lambda *a: None)[0])
+    n = 50
+    rng = np.random.default_rng(5)
+    origin = np.stack([rng.uniform(-1, 1, n), np.zeros(n), rng.uniform(-1, 1, n)], axis=1)
+    rays = RayBatch(origin, np.tile([0.0, -1.0, 0.0], (n, 1)), np.full(n, np.inf),
+                    np.arange(n, dtype=np.int64), np.ones((n, 3)), np.arange(n), nothing_left(n))
+    hits, *_ = intersect_closest(rays, world.geometry, True)
+    surfaces = surface_frames(rays, hits, world, False)
+    assert surfaces.size == n and not surfaces.entering.any()
+    visible, cast, _, prims = cast_shadow_rays(surfaces, np.arange(n), 0, world, 1, True)
+    assert cast == n and prims == n and (visible == 0).all()
+
+
+def test_the_instance_left_is_a_plane_or_a_convex_solid_left_outward():
+    from rtpy.scene.nodes import BOX, CONE, CSG, CYLINDER, PLANE, SPHERE, TORUS
+    kinds = np.array([SPHERE, BOX, MESH, CYLINDER, CONE, TORUS, PLANE, CSG], np.int32)
+    inst = np.repeat(np.arange(kinds.size, dtype=np.int32), 2)
+    outward = np.tile([True, False], kinds.size)
+    left = instances_left(inst, kinds, outward)
+    expected = {SPHERE: (0, -1), BOX: (1, -1), MESH: (-1, -1), CYLINDER: (3, -1),
+                CONE: (4, -1), TORUS: (-1, -1), PLANE: (6, 6), CSG: (-1, -1)}
+    assert left.dtype == np.int32
+    assert [tuple(left[2 * i: 2 * i + 2]) for i in range(kinds.size)] == \
+        [expected[k] for k in kinds]

@@ -11,7 +11,7 @@ from rtpy.compile.world import build_world
 from rtpy.csg import CSG_TAU
 from rtpy.lua.runtime import load_scene
 from rtpy.render.intersect import intersect_closest
-from rtpy.render.records import RayBatch
+from rtpy.render.records import RayBatch, nothing_left
 from rtpy.shading.secondary import spawn_reflected_rays, spawn_refracted_rays
 from rtpy.scene.nodes import TORUS
 from rtpy.shading.surface import keep_reflection_above, reproject, surface_frames
@@ -134,7 +134,7 @@ def aimed_rays(world, rng, log_cos, n=64):
     reach = size * (0.5 - 0.5 * 10.0 ** log_cos) * rng.uniform(0, 1, (n, 1))
     origin = centre + reach * side - 3 * size * d
     return RayBatch(origin, d, np.full(n, np.inf), np.zeros(n, np.int64), np.ones((n, 3)),
-                    np.arange(n))
+                    np.arange(n), nothing_left(n))
 
 
 @settings(max_examples=60, deadline=None)
@@ -238,7 +238,7 @@ def test_rays_spawned_beside_a_fat_torus_hole_start_on_their_side(tmp_path, tube
     d = np.c_[lean * np.cos(phi)[:, None], lean * np.sin(phi)[:, None], -np.ones((n, 1))]
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     rays = RayBatch(start + [0.0, 0.0, 4.0], d, np.full(n, np.inf), np.zeros(n, np.int64),
-                    np.ones((n, 3)), np.arange(n))
+                    np.ones((n, 3)), np.arange(n), nothing_left(n))
     hits, _, _ = intersect_closest(rays, world.geometry, True)
     assert (hits.inst == 0).sum() > 100  # (the others go through the hole)
     check_spawned_from_torus(world, rays, hits, refract)
