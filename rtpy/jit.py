@@ -87,12 +87,12 @@ class _CompileClock(event.Listener):
         self.on_first = None  # called as the next outermost compilation starts
 
     def on_start(self, ev):
-        if self.depth == 0:
+        self.depth += 1  # (first: numba ends the event even if notify raises)
+        if self.depth == 1:
             self.started = time.perf_counter()
             if self.on_first is not None:
                 notify, self.on_first = self.on_first, None
                 notify()
-        self.depth += 1
 
     def on_end(self, ev):
         self.depth -= 1

@@ -123,7 +123,8 @@ def render_timed(job, options: RenderOptions, runs: int) -> tuple[np.ndarray, fl
     best = math.inf
     for _ in range(runs):
         image, stats = render(job, options)
-        best = min(best, stats.render_seconds - stats.stage_seconds["compile_world"])
+        best = min(best, stats.render_seconds - stats.stage_seconds["compile_world"]
+                   - stats.compile_seconds)
     return to_8bit(image), best, stats.total_rays
 
 

@@ -384,7 +384,6 @@ def test_good_scene_renders_and_reports_the_era(tmp_path):
     assert "Traceback" not in err
 
 
-
 def test_a_render_that_compiles_says_so_once_and_keeps_it_out_of_the_stages(tmp_path,
                                                                             monkeypatch):
     """A first render waits a minute or more for numba: stderr says why once, as the
@@ -415,6 +414,7 @@ def test_a_render_that_compiles_says_so_once_and_keeps_it_out_of_the_stages(tmp_
     monkeypatch.setattr(loop, "build_world", build)
     code, out, err = run_cli("render", path, "--size", "8x6", "-f")
     assert code == 0 and cli.COMPILING not in err and "compiling kernels" not in out, (out, err)
+
 
 def test_era_option_is_reported(tmp_path):
     path = write_scene(tmp_path, SPHERE_SCENE)

@@ -339,7 +339,8 @@ def packets_apply(geometry, use_bounds):
 @kernel
 def _trace_kernel(origin, direction, t_max, leaves, geometry, use_bounds, first_hit,
                   t, inst, prim, b1, b2, box_tests, prim_tests):
-    """The closest hit of every ray, or with `first_hit` any hit (shadow rays)."""
+    """The closest hit of every ray, or with `first_hit` any hit (shadow rays); ray r
+    does not test instance leaves[r] (`RayBatch.leaves`)."""
     n = origin.shape[0]
     packets = packets_apply(geometry, use_bounds)  # rays from one or nearby points
     for grp in prange((n + PACKET - 1) // PACKET):

@@ -57,7 +57,7 @@ class SurfaceBatch:
     direction back to the ray's origin; material (n,) int32; scale (n,) size of
     the rounding error bound to offset spawned rays by; entering (n,) bool: the
     ray arrives from the outside (decided with the geometric normal); inst (n,)
-    int32: the instance hit."""
+    int32: the instance hit (a CSG solid's own, not its operand's)."""
     ray: np.ndarray
     p: np.ndarray
     n: np.ndarray

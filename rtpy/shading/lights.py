@@ -60,7 +60,7 @@ def _faces(n, ng, s, lx, ly, lz):
 def _trace_queued(geometry, packets, use_bounds, m, origin, direction, t_max, leaves, owner,
                   k, reached, t, inst, prim, b1, b2, boxes, prims):
     """Trace the m <= PACKET shadow rays queued in origin, direction, t_max (owner: the
-    surface point of each) to light k, as one packet when there are PACKET of them and
+    surface point of each; leaves: the instance each need not test) to light k, as one packet when there are PACKET of them and
     they may share a walk (`bvh._coherent`), else one by one; reached[owner, k] += 1 for
     each that nothing blocks. Returns (box tests, primitive tests)."""
     n_box = 0
@@ -92,7 +92,9 @@ def _shadow_kernel(p, n, ng, scale, hit, entering, path, bounce, corner, edge1, 
     rays of the samples s faces, queued in that order and traced four at a time
     (`_trace_queued`): consecutive rays leave one point for one plane light, or
     neighbouring points for one light, and go as packets. reached[s, k] counts those
-    that reach the light; cast, box_tests and prim_tests get each chunk's totals."""
+    that reach the light; cast, box_tests and prim_tests get each chunk's totals. A ray
+    does not test the instance it leaves (`instance_left` of hit[s], the instance the
+    point is on, and entering[s])."""
     n_points = p.shape[0]
     packets = packets_apply(geometry, use_bounds)
     for c in prange((n_points + CHUNK - 1) // CHUNK):

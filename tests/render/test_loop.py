@@ -70,4 +70,3 @@ def test_every_scene_renders_finite_with_the_stages_it_calls_for(scene):
     ran = set(stats.stages_ran)
     assert {name for name, wanted in expected.items() if wanted} == ran & set(expected)
     assert ran & set(expected) == CALLS_FOR.get(scene.stem, set()) | {"cast_shadow_rays"}
-

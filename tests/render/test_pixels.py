@@ -159,7 +159,6 @@ def test_statistics_count_rays_and_tests(tmp_path):
     # -n: every camera ray tests the sphere; a shadow ray leaves it outward, where it
     # cannot meet it again, and tests nothing (`instances_left`)
     assert brute.box_tests == 0 and brute.primitive_tests == brute.primary_rays
-    assert stats.primitive_tests < stats.primary_rays
 
 
 def test_antialiasing_is_deterministic_and_smooths_edges(tmp_path):

@@ -1,6 +1,7 @@
 """Light transport end to end: mirrors, glass, soft shadows, stage selection
 (issue: reflection, refraction, soft shadows, anti-aliasing)."""
 import math
+from dataclasses import replace
 
 import numba
 import numpy as np
@@ -155,7 +156,6 @@ def test_beyond_the_critical_angle_no_refracted_ray_is_spawned(tmp_path):
     assert refracted.size == 0 and tir[0]
 
 
-
 def test_a_spawned_ray_skips_the_sphere_it_leaves_only_when_it_leaves_outward(tmp_path):
     """Through a glass sphere: at the entry, the mirror ray leaves outward and cannot
     meet the sphere again (`RayBatch.leaves` names it), the transmitted ray goes in and
@@ -182,8 +182,11 @@ def test_a_spawned_ray_skips_the_sphere_it_leaves_only_when_it_leaves_outward(tm
         out, inside = (reflected, refracted) if entering else (refracted, reflected)
         assert out.leaves[0] == 0 and inside.leaves[0] == -1
         assert intersect_closest(inside, world.geometry, True)[0].inst[0] == 0
-        assert intersect_closest(out, world.geometry, True)[0].inst[0] == -1
+        # (and the skip lost nothing: testing the sphere, the outward ray misses it)
+        every = replace(out, leaves=nothing_left(1))
+        assert intersect_closest(every, world.geometry, True)[0].inst[0] == -1
         rays = refracted
+
 
 LAMP_H, EDGE_H, HALF = 4.0, 1.0, 0.5  # light height, occluder edge height, light half-size
 

@@ -143,8 +143,10 @@ def test_shadow_rays_skip_the_convex_solid_they_leave_outward_only(tmp_path):
     every, _, _, prims_every = cast_shadow_rays(
         replace(surfaces, inst=np.full_like(surfaces.inst, mesh)), paths, 2, world, 1, True)
     np.testing.assert_array_equal(visible, every)
+    # about one test fewer per ray (two lights: up to a ray per point to each; a ray
+    # blocked before it reaches its own instance's leaf saves none)
     on_mesh = (world.inst_type[surfaces.inst] == MESH).sum()
-    assert prims_every - prims >= cast - 2 * on_mesh  # (two lights: a ray per point to each)
+    assert cast >= prims_every - prims > 0.9 * (cast - 2 * on_mesh)
     inside = """
 box = gr.cube('box')
 box:scale(4, 4, 4)
