@@ -58,11 +58,24 @@ def loop(a, b, c, out):
 '''
 
 
+def run_with_jit(tmp_path, name, module, code):
+    """Run `code` in a fresh Python with the JIT on, numba's cache in tmp_path, and the
+    module `name` (its source `module`) importable; returns its stdout, split."""
+    path = tmp_path / f"{name}.py"
+    if not path.exists():  # (rewritten, it would stamp numba's cache of it stale)
+        path.write_text(module)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"),
+               PYTHONPATH=os.pathsep.join([str(ROOT), str(tmp_path)]))
+    env.pop("NUMBA_DISABLE_JIT", None)
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    return done.stdout.split()
+
 def test_a_scalar_keeps_no_reference_counts_and_an_allocating_one_makes_arrays(tmp_path):
     """A `scalar` call takes no references to its array arguments (two atomic operations
     per array per call otherwise; docs/architecture.md, "Reference counts"), so it
     cannot make an array but from `stack_array`; an `allocating_scalar` can."""
-    (tmp_path / "counting.py").write_text(COUNTING)
     code = ("import re, numpy as np, counting as c\n"
             "a = np.arange(5.0); out = np.empty(5)\n"
             "c.loop(a, a, a, out)\n"
@@ -72,13 +85,7 @@ def test_a_scalar_keeps_no_reference_counts_and_an_allocating_one_makes_arrays(t
             "print(len(re.findall(r'call [^\\n]*@NRT_(incref|decref)', ir)))\n"
             "ir = c.making.inspect_llvm(c.making.signatures[0])\n"
             "print(len(re.findall(r'@NRT_MemInfo_alloc', ir)) > 0)\n")
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"),
-               PYTHONPATH=os.pathsep.join([str(ROOT), str(tmp_path)]))
-    env.pop("NUMBA_DISABLE_JIT", None)
-    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                          text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.split() == ["0", "True"]
+    assert run_with_jit(tmp_path, "counting", COUNTING, code) == ["0", "True"]
 
 
 CONSTANTS = '''
@@ -108,7 +115,6 @@ def test_a_scalar_called_with_constants_is_compiled_once_per_argument_types(tmp_
     """numba types a constant argument as a literal and would compile the callee once
     more per literal value (the shadow kernel's trace_ray(..., True, ...) beside
     _trace_kernel's trace_ray(..., first_hit, ...)); rtpy's decorators type it plainly."""
-    (tmp_path / "constants.py").write_text(CONSTANTS)
     code = ("import numpy as np, constants as c\n"
             "a = np.arange(4.0); out = np.empty(4)\n"
             "c.by_variables(a, 2, True, out)\n"
@@ -116,19 +122,13 @@ def test_a_scalar_called_with_constants_is_compiled_once_per_argument_types(tmp_
             "c.by_constants(a, out)\n"
             "assert (out == a).all(), out\n"
             "print(len(c.scaled.signatures), *c.scaled.signatures[0])\n")
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"),
-               PYTHONPATH=os.pathsep.join([str(ROOT), str(tmp_path)]))
-    env.pop("NUMBA_DISABLE_JIT", None)
-    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                          text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.split() == ["1", "float64", "int64", "bool"]
+    assert run_with_jit(tmp_path, "constants", CONSTANTS, code) == ["1", "float64", "int64",
+                                                                    "bool"]
 
 
 def test_the_compile_clock_counts_compiling_and_not_loading_from_the_cache(tmp_path):
     """`compile_seconds` grows while numba compiles, and `noticing_compiles` tells of it
     once; a second process loads the kernel from numba's cache, and neither happens."""
-    (tmp_path / "counting.py").write_text(COUNTING)
     code = ("import numpy as np, counting as c\n"
             "from rtpy import jit\n"
             "told = []\n"
@@ -138,11 +138,6 @@ def test_the_compile_clock_counts_compiling_and_not_loading_from_the_cache(tmp_p
             "    c.loop(a, a, a, out)\n"
             "    c.loop(a, a, a, out)\n"
             "print(before, jit.compile_seconds() > 0.05, len(told))\n")
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"),
-               PYTHONPATH=os.pathsep.join([str(ROOT), str(tmp_path)]))
-    env.pop("NUMBA_DISABLE_JIT", None)
-    runs = [subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                           text=True, timeout=300) for _ in range(2)]
-    assert all(done.returncode == 0 for done in runs), [done.stderr for done in runs]
-    assert runs[0].stdout.split() == ["0.0", "True", "1"]
-    assert runs[1].stdout.split() == ["0.0", "False", "0"]
+    assert run_with_jit(tmp_path, "counting", COUNTING, code) == ["0.0", "True", "1"]
+    # the same again: numba's cache in tmp_path now holds the kernel
+    assert run_with_jit(tmp_path, "counting", COUNTING, code) == ["0.0", "False", "0"]

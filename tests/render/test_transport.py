@@ -135,20 +135,28 @@ def test_flat_slab_displaces_a_ray_as_snell_says(tmp_path):
     assert lateral == pytest.approx(shift, abs=1e-8)
 
 
-def test_beyond_the_critical_angle_no_refracted_ray_is_spawned(tmp_path):
-    job = job_of(tmp_path, f"""
+def glass_ball(tmp_path, reflective, refractive):
+    """The World of a unit glass sphere (index 1.5) at the origin, instance 0."""
+    return build_world(job_of(tmp_path, f"""
     root = gr.node('root')
     b = gr.nh_sphere('b', {{0, 0, 0}}, 1)
-    b:set_material(gr.rr_material({{0, 0, 0}}, {{1, 1, 1}}, 10, 0, 1, 1.5))
+    b:set_material(gr.rr_material({{0, 0, 0}}, {{1, 1, 1}}, 10, {reflective}, {refractive}, 1.5))
     root:add_child(b)
     gr.render(root, 'out.png', 1, 1, {CAMERA}, {{0, 0, 0}}, {{}})
-    """)
-    world = build_world(job)
+    """))
+
+
+def one_ray(origin, direction):
+    return RayBatch(np.array([origin]), np.array([direction]), np.array([np.inf]),
+                    np.zeros(1, np.int64), np.ones((1, 3)), np.zeros(1, np.int64), nothing_left(1))
+
+
+def test_beyond_the_critical_angle_no_refracted_ray_is_spawned(tmp_path):
+    world = glass_ball(tmp_path, 0, 1)
     # from inside the sphere along +z at impact parameter sin 60°: the ray meets
     # the surface at 60° from its normal, beyond asin(1/1.5) = 41.8°
     b = math.sin(math.radians(60))
-    rays = RayBatch(np.array([[0.0, b, -0.4]]), np.array([[0.0, 0.0, 1.0]]), np.array([np.inf]),
-                    np.zeros(1, np.int64), np.ones((1, 3)), np.zeros(1, np.int64), nothing_left(1))
+    rays = one_ray([0.0, b, -0.4], [0.0, 0.0, 1.0])
     hits, *_ = intersect_closest(rays, world.geometry, True)
     surfaces = surface_frames(rays, hits, world, False)
     assert not surfaces.entering[0]
@@ -161,16 +169,8 @@ def test_a_spawned_ray_skips_the_sphere_it_leaves_only_when_it_leaves_outward(tm
     meet the sphere again (`RayBatch.leaves` names it), the transmitted ray goes in and
     must meet it; at the exit, the other way round. Each ray then meets the sphere, or
     misses everything, as it should."""
-    job = job_of(tmp_path, f"""
-    root = gr.node('root')
-    b = gr.nh_sphere('b', {{0, 0, 0}}, 1)
-    b:set_material(gr.rr_material({{0, 0, 0}}, {{1, 1, 1}}, 10, 0.5, 0.5, 1.5))
-    root:add_child(b)
-    gr.render(root, 'out.png', 1, 1, {CAMERA}, {{0, 0, 0}}, {{}})
-    """)
-    world = build_world(job)
-    rays = RayBatch(np.array([[0.0, 0.3, 3.0]]), np.array([[0.0, 0.0, -1.0]]), np.array([np.inf]),
-                    np.zeros(1, np.int64), np.ones((1, 3)), np.zeros(1, np.int64), nothing_left(1))
+    world = glass_ball(tmp_path, 0.5, 0.5)  # (a mirror as well: both rays at every hit)
+    rays = one_ray([0.0, 0.3, 3.0], [0.0, 0.0, -1.0])
     for entering in (True, False):
         hits, *_ = intersect_closest(rays, world.geometry, True)
         assert hits.inst[0] == 0
