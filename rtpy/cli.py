@@ -6,6 +6,7 @@ import sys
 import time
 from pathlib import Path
 
+from .render.options import MAX_SEED
 from .scene.transforms import MODERN_ERA, OLD_ERA
 from .sweep import KNOBS
 
@@ -62,6 +63,9 @@ def _scene_options(p: argparse.ArgumentParser) -> None:
                    help="override the scene's image size (previews, benchmarks)")
     p.add_argument("--threads", type=_ranged(1, 1024), metavar="N",
                    help="number of threads (default: all cores)")
+    p.add_argument("--seed", type=_ranged(0, MAX_SEED), default=0, metavar="N",
+                   help="jitter seed: another seed gives another, equally repeatable pattern "
+                        "of anti-aliasing and soft-shadow samples (default 0)")
     p.add_argument("--era", choices=[OLD_ERA, MODERN_ERA],
                    help="transform order: 2005 composes on the right, 2015 on the left "
                         "(default: detected from the script)")
@@ -176,7 +180,8 @@ def _render(args) -> int:
         jit.set_threads(args.threads)
     options = RenderOptions(antialias=args.a, depth=args.d, shadow_grid=args.s,
                             partial_writes=not args.f, use_bounds=not args.n, smooth=args.p,
-                            size=args.size, output=args.output, quiet=args.quiet)
+                            size=args.size, output=args.output, quiet=args.quiet,
+                            seed=args.seed)
     paths = [output_path(job, options, index) for index, job in enumerate(jobs)]
     for path in paths:  # (before any render: a path that cannot be written fails now)
         check_writable(path)
@@ -275,9 +280,10 @@ def _run_sweeps(args) -> int:
     if args.threads:
         jit.set_threads(args.threads)
     base = RenderOptions(antialias=args.a, depth=args.d, shadow_grid=args.s,
-                         use_bounds=not args.n, smooth=args.p, size=args.size)
+                         use_bounds=not args.n, smooth=args.p, size=args.size, seed=args.seed)
     width, height = args.size or (job.width, job.height)
-    fixed = f"-a {args.a} -d {args.d} -s {args.s}" + " -p" * args.p + " -n" * args.n
+    fixed = (f"-a {args.a} -d {args.d} -s {args.s}" + " -p" * args.p + " -n" * args.n
+             + (f" --seed {args.seed}" if args.seed else ""))
     note(f"Sweeping {job.scene_file} ({width}x{height}); each knob swept with the others at "
          f"{fixed}" + (f"; the first of its {len(jobs)} gr.render calls" if len(jobs) > 1 else ""))
     note(f"Transform order: {describe(job.era)}: {job.era_reason}")

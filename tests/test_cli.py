@@ -172,6 +172,8 @@ def test_python_attribute_access_is_one_clear_line(tmp_path):
                                   "got '\u0668x\u0668'"),  # (Arabic-Indic 8s: int() reads them)
     (["-a", "1_0"], "argument -a: expected a whole number from 0 to 3, got '1_0'"),
     (["--era", "1999"], "argument --era: invalid choice: '1999'"),
+    (["--seed", "-1"], "argument --seed: must be from 0 to 2147483647, got -1"),
+    (["--seed", "2147483648"], "argument --seed: must be from 0 to 2147483647, got 2147483648"),
 ])
 def test_bad_option_is_a_one_line_usage_error(tmp_path, options, expected):
     path = write_scene(tmp_path, SPHERE_SCENE)

@@ -16,12 +16,12 @@ from numba import prange
 from ..jit import kernel
 from ..scene.camera import Camera
 from .records import RayBatch, nothing_left
-from .sampling import uniform
+from .sampling import salt, uniform
 
 
 @kernel
 def _camera_kernel(eye, forward, right, up, tan_half, width, height, row0, rows, side,
-                   origin, direction):
+                   seed_salt, origin, direction):
     spp = side * side
     aspect = width / height
     for q in prange(rows * width):
@@ -32,8 +32,8 @@ def _camera_kernel(eye, forward, right, up, tan_half, width, height, row0, rows,
             if side == 1:
                 jx, jy = 0.5, 0.5
             else:
-                jx = (s % side + uniform(pixel, s, 0)) / side
-                jy = (s // side + uniform(pixel, s, 1)) / side
+                jx = (s % side + uniform(pixel, s, seed_salt)) / side
+                jy = (s // side + uniform(pixel, s, seed_salt + 1)) / side
             sx = (2.0 * (x + jx) / width - 1.0) * tan_half * aspect
             sy = (1.0 - 2.0 * (y + jy) / height) * tan_half
             dx = forward[0] + sx * right[0] + sy * up[0]
@@ -46,13 +46,13 @@ def _camera_kernel(eye, forward, right, up, tan_half, width, height, row0, rows,
 
 
 def generate_camera_rays(camera: Camera, width: int, height: int, row0: int, rows: int,
-                         side: int) -> RayBatch:
+                         side: int, seed: int = 0) -> RayBatch:
     """Rays of rows row0 .. row0+rows-1; ray q·spp + s is sample s of band pixel q.
-    Its path id is its index among all the image's rays."""
+    Its path id is its index among all the image's rays; `seed` picks the jitter."""
     n = rows * width * side * side
     origin, direction = np.empty((n, 3)), np.empty((n, 3))
     _camera_kernel(camera.eye, camera.forward, camera.right, camera.up, camera.tan_half_fov,
-                   width, height, row0, rows, side, origin, direction)
+                   width, height, row0, rows, side, salt(seed), origin, direction)
     first = row0 * width * side * side
     return RayBatch(origin, direction, np.full(n, np.inf), np.arange(n, dtype=np.int64),
                     np.ones((n, 3)), np.arange(first, first + n, dtype=np.int64), nothing_left(n))

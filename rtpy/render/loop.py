@@ -84,7 +84,8 @@ def render(job: RenderJob, options: RenderOptions = RenderOptions(), path: Path 
     for k in range(len(bands) - 1):
         for row0, rows in wave_rows(bands[k], bands[k + 1], width * side * side):
             with stats.stage("generate_camera_rays"):
-                rays = generate_camera_rays(job.camera, width, height, row0, rows, side)
+                rays = generate_camera_rays(job.camera, width, height, row0, rows, side,
+                                            options.seed)
             stats.primary_rays += rays.size
             radiance = trace(rays, world, stages, options, stats)
             image[row0:row0 + rows] = radiance.reshape(rows, width, side * side, 3).mean(axis=2)
@@ -167,7 +168,7 @@ def trace(rays: RayBatch, world: World, stages: Stages, options: RenderOptions,
             with stats.stage("cast_shadow_rays"):
                 visible, n_shadow, box_tests, prim_tests = cast_shadow_rays(
                     surfaces, rays.path[surfaces.ray], bounce, world, options.shadow_grid,
-                    options.use_bounds)
+                    options.use_bounds, options.seed)
             stats.shadow_rays += n_shadow
             stats.count_tests(box_tests, prim_tests)
         secondary = bounce < options.depth and (stages.reflection or stages.refraction)

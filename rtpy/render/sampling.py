@@ -2,7 +2,9 @@
 
 No generator state is shared between threads, so the same scene and options give
 the same image bytes whatever the thread count (SPEC.md "Rendering behaviour").
-The mixer is SplitMix64's finaliser (Steele, Lea, Flood 2014).
+The mixer is SplitMix64's finaliser (Steele, Lea, Flood 2014). A seed (--seed) gives
+another pattern, as deterministic: it enters as the high bits of the last counter
+(`salt`), so seed 0 is the pattern without one.
 """
 import numpy as np
 
@@ -26,6 +28,16 @@ def uniform(a, b, c):
     z = mix64(np.uint64(a) * _GOLDEN + np.uint64(b))
     z = mix64(z + np.uint64(c) * _GOLDEN)
     return float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+# a sample's dimension counters stay below this; a seed (0 .. options.MAX_SEED) counts in
+# its multiples
+DIMENSIONS = 2 ** 32
+
+
+def salt(seed: int) -> int:
+    """What a seed adds to every dimension counter: its own range of them."""
+    return seed * DIMENSIONS
 
 
 def samples_per_side(level: int) -> int:

@@ -19,7 +19,7 @@ from ..bvh import PACKET, _coherent
 from ..jit import inline_scalar, kernel
 from ..render.intersect import instance_left, packets_apply, trace_packet, trace_ray
 from ..render.records import SurfaceBatch
-from ..render.sampling import uniform
+from ..render.sampling import salt, uniform
 
 CHUNK = 64  # surface points per task of `_shadow_kernel` (its scratch is made once per task)
 
@@ -30,7 +30,8 @@ def samples_per_light(world, grid: int) -> np.ndarray:
 
 
 @inline_scalar
-def _to_sample(p, ng, scale, s, path, bounce, corner, edge1, edge2, is_area, grid, k, j):
+def _to_sample(p, ng, scale, s, path, bounce, seed_salt, corner, edge1, edge2, is_area, grid,
+               k, j):
     """Shadow ray origin (on the lit side, off by the rounding scale) and the
     unnormalised vector to sample j of light k."""
     ox = p[s, 0] + scale[s] * ng[s, 0]
@@ -41,8 +42,8 @@ def _to_sample(p, ng, scale, s, path, bounce, corner, edge1, edge2, is_area, gri
         if grid == 1:
             u, v = 0.5, 0.5
         else:
-            u = (j % grid + uniform(path[s], 1024 * bounce + k, 2 * j)) / grid
-            v = (j // grid + uniform(path[s], 1024 * bounce + k, 2 * j + 1)) / grid
+            u = (j % grid + uniform(path[s], 1024 * bounce + k, seed_salt + 2 * j)) / grid
+            v = (j // grid + uniform(path[s], 1024 * bounce + k, seed_salt + 2 * j + 1)) / grid
     lx = corner[k, 0] + u * edge1[k, 0] + v * edge2[k, 0] - ox
     ly = corner[k, 1] + u * edge1[k, 1] + v * edge2[k, 1] - oy
     lz = corner[k, 2] + u * edge1[k, 2] + v * edge2[k, 2] - oz
@@ -85,9 +86,9 @@ def _trace_queued(geometry, packets, use_bounds, m, origin, direction, t_max, le
 
 
 @kernel
-def _shadow_kernel(p, n, ng, scale, hit, entering, path, bounce, corner, edge1, edge2,
-                   is_area, grid, first_sample, geometry, use_bounds, reached, cast, box_tests,
-                   prim_tests):
+def _shadow_kernel(p, n, ng, scale, hit, entering, path, bounce, seed_salt, corner, edge1,
+                   edge2, is_area, grid, first_sample, geometry, use_bounds, reached, cast,
+                   box_tests, prim_tests):
     """For each light k and each surface point s of a chunk of CHUNK points, the shadow
     rays of the samples s faces, queued in that order and traced four at a time
     (`_trace_queued`): consecutive rays leave one point for one plane light, or
@@ -124,8 +125,9 @@ def _shadow_kernel(p, n, ng, scale, hit, entering, path, bounce, corner, edge1, 
                 if e < n_rays:
                     s = s0 + e // n_samples
                     j = e % n_samples
-                    ox, oy, oz, lx, ly, lz = _to_sample(p, ng, scale, s, path, bounce, corner,
-                                                        edge1, edge2, is_area, grid, k, j)
+                    ox, oy, oz, lx, ly, lz = _to_sample(p, ng, scale, s, path, bounce,
+                                                        seed_salt, corner, edge1, edge2,
+                                                        is_area, grid, k, j)
                     if not _faces(n, ng, s, lx, ly, lz):
                         continue
                     d = math.sqrt(lx * lx + ly * ly + lz * lz)
@@ -152,7 +154,8 @@ def _shadow_kernel(p, n, ng, scale, hit, entering, path, bounce, corner, edge1, 
 
 
 def cast_shadow_rays(surfaces: SurfaceBatch, paths: np.ndarray, bounce: int, world,
-                     grid: int, use_bounds: bool) -> tuple[np.ndarray, int, int, int]:
+                     grid: int, use_bounds: bool,
+                     seed: int = 0) -> tuple[np.ndarray, int, int, int]:
     """V (n_surfaces, L): the share of each light's samples that reach it from each
     surface point (a sample behind the surface, never cast, counts as blocked; a light
     of no samples, -s 0, as seen). Also returns the number of shadow rays cast and
@@ -167,7 +170,7 @@ def cast_shadow_rays(surfaces: SurfaceBatch, paths: np.ndarray, bounce: int, wor
     box_tests = np.zeros(n_chunks, np.int64)
     prim_tests = np.zeros(n_chunks, np.int64)
     _shadow_kernel(surfaces.p, surfaces.n, surfaces.ng, surfaces.scale, surfaces.inst,
-                   surfaces.entering, paths, bounce,
+                   surfaces.entering, paths, bounce, salt(seed),
                    world.light_corner, world.light_edge1, world.light_edge2,
                    world.light_is_area, grid, first, world.geometry, use_bounds, reached,
                    cast, box_tests, prim_tests)

@@ -51,3 +51,27 @@ def test_jittered_samples_stay_in_their_cells_and_bands_join_up():
     np.testing.assert_array_equal(bottom.path, np.arange(32, 64))
     # four samples of one pixel are distinct and differ from the pixel centre
     assert len(np.unique(whole.direction[:4], axis=0)) == 4
+
+
+def test_a_seed_moves_every_jittered_sample_within_its_cell_and_seed_0_is_the_default():
+    """--seed picks another pattern: each sample moves, stays in its stratum, and the
+    pattern is as repeatable; seed 0 is the pattern of no seed."""
+    res, side = 4, 4
+    default = generate_camera_rays(camera(), res, res, 0, res, side)
+    np.testing.assert_array_equal(generate_camera_rays(camera(), res, res, 0, res, side, 0).direction,
+                                  default.direction)
+    seeded = generate_camera_rays(camera(), res, res, 0, res, side, 7)
+    np.testing.assert_array_equal(generate_camera_rays(camera(), res, res, 0, res, side, 7).direction,
+                                  seeded.direction)
+    assert (np.abs(seeded.direction - default.direction).max(axis=1) > 0).all()
+    # in its cell: the image-plane point of sample s of pixel q lies in cell s of q
+    c = camera()
+    for rays in (default, seeded):
+        d = rays.direction / (rays.direction @ c.forward)[:, None]
+        sx = (d @ c.right) / c.tan_half_fov  # (the aspect is 1)
+        sy = (d @ c.up) / c.tan_half_fov
+        fx = ((sx + 1) / 2 * res * side).astype(int)  # the sample's column in the fine grid
+        fy = ((1 - sy) / 2 * res * side).astype(int)
+        q, s = np.divmod(np.arange(rays.size), side * side)
+        np.testing.assert_array_equal(fx, (q % res) * side + s % side)
+        np.testing.assert_array_equal(fy, (q // res) * side + s // side)

@@ -316,3 +316,25 @@ def test_rays_per_bounce_shrink_as_rays_die():
     assert all(b <= a for a, b in zip(waves, waves[1:]))
     assert sum(waves[1:]) == stats.reflected_rays
     assert len(waves) <= 11
+
+
+def test_the_seed_reaches_the_pixel_and_the_shadow_jitter(tmp_path):
+    """--seed: the same seed, the same bytes; another seed, another picture of the same
+    scene (its noise moves, not its light); seed 0 is the picture of no seed. At one
+    sample per pixel and a hard shadow (-s 1) nothing is jittered: the seed changes
+    nothing."""
+    text = shadow_scene()
+    picture = {seed: image_of(tmp_path, text, size=(24, 24), antialias=1, shadow_grid=3,
+                              seed=seed)[0] for seed in (0, 9)}
+    np.testing.assert_array_equal(picture[0], image_of(tmp_path, text, size=(24, 24),
+                                                       antialias=1, shadow_grid=3)[0])
+    np.testing.assert_array_equal(picture[9], image_of(tmp_path, text, size=(24, 24),
+                                                       antialias=1, shadow_grid=3, seed=9)[0])
+    change = np.abs(picture[9] - picture[0])
+    assert change.max() > 0 and change.mean() < 0.02
+    for jittered in (dict(antialias=1), dict(shadow_grid=3)):  # each jitter on its own
+        a, b = (image_of(tmp_path, text, size=(24, 24), seed=seed, **jittered)[0]
+                for seed in (0, 9))
+        assert (a != b).any(), jittered
+    hard = [image_of(tmp_path, text, size=(24, 24), seed=seed)[0] for seed in (0, 9)]
+    np.testing.assert_array_equal(hard[0], hard[1])

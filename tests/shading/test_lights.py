@@ -9,7 +9,7 @@ from rtpy.compile.world import build_world
 from rtpy.lua.runtime import load_scene
 from rtpy.render.intersect import instances_left, intersect_any, intersect_closest
 from rtpy.render.records import RayBatch, nothing_left
-from rtpy.render.sampling import uniform
+from rtpy.render.sampling import salt, uniform
 from rtpy.scene.nodes import MESH
 from rtpy.shading.lights import CHUNK, cast_shadow_rays, samples_per_light
 from rtpy.shading.surface import surface_frames
@@ -59,7 +59,7 @@ def world_and_surfaces(tmp_path, n=700, seed=3):
     return world, surfaces, rays.path[surfaces.ray]
 
 
-def reference(world, surfaces, paths, bounce, grid, use_bounds):
+def reference(world, surfaces, paths, bounce, grid, use_bounds, seed=0):
     """V by hand: every sample's ray from p + scale·n_g, kept where both normals face it,
     and traced as a stored batch (`intersect_any`) per light and per chunk of CHUNK
     points, in the order point, sample: the batches the kernel's tasks queue, so that
@@ -76,8 +76,9 @@ def reference(world, surfaces, paths, bounce, grid, use_bounds):
         rays = []  # (point, origin, unnormalised direction) per facing sample, point-major
         for j in range(count):
             if world.light_is_area[k] and grid > 1:
-                u = np.array([(j % grid + uniform(q, 1024 * bounce + k, 2 * j)) / grid for q in paths])
-                v = np.array([(j // grid + uniform(q, 1024 * bounce + k, 2 * j + 1)) / grid for q in paths])
+                dim = salt(seed) + 2 * j
+                u = np.array([(j % grid + uniform(q, 1024 * bounce + k, dim)) / grid for q in paths])
+                v = np.array([(j // grid + uniform(q, 1024 * bounce + k, dim + 1)) / grid for q in paths])
             else:
                 u = v = np.full(surfaces.size, 0.5 if world.light_is_area[k] else 0.0)
             c, e1, e2 = world.light_corner[k], world.light_edge1[k], world.light_edge2[k]
@@ -130,6 +131,15 @@ def test_visible_fractions_are_those_of_every_samples_ray_traced_alone(tmp_path,
     if grid >= 3:
         assert ((visible[:, 0] > 0) & (visible[:, 0] < 1)).any()
 
+
+def test_a_seed_moves_the_plane_lights_samples_and_leaves_point_lights_alone(tmp_path):
+    world, surfaces, paths = world_and_surfaces(tmp_path, n=300)
+    got = cast_shadow_rays(surfaces, paths, 1, world, 3, True, seed=5)
+    want = reference(world, surfaces, paths, 1, 3, True, seed=5)
+    np.testing.assert_array_equal(got[0], want[0])
+    unseeded = cast_shadow_rays(surfaces, paths, 1, world, 3, True)
+    assert (got[0][:, 0] != unseeded[0][:, 0]).any()  # the penumbrae's samples moved
+    np.testing.assert_array_equal(got[0][:, 1], unseeded[0][:, 1])  # one ray to the bulb
 
 def test_shadow_rays_skip_the_convex_solid_they_leave_outward_only(tmp_path):
     """A shadow ray leaving a sphere or box outward cannot meet it again, so it is not
