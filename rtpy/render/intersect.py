@@ -351,8 +351,8 @@ def _trace_kernel(origin, direction, t_max, leaves, geometry, use_bounds, first_
             continue
         for r in range(r0, min(r0 + PACKET, n)):
             (t[r], inst[r], prim[r], b1[r], b2[r], box_tests[r], prim_tests[r]) = trace_ray(
-                geometry, use_bounds, first_hit, leaves[r], origin[r, 0], origin[r, 1], origin[r, 2],
-                direction[r, 0], direction[r, 1], direction[r, 2], t_max[r])
+                geometry, use_bounds, first_hit, leaves[r], origin[r, 0], origin[r, 1],
+                origin[r, 2], direction[r, 0], direction[r, 1], direction[r, 2], t_max[r])
 
 
 def intersect_closest(rays: RayBatch, geometry: tuple, use_bounds: bool) -> tuple[HitBatch, int, int]:

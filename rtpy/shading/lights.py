@@ -61,9 +61,10 @@ def _faces(n, ng, s, lx, ly, lz):
 def _trace_queued(geometry, packets, use_bounds, m, origin, direction, t_max, leaves, owner,
                   k, reached, t, inst, prim, b1, b2, boxes, prims):
     """Trace the m <= PACKET shadow rays queued in origin, direction, t_max (owner: the
-    surface point of each; leaves: the instance each need not test) to light k, as one packet when there are PACKET of them and
-    they may share a walk (`bvh._coherent`), else one by one; reached[owner, k] += 1 for
-    each that nothing blocks. Returns (box tests, primitive tests)."""
+    surface point of each; leaves: the instance each need not test) to light k, as one
+    packet when there are PACKET of them and they may share a walk (`bvh._coherent`),
+    else one by one; reached[owner, k] += 1 for each that nothing blocks. Returns (box
+    tests, primitive tests)."""
     n_box = 0
     n_prim = 0
     if packets and m == PACKET and _coherent(origin, direction, t_max, 0):
@@ -75,8 +76,8 @@ def _trace_queued(geometry, packets, use_bounds, m, origin, direction, t_max, le
     else:
         for q in range(m):
             _, inst[q], _, _, _, nb, npr = trace_ray(
-                geometry, use_bounds, True, leaves[q], origin[q, 0], origin[q, 1], origin[q, 2],
-                direction[q, 0], direction[q, 1], direction[q, 2], t_max[q])
+                geometry, use_bounds, True, leaves[q], origin[q, 0], origin[q, 1],
+                origin[q, 2], direction[q, 0], direction[q, 1], direction[q, 2], t_max[q])
             n_box += nb
             n_prim += npr
     for q in range(m):
