@@ -10,7 +10,7 @@ from rtpy.lua.runtime import load_scene
 from rtpy.render.intersect import instances_left, intersect_any, intersect_closest
 from rtpy.render.records import RayBatch, nothing_left
 from rtpy.render.sampling import salt, uniform
-from rtpy.scene.nodes import MESH
+from rtpy.scene.nodes import BOX, CONE, CSG, CYLINDER, MESH, PLANE, SPHERE, TORUS
 from rtpy.shading.lights import CHUNK, cast_shadow_rays, samples_per_light
 from rtpy.shading.surface import surface_frames
 
@@ -180,7 +180,6 @@ gr.render(box, 'out.png', 8, 8, {0, 0, 0}, {0, -1, 0}, {0, 0, -1}, 30, {0, 0, 0}
 
 
 def test_the_instance_left_is_a_plane_or_a_convex_solid_left_outward():
-    from rtpy.scene.nodes import BOX, CONE, CSG, CYLINDER, PLANE, SPHERE, TORUS
     kinds = np.array([SPHERE, BOX, MESH, CYLINDER, CONE, TORUS, PLANE, CSG], np.int32)
     inst = np.repeat(np.arange(kinds.size, dtype=np.int32), 2)
     outward = np.tile([True, False], kinds.size)
