@@ -1,7 +1,6 @@
 """Closest-hit throughput of rtpy's mesh BVH against embreex and Mitsuba 3 (issue 3).
 
     python benchmarks/throughput.py [--json out.json] [--threads 1,2] [--rays 1000000]
-                                    [--lanes auto|yes|no]
 
 Scenes: (a) an icosphere of 81,920 triangles, (b) a soup of 10^6 small random triangles
 in the unit cube. Rays: coherent (1000 x 1000 pinhole camera) and incoherent (origin on
@@ -18,9 +17,7 @@ included). Each figure of `intersect_closest_batch` on the rays as given is
 reported beside it ("given"). Under both policies the icosphere (7 MB) keeps the order
 given; its coherent columns time the same code (camera rays of shared origin go as
 packets of 4 in any order), its incoherent ones do not: `intersect_closest_sorted` traces
-through `intersect_closest_incoherent`, which skips the test for packets. Rays that walk
-alone go through rtpy's interleaved lanes or one after another as pays on the CPU
-(bvh.LANES_PAY; `--lanes yes|no` forces either); the table's first line says which.
+through `intersect_closest_incoherent`, which skips the test for packets.
 A peer that cannot be imported is reported as unavailable; rtpy's figures still run.
 Each tracer is timed on each scene in a fresh process of its own, one at a time, because a
 peer's worker threads measurably slowed another tracer's figures in one process (embreex's
@@ -42,7 +39,6 @@ from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
 import numba
 import numpy as np
-from llvmlite import binding as llvm
 
 from rtpy import bvh as B
 
@@ -146,8 +142,7 @@ def median_time(fn, repeats):
 class Rtpy:
     name = "rtpy"
 
-    def __init__(self, v, f, lanes=None):
-        self.lanes = lanes  # rays that walk alone: through the lanes, or not (None: bvh.LANES_PAY)
+    def __init__(self, v, f):
         B.build_mesh_bvh(v, f[:10])  # warm the JIT so build_s is the build alone
         t0 = time.perf_counter()
         self.mesh = B.build_mesh_bvh(v, f)
@@ -163,15 +158,12 @@ class Rtpy:
         numba.set_num_threads(threads)
         o, d, tm = rays
         if order == "sort":
-            t, tri, nb, nt = B.intersect_closest_sorted(o, d, tm, *self.packed.arrays, 0,
-                                                        lanes=self.lanes)
+            t, tri, nb, nt = B.intersect_closest_sorted(o, d, tm, *self.packed.arrays, 0)
         elif order == "image":
             width = int(round(len(o) ** 0.5))
-            t, tri, nb, nt = B.intersect_closest_image(o, d, tm, *self.packed.arrays, 0, width,
-                                                       lanes=self.lanes)
+            t, tri, nb, nt = B.intersect_closest_image(o, d, tm, *self.packed.arrays, 0, width)
         else:
-            t, tri, nb, nt = B.intersect_closest_batch(o, d, tm, *self.packed.arrays, 0,
-                                                       lanes=self.lanes)
+            t, tri, nb, nt = B.intersect_closest_batch(o, d, tm, *self.packed.arrays, 0)
         return tri >= 0
 
 
@@ -245,13 +237,12 @@ SCENES = {
 RTPY_ORDER = {"coherent": "image", "incoherent": "sort"}  # the order policy rtpy is timed with
 
 
-def measure(tracer, sname, n_rays, threads, repeats, lanes=None):
-    """Build scene `sname` and `tracer`, time both ray sets at every thread count (rtpy's
-    rays that walk alone through its lanes or not, as `lanes` says; None: bvh.LANES_PAY).
+def measure(tracer, sname, n_rays, threads, repeats):
+    """Build scene `sname` and `tracer`, time both ray sets at every thread count.
 
     Runs in a process of its own; returns the figures and the hit masks."""
     v, f = SCENES[sname]()
-    tr = Rtpy(v, f, lanes) if tracer == "rtpy" else TRACERS[tracer](v, f)
+    tr = TRACERS[tracer](v, f)
     lo, hi = v.min(0), v.max(0)
     ray_sets = {
         "coherent": coherent_rays(lo, hi, res=int(round(n_rays ** 0.5))),
@@ -302,8 +293,7 @@ def throughput(args, notes):
                 if name not in args.peers or name in broken:
                     continue
                 try:
-                    res = in_own_process(name, sname, args.rays, args.threads, args.repeats,
-                                         args.lanes)
+                    res = in_own_process(name, sname, args.rays, args.threads, args.repeats)
                 except Exception as e:  # a missing or broken peer is reported, not fatal
                     notes.append(f"{name} unavailable: {type(e).__name__}: {e}")
                     broken.add(name)
@@ -388,12 +378,10 @@ def scaling(args, notes):
         o, d = incoherent_rays(lo, hi, n_rays)
         tm = np.full(n_rays, np.inf)
         numba.set_num_threads(1)
-        sec = median_time(lambda: B.intersect_closest_sorted(o, d, tm, *p.arrays, 0,
-                                                             lanes=args.lanes), args.repeats)
-        sec_plain = median_time(lambda: B.intersect_closest_batch(o, d, tm, *p.arrays, 0,
-                                                                  lanes=args.lanes),
+        sec = median_time(lambda: B.intersect_closest_sorted(o, d, tm, *p.arrays, 0), args.repeats)
+        sec_plain = median_time(lambda: B.intersect_closest_batch(o, d, tm, *p.arrays, 0),
                                 args.repeats)
-        _, tri, nb, nt = B.intersect_closest_batch(o, d, tm, *p.arrays, 0, lanes=args.lanes)
+        _, tri, nb, nt = B.intersect_closest_batch(o, d, tm, *p.arrays, 0)
         row = {"scene": kind, "triangles": n, "build_s": build, "bytes_per_triangle": m.nbytes / n,
                "ns_per_ray": sec / n_rays * 1e9, "ns_per_ray_unsorted": sec_plain / n_rays * 1e9,
                "box_tests_per_ray": float(nb.mean()),
@@ -433,11 +421,7 @@ def main(argv=None):
     ap.add_argument("--peers", default="rtpy,embreex,mitsuba")
     ap.add_argument("--no-scaling", action="store_true", help="skip the 1e3..1e6 sweep")
     ap.add_argument("--no-throughput", action="store_true")
-    ap.add_argument("--lanes", choices=("auto", "yes", "no"), default="auto",
-                    help="rtpy's rays that walk alone: through its interleaved lanes (yes), "
-                         "one after another (no), or as pays on this CPU (auto: bvh.LANES_PAY)")
     args = ap.parse_args(argv)
-    args.lanes = {"auto": None, "yes": True, "no": False}[args.lanes]
     args.threads = [int(x) for x in args.threads.split(",")]
     args.peers = args.peers.split(",")
     if "DRJIT_LIBLLVM_PATH" not in os.environ:
@@ -449,10 +433,7 @@ def main(argv=None):
     out = {"machine": platform.processor() or platform.machine(), "python": sys.version.split()[0],
            "numba": numba.__version__, "threads": args.threads, "repeats": args.repeats,
            "processes": args.processes,
-           "width": B.WIDTH, "max_leaf": B.MAX_LEAF, "cpu": llvm.get_host_cpu_name(),
-           "lanes": B.LANES_PAY if args.lanes is None else args.lanes}
-    print(f"CPU {out['cpu']}: rays that walk alone go "
-          + ("through the lanes" if out["lanes"] else "one after another"))
+           "width": B.WIDTH, "max_leaf": B.MAX_LEAF}
     if not args.no_throughput:
         hdr = f"{'scene':>9} {'rays':>10}" + "".join(
             f" {n[:5] + '/' + str(t):>8}" for n in ("rtpy", "embreex", "mitsuba") for t in args.threads)

@@ -56,24 +56,6 @@ TIES_LOSE = -1  # the slot of "no hit yet": a hit at exactly t_max is not taken,
 TIES_WIN = -2   # ... or is (the renderer: an instance before the one that set t_max)
 
 
-def lanes_pay(cpu_name):
-    """Do the interleaved lanes of `_closest_lanes` beat one ray after another on CPU
-    `cpu_name` (LLVM's name)? Measured (docs/bvh.md, "Interleaved traversal"): on the
-    Intel CPUs they gained 10-25% on incoherent rays; on AMD's Zen 3 they lose 15-25%,
-    its core overlapping one ray's dependent steps by itself. Other Zen cores are
-    taken to be like it, any other CPU like the Intel ones."""
-    return not cpu_name.startswith("znver")
-
-
-# this machine's: numba compiles for it, and the cores that run the walks are its own
-LANES_PAY = lanes_pay(llvmlite_binding.get_host_cpu_name())
-
-
-def _lanes(lanes):
-    """The `lanes` argument of the batch kernels: as given, or None for `LANES_PAY`."""
-    return LANES_PAY if lanes is None else bool(lanes)
-
-
 # ---------------------------------------------------------------- records
 
 @dataclass(frozen=True)
@@ -2181,12 +2163,10 @@ def mesh_any_brute(node_bounds, node_child, tri_verts, tri_index, node_offset, t
 
 @scalar  # (as `_closest_lanes`)
 def _closest_one_by_one(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
-                        mesh_id, origins, directions, t_max, rays, count, t_out, tri_out, boxes,
+                        mesh_id, origins, directions, t_max, r0, r1, t_out, tri_out, boxes,
                         tris):
-    """`mesh_closest` for the rays rays[0 .. count - 1], one after another: where the
-    lanes do not pay (`LANES_PAY`), and for trees not 4 wide."""
-    for k in range(count):
-        r = rays[k]
+    """`mesh_closest` for rays r0 .. r1 - 1, one after another (trees not 4 wide)."""
+    for r in range(r0, r1):
         t, tri, _, _, nb, nt, _ = mesh_closest(
             node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id,
             origins[r, 0], origins[r, 1], origins[r, 2],
@@ -2198,35 +2178,22 @@ def _closest_one_by_one(node_bounds, node_child, tri_verts, tri_index, node_offs
 
 
 @inline_scalar
-def _closest_independent(node_bounds, node_child, tri_verts, tri_index, node_offset,
-                         tri_offset, mesh_id, origins, directions, t_max, rays, count, lanes,
-                         t_out, tri_out, boxes, tris):
-    """The rays rays[0 .. count - 1], each walking alone: through the lanes of
-    `_closest_lanes` if `lanes` (and the tree is 4 wide), else one after another
-    (`_closest_one_by_one`)."""
-    if lanes and node_bounds.shape[2] == 4:
-        _closest_lanes(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
-                       mesh_id, origins, directions, t_max, rays, count, t_out, tri_out, boxes,
-                       tris)
-    else:
-        _closest_one_by_one(node_bounds, node_child, tri_verts, tri_index, node_offset,
-                            tri_offset, mesh_id, origins, directions, t_max, rays, count,
-                            t_out, tri_out, boxes, tris)
-
-
-@inline_scalar
 def _closest_chunk(c, node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
-                   mesh_id, origins, directions, t_max, lanes, t_out, tri_out, boxes, tris):
+                   mesh_id, origins, directions, t_max, t_out, tri_out, boxes, tris):
     """Chunk c of a batch, its LANE_CHUNK rays: a group of PACKET rays that may share a
-    traversal (`_coherent`; trees 4 wide) goes as a packet, the other rays alone
-    (`_closest_independent`)."""
+    traversal (`_coherent`) goes as a packet, the other rays through the lanes of
+    `_closest_lanes`; with a tree not 4 wide, every ray alone (`_closest_one_by_one`)."""
     c0 = c * LANE_CHUNK
     c1 = min(c0 + LANE_CHUNK, origins.shape[0])
-    wide = node_bounds.shape[2] == 4
-    rays = _new_lane_list()  # the chunk's rays that walk alone
+    if node_bounds.shape[2] != 4:
+        _closest_one_by_one(node_bounds, node_child, tri_verts, tri_index, node_offset,
+                            tri_offset, mesh_id, origins, directions, t_max, c0, c1,
+                            t_out, tri_out, boxes, tris)
+        return
+    rays = _new_lane_list()  # the chunk's rays that go through the lanes
     m = 0
     for r0 in range(c0, c1, PACKET):
-        if wide and r0 + PACKET <= c1 and _coherent(origins, directions, t_max, r0):
+        if r0 + PACKET <= c1 and _coherent(origins, directions, t_max, r0):
             _closest_packet(node_bounds, node_child, tri_verts, tri_index, node_offset,
                             tri_offset, mesh_id, origins, directions, t_max, r0,
                             t_out, tri_out, boxes, tris)
@@ -2234,9 +2201,8 @@ def _closest_chunk(c, node_bounds, node_child, tri_verts, tri_index, node_offset
         for r in range(r0, min(r0 + PACKET, c1)):
             rays[m] = r
             m += 1
-    _closest_independent(node_bounds, node_child, tri_verts, tri_index, node_offset,
-                         tri_offset, mesh_id, origins, directions, t_max, rays, m, lanes,
-                         t_out, tri_out, boxes, tris)
+    _closest_lanes(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
+                   mesh_id, origins, directions, t_max, rays, m, t_out, tri_out, boxes, tris)
 
 
 @inline_scalar
@@ -2246,59 +2212,46 @@ def _closest_results(n):
 
 
 @kernel
-def _closest_batch(origins, directions, t_max, node_bounds, node_child, tri_verts, tri_index,
-                   node_offset, tri_offset, mesh_id, lanes):
-    """`intersect_closest_batch`: each task of the prange takes LANE_CHUNK rays
-    (`_closest_chunk`)."""
+def intersect_closest_batch(origins, directions, t_max, node_bounds, node_child, tri_verts,
+                            tri_index, node_offset, tri_offset, mesh_id):
+    """Closest hits of n rays with one mesh: (t (n,), tri (n,) int32, box_tests (n,) int32,
+    tri_tests (n,) int32). Each task of the prange takes LANE_CHUNK rays
+    (`_closest_chunk`): coherent groups of PACKET rays as packets, the others through
+    the lanes."""
     t_out, tri_out, boxes, tris = _closest_results(origins.shape[0])
     for c in numba.prange((origins.shape[0] + LANE_CHUNK - 1) // LANE_CHUNK):
         _closest_chunk(c, node_bounds, node_child, tri_verts, tri_index, node_offset,
-                       tri_offset, mesh_id, origins, directions, t_max, lanes,
+                       tri_offset, mesh_id, origins, directions, t_max,
                        t_out, tri_out, boxes, tris)
     return t_out, tri_out, boxes, tris
 
 
-def intersect_closest_batch(origins, directions, t_max, node_bounds, node_child, tri_verts,
-                            tri_index, node_offset, tri_offset, mesh_id, lanes=None):
-    """Closest hits of n rays with one mesh: (t (n,), tri (n,) int32, box_tests (n,) int32,
-    tri_tests (n,) int32). Coherent groups of PACKET rays go as packets, the others
-    alone: through the lanes of `_closest_lanes` if `lanes`, else one after another
-    (None: as pays on this CPU, `LANES_PAY`). The hits and counts are the same either
-    way."""
-    return _closest_batch(origins, directions, t_max, node_bounds, node_child, tri_verts,
-                          tri_index, node_offset, tri_offset, mesh_id, _lanes(lanes))
-
-
 @kernel
-def _closest_incoherent(origins, directions, t_max, node_bounds, node_child, tri_verts,
-                        tri_index, node_offset, tri_offset, mesh_id, lanes):
-    """`intersect_closest_incoherent`. Not `_closest_chunk` without its packets: the
-    packet code in the same kernel made the lanes 5% slower (when they were inlined),
-    and even where LLVM drops it, compiling it doubled the kernel's compile time (52 s
-    against 24)."""
+def intersect_closest_incoherent(origins, directions, t_max, node_bounds, node_child, tri_verts,
+                                 tri_index, node_offset, tri_offset, mesh_id):
+    """`intersect_closest_batch` for rays known not to be coherent (the caller says so):
+    every ray goes through the lanes of `_closest_lanes`, with no test for packets
+    (camera rays would go about 4× slower than as packets); with a tree not 4 wide,
+    every ray alone. Not `_closest_chunk` without its packets: the packet code in the
+    same kernel made the lanes 5% slower (when they were inlined), and even where LLVM
+    drops it, compiling it doubled the kernel's compile time (52 s against 24)."""
     n = origins.shape[0]
     t_out, tri_out, boxes, tris = _closest_results(n)
     for c in numba.prange((n + LANE_CHUNK - 1) // LANE_CHUNK):
         c0 = c * LANE_CHUNK
         c1 = min(c0 + LANE_CHUNK, n)
+        if node_bounds.shape[2] != 4:
+            _closest_one_by_one(node_bounds, node_child, tri_verts, tri_index, node_offset,
+                                tri_offset, mesh_id, origins, directions, t_max, c0, c1,
+                                t_out, tri_out, boxes, tris)
+            continue
         rays = _new_lane_list()
         for r in range(c0, c1):
             rays[r - c0] = r
-        _closest_independent(node_bounds, node_child, tri_verts, tri_index, node_offset,
-                             tri_offset, mesh_id, origins, directions, t_max, rays, c1 - c0,
-                             lanes, t_out, tri_out, boxes, tris)
+        _closest_lanes(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
+                       mesh_id, origins, directions, t_max, rays, c1 - c0,
+                       t_out, tri_out, boxes, tris)
     return t_out, tri_out, boxes, tris
-
-
-def intersect_closest_incoherent(origins, directions, t_max, node_bounds, node_child,
-                                 tri_verts, tri_index, node_offset, tri_offset, mesh_id,
-                                 lanes=None):
-    """`intersect_closest_batch` for rays known not to be coherent (the caller says so):
-    every ray walks alone, with no test for packets (camera rays would go about 4×
-    slower than as packets)."""
-    return _closest_incoherent(origins, directions, t_max, node_bounds, node_child,
-                               tri_verts, tri_index, node_offset, tri_offset, mesh_id,
-                               _lanes(lanes))
 
 
 @kernel
@@ -2528,46 +2481,46 @@ def _in_caches(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_o
     return size < min_bytes
 
 
-def _closest_in_order(order, origins, directions, t_max, *mesh, lanes=None):
+def _closest_in_order(order, origins, directions, t_max, *mesh):
     """`intersect_closest_incoherent` of the rays taken in `order` (copied into that order
     first, so the traversal reads them one after another), results in the caller's order."""
     o, d, tm = _gather_rays(order, origins, directions, t_max)
-    return _scatter_closest(order, *intersect_closest_incoherent(o, d, tm, *mesh, lanes=lanes))
+    return _scatter_closest(order, *intersect_closest_incoherent(o, d, tm, *mesh))
 
 
 def intersect_closest_sorted(origins, directions, t_max, node_bounds, node_child, tri_verts,
                              tri_index, node_offset, tri_offset, mesh_id,
-                             min_bytes=SORT_MIN_BYTES, lanes=None):
+                             min_bytes=SORT_MIN_BYTES):
     """`intersect_closest_batch` for incoherent rays: sort the rays by where they enter
     the mesh's box (`ray_sort_keys`), trace in that order (`intersect_closest_incoherent`:
     no ray packets), return in the caller's order. A mesh whose nodes and triangles take
     less than `min_bytes` stays in the caches without the sort, which would cost more than
-    it saves: its rays are traced as given. `lanes` as for `intersect_closest_batch`."""
+    it saves: its rays are traced as given."""
     mesh = (node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id)
     if _in_caches(*mesh, min_bytes):
-        return intersect_closest_incoherent(origins, directions, t_max, *mesh, lanes=lanes)
+        return intersect_closest_incoherent(origins, directions, t_max, *mesh)
     b = node_bounds[node_offset[mesh_id]].astype(np.float64)
     lo, hi = b[0:3].min(axis=1), b[3:6].max(axis=1)
     order = radix_argsort(ray_sort_keys(origins, directions, lo, hi))
-    return _closest_in_order(order, origins, directions, t_max, *mesh, lanes=lanes)
+    return _closest_in_order(order, origins, directions, t_max, *mesh)
 
 
 def intersect_closest_image(origins, directions, t_max, node_bounds, node_child, tri_verts,
                             tri_index, node_offset, tri_offset, mesh_id, width,
-                            min_bytes=SORT_MIN_BYTES, lanes=None):
+                            min_bytes=SORT_MIN_BYTES):
     """`intersect_closest_batch` for the rays of a camera, pixel y·width + x in scanline
     order: at a mesh of `min_bytes` or more they are traced in `image_order` as streams
     (`intersect_closest_stream`), each an 8×8 square of pixels where both sides are
     multiples of 8 (a run cut by the image's edges elsewhere) whose rays share the nodes
     they visit, and the streams after it its neighbours, whose nodes are still in the
     caches. Rays that are not an image (n not a multiple of width) and trees not 4 wide
-    are traced as given (`intersect_closest_batch`, with `lanes`)."""
+    are traced as given."""
     if int(width) != width or width < 1:
         raise ValueError(f"an image's width must be a whole number >= 1, got {width!r}")
     mesh = (node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset, mesh_id)
     n = origins.shape[0]
     width = int(width)
     if n % width or node_bounds.shape[2] != 4 or _in_caches(*mesh, min_bytes):
-        return intersect_closest_batch(origins, directions, t_max, *mesh, lanes=lanes)
+        return intersect_closest_batch(origins, directions, t_max, *mesh)
     return intersect_closest_stream(origins, directions, t_max, *mesh,
                                     image_order(width, n // width))

@@ -5,7 +5,6 @@ import sys
 import mpmath
 import numpy as np
 import pytest
-from llvmlite import binding as llvm
 from hypothesis import example, given, settings, strategies as st
 
 from rtpy import bvh as B
@@ -909,13 +908,11 @@ def test_rays_skimming_big_faces_find_what_brute_force_finds_in_every_walk(seed,
     assert_same_closest(closest(p, eye, pd, tm), brute(p, eye, pd, tm))
 
 
-@pytest.mark.parametrize("lanes", [True, False])
-def test_lanes_do_exactly_what_single_rays_do(lanes):
+def test_lanes_do_exactly_what_single_rays_do():
     # 1001 rays, some in groups of 4 from one eye (packets), the others incoherent: the
     # lanes take them in chunks of 64 and a lane takes the next ray when its own is done;
     # each ray's hit and its box and triangle counts equal those of mesh_closest, in the
-    # batch (lanes beside packets, a chunk of 41 at the end) and with no packets at all;
-    # and so do the same rays one after another (lanes=False, where the lanes do not pay)
+    # batch (lanes beside packets, a chunk of 41 at the end) and with no packets at all
     rng = np.random.default_rng(5)
     p = B.pack_meshes([B.build_mesh_bvh(*soup(rng, 3000, 0.05))])
     o, d, tm = random_rays(rng, 1001)
@@ -928,20 +925,18 @@ def test_lanes_do_exactly_what_single_rays_do(lanes):
     assert all(B._coherent(o, d, tm, r0) == packets[r0] for r0 in range(0, 1000, 4))
     single = [B.mesh_closest(*p.arrays, 0, *o[r], *d[r], tm[r], False, tm[r]) for r in range(1001)]
     want = np.array([(t, tri, nb, nt) for t, tri, _, _, nb, nt, _ in single])
-    batch = np.array(B.intersect_closest_batch(o, d, tm, *p.arrays, 0, lanes=lanes)).T
+    batch = np.array(closest(p, o, d, tm)).T
     np.testing.assert_array_equal(batch[~packets], want[~packets])
     np.testing.assert_array_equal(batch[packets, :2], want[packets, :2])  # (a packet counts its own)
-    np.testing.assert_array_equal(
-        np.array(B.intersect_closest_incoherent(o, d, tm, *p.arrays, 0, lanes=lanes)).T, want)
+    np.testing.assert_array_equal(np.array(B.intersect_closest_incoherent(o, d, tm, *p.arrays, 0)).T,
+                                  want)
     for n in (0, 1, 3, 5, 63, 65):  # fewer rays than lanes, and one chunk and a bit
         k = len(o) - n  # the last n rays
-        got = np.array(B.intersect_closest_incoherent(o[k:], d[k:], tm[k:], *p.arrays, 0,
-                                                      lanes=lanes))
+        got = np.array(B.intersect_closest_incoherent(o[k:], d[k:], tm[k:], *p.arrays, 0))
         np.testing.assert_array_equal(got.T.reshape(-1, 4), want[k:])
-        got = np.array(B.intersect_closest_batch(o[k:], d[k:], tm[k:], *p.arrays, 0,
-                                                 lanes=lanes)).T.reshape(-1, 4)
-        alone = ~packets[k:]
-        np.testing.assert_array_equal(got[alone], want[k:][alone])
+        got = np.array(closest(p, o[k:], d[k:], tm[k:])).T.reshape(-1, 4)
+        lanes = ~packets[k:]
+        np.testing.assert_array_equal(got[lanes], want[k:][lanes])
         np.testing.assert_array_equal(got[:, :2], want[k:, :2])
 
 
@@ -991,9 +986,7 @@ out = []
 for width in (2, 4, 8):
     p = B.pack_meshes([B.build_mesh_bvh(data["v"], data["f"], width=width)])
     for walk in (B.intersect_closest_incoherent, B.intersect_closest_batch):
-        for lanes in (True, False):
-            out += [np.asarray(x, float)
-                    for x in walk(data["o"], data["d"], data["tm"], *p.arrays, 0, lanes=lanes)]
+        out += [np.asarray(x, float) for x in walk(data["o"], data["d"], data["tm"], *p.arrays, 0)]
 np.save(sys.argv[2], np.stack(out))
 """
 
@@ -1020,46 +1013,10 @@ def test_without_the_jit_every_walk_and_width_gives_the_jit_hits_and_counts(tmp_
     for width in (2, 4, 8):
         p = B.pack_meshes([B.build_mesh_bvh(v, f, width=width)])
         for walk in (B.intersect_closest_incoherent, B.intersect_closest_batch):
-            for lanes in (True, False):
-                want += [np.asarray(x, float) for x in walk(o, d, tm, *p.arrays, 0, lanes=lanes)]
+            want += [np.asarray(x, float) for x in walk(o, d, tm, *p.arrays, 0)]
     got = np.load(tmp_path / "out.npy")
     np.testing.assert_array_equal(got, np.stack(want))
     assert (got[1] >= 0).sum() > 10  # rays that hit, not only misses
-
-
-WHICH_WALK = """\
-import numpy as np
-from rtpy import bvh as B
-walked = []
-B._closest_lanes = lambda *a: walked.append("lanes")
-B._closest_one_by_one = lambda *a: walked.append("one by one")
-v = np.array([(0, 0, 0), (1, 0, 0), (0, 1, 0)], float)
-p = B.pack_meshes([B.build_mesh_bvh(v, np.array([(0, 1, 2)], np.int32))])
-o, d = np.array([(0.2, 0.2, 1.0), (0.3, 0.2, -1.0)]), np.array([(0, 0, -1.0), (0, 0, 1.0)])
-for lanes in (True, False, None):
-    for walk in (B.intersect_closest_batch, B.intersect_closest_incoherent):
-        walk(o, d, np.full(2, np.inf), *p.arrays, 0, lanes=lanes)
-print(B.LANES_PAY, *walked, sep=",")
-"""
-
-
-def test_the_policy_picks_the_walk_of_independent_rays():
-    # without the JIT the walks are Python, so the two can be replaced by recorders:
-    # lanes=True goes through the lanes, False one ray after another, None as LANES_PAY
-    import os
-    import subprocess
-    done = subprocess.run([sys.executable, "-c", WHICH_WALK], capture_output=True, text=True,
-                          env=dict(os.environ, NUMBA_DISABLE_JIT="1"), timeout=300)
-    assert done.returncode == 0, done.stderr
-    pay, *walked = done.stdout.strip().split(",")
-    default = "lanes" if pay == "True" else "one by one"
-    assert walked == ["lanes"] * 2 + ["one by one"] * 2 + [default] * 2
-
-
-def test_the_lanes_pay_on_intel_cpus_not_on_amd_zen():
-    assert B.lanes_pay("skylake-avx512") and B.lanes_pay("icelake-server") and B.lanes_pay("haswell")
-    assert not B.lanes_pay("znver3") and not B.lanes_pay("znver4")
-    assert B.LANES_PAY == B.lanes_pay(llvm.get_host_cpu_name())
 
 
 @B.scalar
