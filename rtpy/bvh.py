@@ -24,7 +24,6 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
-from llvmlite import binding as llvmlite_binding
 from llvmlite import ir
 from numba.extending import intrinsic
 
@@ -482,7 +481,10 @@ def _round_outward(bounds):
 
 
 def _fits_stack(depth, width):
-    """A walk pushes at most width - 1 entries per level; the last entry is a scratch slot."""
+    """A walk pushes at most width - 1 entries per level; the last entry is a scratch slot.
+    (A node at level l, the root 1, finds at most 3 (l - 1) entries on the stack, and
+    `_sort_push4` writes 4 from there: at most 3 depth entries in all, below the scratch
+    slot, and within a lane's own stack.)"""
     return (width - 1) * depth + 2 <= STACK_SIZE
 
 
@@ -1000,11 +1002,8 @@ def _push_sorted(node_child, ref, st_t, st_ref, sp, scratch, h, k1, k2, k3, j0, 
 # as their values do, so keys sort by distance; the entries of one node's four
 # children are sorted and pushed by one masked vector store (`_sort_push4`).
 
-KEY_MISS = (1 << 63) - 1  # the key of a missed box: above every hit's
-# LLVM names an intrinsic after its pointer type: `ptr` (p0) since LLVM 17's opaque
-# pointers, `<4 x i64>*` (p0v4i64) in the LLVM of older llvmlites
-_MASKED_STORE_V4I64 = "llvm.masked.store.v4i64." + (
-    "p0" if llvmlite_binding.llvm_version_info[0] >= 17 else "p0v4i64")
+KEY_MISS = (1 << 63) - 1  # the key of a missed box: above every hit's ...
+KEY_NONE = -(1 << 63)     # ... and below every hit's (`_sort_push4`'s store)
 
 
 KEY_LOW = 0xFFFFFFFF  # a key's child ref
@@ -1020,13 +1019,15 @@ def _sort_push4_python(node_child, ref, st_key, sp, t0, t1, t2, t3):
     """Sort the four children of node `ref` by their entry distances t0..t3 (`_box4`;
     inf = missed) and push the hits but the nearest far to near from stack size sp.
     Returns (the nearest hit child, h the number of boxes hit); with h = 0 nothing is
-    pushed and the child returned is -1, meaningless. `node_child` has 4 columns."""
-    keys = sorted((_f64_bits_python(t) & KEY_HIGH) | (int(node_child[ref, j]) & KEY_LOW)
-                  for j, t in enumerate((t0, t1, t2, t3)) if t < INF)
-    h = len(keys)
-    for i in range(h - 1):
-        st_key[sp + i] = keys[h - 1 - i]
-    return _key_ref(keys[0] if h else KEY_MISS), h
+    pushed and the child returned is -1, meaningless. `node_child` has 4 columns.
+    Writes the four entries sp .. sp + 3, whole: the far hits at sp .. sp + h - 2, then
+    the nearest and the misses (KEY_NONE), above the new stack size sp + h - 1, where
+    nothing is read (docs/bvh.md, "Stack keys")."""
+    keys = [(_f64_bits_python(t) & KEY_HIGH) | (int(node_child[ref, j]) & KEY_LOW)
+            if t < INF else KEY_NONE for j, t in enumerate((t0, t1, t2, t3))]
+    h = sum(k != KEY_NONE for k in keys)
+    st_key[sp:sp + 4] = sorted(keys, reverse=True)
+    return _key_ref(min(k if k != KEY_NONE else KEY_MISS for k in keys)), h
 
 
 @inline_scalar
@@ -1049,10 +1050,12 @@ else:
 
     @intrinsic
     def _sort_push4(typingctx, node_child, ref, st_key, sp, t0, t1, t2, t3):
-        """`_sort_push4_python` in vector registers: the keys made as <4 x i64>, sorted
-        by `_order4`'s network, reversed, and stored with one masked store at sp + h - 4
-        whose lanes are the hits but the nearest (the others, below sp, are not
-        touched)."""
+        """`_sort_push4_python` in vector registers: the keys made as <4 x i64>, a miss
+        KEY_NONE, sorted by `_order4`'s network, reversed, and stored whole at sp. (A
+        masked store of the far hits alone, which touched nothing above them, made the
+        lanes 1.5× slower on AMD's Zen 3: docs/bvh.md, "Stack keys".) The nearest is
+        a minimum over the hits, apart from the sort, so that the walk's next node
+        does not wait for the sort."""
         if not (isinstance(node_child, numba.types.Array) and node_child.ndim == 2
                 and node_child.dtype == numba.types.int32 and node_child.layout == "C"
                 and isinstance(st_key, numba.types.Array) and st_key.dtype == numba.types.int64
@@ -1078,23 +1081,23 @@ else:
             row = builder.gep(children.data, [builder.mul(node, ir.Constant(i64, 4))])
             refs = builder.load(builder.bitcast(row, v4i32.as_pointer()), align=4)
             keys = builder.or_(bits, builder.zext(refs, v4i))
-            keys = builder.select(hit, keys, ir.Constant(v4i, [KEY_MISS] * 4))
-            keys = _sort4_ir(builder, keys)
-            far_first = builder.shuffle_vector(keys, keys, ir.Constant(v4i32, [3, 2, 1, 0]))
-            mask = builder.and_(
-                builder.icmp_signed("<", far_first, ir.Constant(v4i, [KEY_MISS] * 4)),
-                ir.Constant(ir.VectorType(ir.IntType(1), 4), [1, 1, 1, 0]))
+
+            def lesser(k, partner):  # lane by lane, the lesser of k and its partner lane
+                other = builder.shuffle_vector(k, k, ir.Constant(v4i32, partner))
+                return builder.select(builder.icmp_signed("<", k, other), k, other)
+
+            least = builder.select(hit, keys, ir.Constant(v4i, [KEY_MISS] * 4))
+            least = lesser(lesser(least, [2, 3, 0, 1]), [1, 0, 3, 2])
+            pushed = _sort4_ir(builder, builder.select(hit, keys, ir.Constant(v4i, [KEY_NONE] * 4)))
+            far_first = builder.shuffle_vector(pushed, pushed, ir.Constant(v4i32, [3, 2, 1, 0]))
+            at = context.cast(builder, args[3], signature.args[3], numba.types.int64)
+            builder.store(far_first, builder.bitcast(builder.gep(stack.data, [at]),
+                                                     v4i.as_pointer()), align=8)
             h = builder.zext(builder.call(
                 builder.module.declare_intrinsic("llvm.ctpop", [ir.IntType(4)]),
                 [builder.bitcast(hit, ir.IntType(4))]), i64)
-            at = builder.add(context.cast(builder, args[3], signature.args[3], numba.types.int64),
-                             builder.sub(h, ir.Constant(i64, 4)))
-            ptr = builder.bitcast(builder.gep(stack.data, [at]), v4i.as_pointer())
-            fnty = ir.FunctionType(ir.VoidType(), [v4i, ptr.type, i32, mask.type])
-            store = builder.module.declare_intrinsic(_MASKED_STORE_V4I64, (), fnty)
-            builder.call(store, [far_first, ptr, ir.Constant(i32, 8), mask])
             nearest = builder.sext(builder.trunc(builder.extract_element(
-                keys, ir.Constant(i32, 0)), i32), i64)
+                least, ir.Constant(i32, 0)), i32), i64)
             return context.make_tuple(builder, signature.return_type, [nearest, h])
         return sig, codegen
 

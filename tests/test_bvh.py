@@ -581,11 +581,11 @@ def test_sort_push4_pushes_the_far_hits_as_keys_never_above_their_distance(ts, t
     want_stack = got_stack.copy()
     got = _sort_push4_call(child, got_stack, sp, *ts)
     assert got == B._sort_push4_python(child, 0, want_stack, sp, *ts)  # the intrinsic ...
-    assert (got_stack == want_stack).all()  # ... bit for bit, and it writes nothing else
+    assert (got_stack == want_stack).all()  # ... bit for bit, the entries above the top too
     nearest, h = got
     hits = [j for j in range(4) if ts[j] < math.inf]
     assert h == len(hits)
-    assert (got_stack[:sp] == 7).all() and (got_stack[sp + max(h - 1, 0):] == 7).all()
+    assert (got_stack[:sp] == 7).all() and (got_stack[sp + 4:] == 7).all()  # 4 entries written
     if h == 0:
         return
     # each key: the entry distance rounded down to 20 bits of mantissa, then the child ref
