@@ -483,8 +483,8 @@ def _round_outward(bounds):
 def _fits_stack(depth, width):
     """A walk pushes at most width - 1 entries per level; the last entry is a scratch slot.
     (A node at level l, the root 1, finds at most 3 (l - 1) entries on the stack, and
-    `_sort_push4` writes 4 from there: at most 3 depth entries in all, below the scratch
-    slot, and within a lane's own stack.)"""
+    `_sort_push4` writes 4 from there: up to index 3 depth, below the scratch slot, and
+    within a lane's own stack.)"""
     return (width - 1) * depth + 2 <= STACK_SIZE
 
 
@@ -1000,7 +1000,7 @@ def _push_sorted(node_child, ref, st_t, st_ref, sp, scratch, h, k1, k2, k3, j0, 
 # entry distance's float64 (the distance rounded down to 20 bits of mantissa), the
 # child ref in the low 32 (docs/bvh.md, "Stack keys"). Non-negative float64 bits sort
 # as their values do, so keys sort by distance; the entries of one node's four
-# children are sorted and pushed by one masked vector store (`_sort_push4`).
+# children are sorted and pushed by one vector store (`_sort_push4`).
 
 KEY_MISS = (1 << 63) - 1  # the key of a missed box: above every hit's ...
 KEY_NONE = -(1 << 63)     # ... and below every hit's (`_sort_push4`'s store)
@@ -1023,11 +1023,13 @@ def _sort_push4_python(node_child, ref, st_key, sp, t0, t1, t2, t3):
     Writes the four entries sp .. sp + 3, whole: the far hits at sp .. sp + h - 2, then
     the nearest and the misses (KEY_NONE), above the new stack size sp + h - 1, where
     nothing is read (docs/bvh.md, "Stack keys")."""
+    ts = (t0, t1, t2, t3)
     keys = [(_f64_bits_python(t) & KEY_HIGH) | (int(node_child[ref, j]) & KEY_LOW)
-            if t < INF else KEY_NONE for j, t in enumerate((t0, t1, t2, t3))]
-    h = sum(k != KEY_NONE for k in keys)
-    st_key[sp:sp + 4] = sorted(keys, reverse=True)
-    return _key_ref(min(k if k != KEY_NONE else KEY_MISS for k in keys)), h
+            for j, t in enumerate(ts)]
+    h = sum(t < INF for t in ts)
+    st_key[sp:sp + 4] = sorted((k if t < INF else KEY_NONE for k, t in zip(keys, ts)),
+                               reverse=True)
+    return _key_ref(min(k if t < INF else KEY_MISS for k, t in zip(keys, ts))), h
 
 
 @inline_scalar
@@ -1053,9 +1055,9 @@ else:
         """`_sort_push4_python` in vector registers: the keys made as <4 x i64>, a miss
         KEY_NONE, sorted by `_order4`'s network, reversed, and stored whole at sp. (A
         masked store of the far hits alone, which touched nothing above them, made the
-        lanes 1.5× slower on AMD's Zen 3: docs/bvh.md, "Stack keys".) The nearest is
-        a minimum over the hits, apart from the sort, so that the walk's next node
-        does not wait for the sort."""
+        lanes 1.2-1.6× slower on AMD's Zen 3: docs/bvh.md, "One whole store, not a
+        masked one".) The nearest is a minimum over the hits, apart from the sort, so
+        that it does not wait for the sort (alone, that measured within the noise)."""
         if not (isinstance(node_child, numba.types.Array) and node_child.ndim == 2
                 and node_child.dtype == numba.types.int32 and node_child.layout == "C"
                 and isinstance(st_key, numba.types.Array) and st_key.dtype == numba.types.int64
