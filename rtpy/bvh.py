@@ -1021,8 +1021,8 @@ def _sort_push4_python(node_child, ref, st_key, sp, t0, t1, t2, t3):
     Returns (the nearest hit child, h the number of boxes hit); with h = 0 nothing is
     pushed and the child returned is -1, meaningless. `node_child` has 4 columns.
     Writes the four entries sp .. sp + 3, whole: the far hits at sp .. sp + h - 2, then
-    the nearest and the misses (KEY_NONE), above the new stack size sp + h - 1, where
-    nothing is read (docs/bvh.md, "Stack keys")."""
+    the nearest and the misses (KEY_NONE), at and above the new stack size sp + h - 1,
+    where nothing is read (docs/bvh.md, "Stack keys")."""
     ts = (t0, t1, t2, t3)
     keys = [(_f64_bits_python(t) & KEY_HIGH) | (int(node_child[ref, j]) & KEY_LOW)
             for j, t in enumerate(ts)]
@@ -1090,7 +1090,8 @@ else:
 
             least = builder.select(hit, keys, ir.Constant(v4i, [KEY_MISS] * 4))
             least = lesser(lesser(least, [2, 3, 0, 1]), [1, 0, 3, 2])
-            pushed = _sort4_ir(builder, builder.select(hit, keys, ir.Constant(v4i, [KEY_NONE] * 4)))
+            pushed = _sort4_ir(builder, builder.select(hit, keys,
+                                                       ir.Constant(v4i, [KEY_NONE] * 4)))
             far_first = builder.shuffle_vector(pushed, pushed, ir.Constant(v4i32, [3, 2, 1, 0]))
             at = context.cast(builder, args[3], signature.args[3], numba.types.int64)
             builder.store(far_first, builder.bitcast(builder.gep(stack.data, [at]),
