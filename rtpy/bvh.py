@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
+from llvmlite import binding as llvmlite_binding
 from llvmlite import ir
 from numba.extending import intrinsic
 
@@ -1903,6 +1904,48 @@ def _start_lane(f, g, q, origins, directions, t_max, r, root):
     g[b + 14] = r
 
 
+def _prefetch_ref_python(node_bounds, tri_verts, ref):
+    """Without the JIT a prefetch does nothing."""
+
+
+# LLVM names an intrinsic after its pointer type: `ptr` (p0) since LLVM 17's opaque
+# pointers, `i8*` (p0i8) in the LLVM of older llvmlites
+_PREFETCH = "llvm.prefetch." + ("p0" if llvmlite_binding.llvm_version_info[0] >= 17 else "p0i8")
+
+if numba.config.DISABLE_JIT:
+    _prefetch_ref = _prefetch_ref_python
+else:
+    @intrinsic
+    def _prefetch_ref(typingctx, node_bounds, tri_verts, ref):
+        """Ask the caches for what a visit of `ref` reads first: the node's boxes (96
+        bytes) or its leaf's first triangle packet (the first 192 of 288 bytes), three
+        cache lines from their start. A prefetch never faults and changes no value."""
+        if not (_float32_boxes(node_bounds) and isinstance(tri_verts, numba.types.Array)
+                and tri_verts.dtype == numba.types.float64 and tri_verts.ndim == 3
+                and tri_verts.layout == "C"):
+            return None
+        sig = numba.types.void(node_bounds, tri_verts, ref)
+
+        def codegen(context, builder, signature, args):
+            i8p, i32, i64 = ir.IntType(8).as_pointer(), ir.IntType(32), ir.IntType(64)
+            nodes = context.make_array(signature.args[0])(context, builder, value=args[0])
+            packets = context.make_array(signature.args[1])(context, builder, value=args[1])
+            r = context.cast(builder, args[2], signature.args[2], numba.types.int64)
+            node = builder.gep(nodes.data, [builder.mul(r, ir.Constant(i64, 6 * 4))])
+            packet = builder.ashr(builder.not_(r), ir.Constant(i64, LEAF_BITS + 2))
+            leaf = builder.gep(packets.data, [builder.mul(packet, ir.Constant(i64, 9 * 4))])
+            at = builder.select(builder.icmp_signed(">=", r, ir.Constant(i64, 0)),
+                                builder.bitcast(node, i8p), builder.bitcast(leaf, i8p))
+            fnty = ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32])
+            prefetch = builder.module.declare_intrinsic(_PREFETCH, (), fnty)
+            for line in range(3):  # (read, keep in every level, data)
+                builder.call(prefetch, [builder.gep(at, [ir.Constant(i64, 64 * line)]),
+                                        ir.Constant(i32, 0), ir.Constant(i32, 3),
+                                        ir.Constant(i32, 1)])
+            return context.get_dummy_value()
+        return sig, codegen
+
+
 @scalar  # not inlined: compiled once for both batch kernels (docs/bvh.md, "Inlining")
 def _closest_lanes(node_bounds, node_child, tri_verts, tri_index, node_offset, tri_offset,
                    mesh_id, origins, directions, t_max, rays, count, t_out, tri_out, boxes,
@@ -1913,7 +1956,8 @@ def _closest_lanes(node_bounds, node_child, tri_verts, tri_index, node_offset, t
     dependent loads and compares that keeps the CPU waiting; the steps of different
     rays do not depend on each other, so the CPU overlaps them, and their cache misses
     too. A lane whose ray is done writes its result and takes the next ray, so PACKET
-    walks overlap until the last rays. The hits and counts are those of `mesh_closest`
+    walks overlap until the last rays. A lane prefetches the node or leaf it will visit
+    at its next turn, which the other lanes' steps give time to arrive. The hits and counts are those of `mesh_closest`
     (the same tests in the same order for each ray)."""
     f = _new_stack_f64()   # lane q: f[16 q + ...] ox oy oz ix iy iz sx sy sz okx oky okz best_t b1 b2 t_cull
     g = _new_stack_i32()   # lane q: g[16 q + ...] nx .. kz best_slot ref sp n_box n_tri ray
@@ -1946,6 +1990,7 @@ def _closest_lanes(node_bounds, node_child, tri_verts, tri_index, node_offset, t
                     node_bounds, ref, g[b], g[b + 1], g[b + 2], g[b + 3], g[b + 4], g[b + 5],
                     f[b], f[b + 1], f[b + 2], f[b + 3], f[b + 4], f[b + 5], f[b + 15]))
                 if h > 0:
+                    _prefetch_ref(node_bounds, tri_verts, nearest)
                     g[b + 10] = nearest
                     g[b + 11] = sp + h - 1
                     continue
@@ -1953,6 +1998,7 @@ def _closest_lanes(node_bounds, node_child, tri_verts, tri_index, node_offset, t
                 g[b + 13] += _leaf_record(tri_verts, tri_index, ref, f, g, b)
             found, ref, sp = _pop_key(st_key, sp, q * STACK_SIZE, _cut_key(f[b + 15]))
             if found:
+                _prefetch_ref(node_bounds, tri_verts, ref)
                 g[b + 10] = ref
                 g[b + 11] = sp
                 continue
