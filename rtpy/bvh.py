@@ -1957,8 +1957,8 @@ def _closest_lanes(node_bounds, node_child, tri_verts, tri_index, node_offset, t
     rays do not depend on each other, so the CPU overlaps them, and their cache misses
     too. A lane whose ray is done writes its result and takes the next ray, so PACKET
     walks overlap until the last rays. A lane prefetches the node or leaf it will visit
-    at its next turn, which the other lanes' steps give time to arrive. The hits and counts are those of `mesh_closest`
-    (the same tests in the same order for each ray)."""
+    at its next turn, which the other lanes' steps give time to arrive. The hits and
+    counts are those of `mesh_closest` (the same tests in the same order for each ray)."""
     f = _new_stack_f64()   # lane q: f[16 q + ...] ox oy oz ix iy iz sx sy sz okx oky okz best_t b1 b2 t_cull
     g = _new_stack_i32()   # lane q: g[16 q + ...] nx .. kz best_slot ref sp n_box n_tri ray
     st_key = _new_lane_key_stacks()  # lane q's stack: entries q STACK_SIZE .. (q + 1) STACK_SIZE - 1
